@@ -1,0 +1,125 @@
+//! Criterion benches of the core: describe (learned, KRREG), describe_all and the networks.
+//!
+//! The model is `REFEXP_MODEL` when set, else the bundled `python/refexp/data/default.safetensors`
+//! when present, else random weights of the paper's layer sizes (same cost per pair).
+
+use std::collections::BTreeMap;
+use std::hint::black_box;
+use std::path::Path;
+
+use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
+use refexp::mlp::{Activation, Dense, Mlp};
+use refexp::{describe, describe_all, BoxFormat, Method, Model, Options, Scene};
+
+struct Lcg(u64);
+
+impl Lcg {
+    fn next(&mut self) -> f32 {
+        self.0 = self
+            .0
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .wrapping_add(1_442_695_040_888_963_407);
+        (self.0 >> 40) as f32 / (1u64 << 24) as f32
+    }
+}
+
+fn random_net(rng: &mut Lcg, sizes: &[usize], last: Activation) -> Mlp {
+    let layers = sizes
+        .windows(2)
+        .enumerate()
+        .map(|(k, w)| {
+            let act = if k + 2 == sizes.len() {
+                last
+            } else {
+                Activation::Relu
+            };
+            let wv: Vec<f32> = (0..w[0] * w[1]).map(|_| rng.next() - 0.5).collect();
+            let bv: Vec<f32> = (0..w[1]).map(|_| rng.next() - 0.5).collect();
+            Dense::from_row_major(w[1], w[0], &wv, &bv, act).expect("valid layer")
+        })
+        .collect();
+    Mlp::new(layers).expect("valid network")
+}
+
+fn model() -> Model {
+    let path = std::env::var("REFEXP_MODEL")
+        .unwrap_or_else(|_| "python/refexp/data/default.safetensors".to_string());
+    if Path::new(&path).is_file() {
+        if let Ok(m) = Model::load(Path::new(&path)) {
+            return m;
+        }
+    }
+    let mut rng = Lcg(1);
+    let rpn = random_net(&mut rng, &[8, 32, 16, 6], Activation::Softmax);
+    let rin = random_net(&mut rng, &[14, 64, 16, 8, 1], Activation::Sigmoid);
+    Model::new(rpn, rin, BTreeMap::new()).expect("valid model")
+}
+
+/// A scene of `n` random boxes with a realistic class mix: about n/3 classes, so most
+/// objects share their class with one or two others.
+pub fn scene(n: usize, seed: u64) -> Scene {
+    let mut rng = Lcg(seed);
+    let classes = [
+        "cup", "book", "bottle", "apple", "fork", "knife", "plate", "bowl", "mouse",
+    ];
+    let k = (n / 3).clamp(1, classes.len());
+    let boxes: Vec<[f32; 4]> = (0..n)
+        .map(|_| {
+            let (x, y) = (rng.next() * 0.9, rng.next() * 0.9);
+            [
+                x,
+                y,
+                0.02 + rng.next() * (0.98 - x) * 0.5,
+                0.02 + rng.next() * (0.98 - y) * 0.5,
+            ]
+        })
+        .collect();
+    let labels: Vec<&str> = (0..n).map(|i| classes[(i * 7 + i / 3) % k]).collect();
+    Scene::new(&boxes, BoxFormat::Xywh, None, &labels).expect("valid scene")
+}
+
+fn benches(c: &mut Criterion) {
+    let m = model();
+    let opts = Options::default();
+    let mut g = c.benchmark_group("describe");
+    for n in [5usize, 10, 20, 50, 100, 200] {
+        let s = scene(n, n as u64);
+        g.bench_with_input(BenchmarkId::new("learned", n), &s, |b, s| {
+            b.iter(|| describe(&m, s, black_box(0), Method::Learned, &opts))
+        });
+        g.bench_with_input(BenchmarkId::new("krreg", n), &s, |b, s| {
+            b.iter(|| describe(&m, s, black_box(0), Method::Krreg, &opts))
+        });
+    }
+    g.finish();
+    let mut g = c.benchmark_group("describe_all");
+    g.sample_size(20);
+    for n in [10usize, 50, 100] {
+        let s = scene(n, n as u64);
+        g.bench_with_input(BenchmarkId::new("learned", n), &s, |b, s| {
+            b.iter(|| describe_all(&m, s, Method::Learned, &opts))
+        });
+    }
+    g.finish();
+    let mut g = c.benchmark_group("networks");
+    let mut scratch = m.scratch_vec();
+    let t = [0.1, 0.2, 0.3, 0.2];
+    let r = [0.5, 0.4, 0.2, 0.3];
+    g.bench_function("rpn_pair", |b| {
+        b.iter(|| m.presence_into(&mut scratch, black_box(&t), black_box(&r)))
+    });
+    g.bench_function("rin_pair", |b| {
+        b.iter(|| {
+            m.informativeness_one(
+                &mut scratch,
+                black_box(&t),
+                black_box(&r),
+                refexp::Relation::LeftOf,
+            )
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(core, benches);
+criterion_main!(core);

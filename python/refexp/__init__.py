@@ -1,0 +1,141 @@
+"""refexp: unambiguous spatial referring expressions for robots.
+
+``refexp.describe(boxes, labels, t)`` says which object ``t`` is, in words a person understands
+at once: "the cup to the left of the laptop". It implements Doğan, Kalkan & Leite, *Learning to
+Generate Unambiguous Spatial Referring Expressions for Real-World Environments* (IROS 2019),
+with KRREG (Kunze et al. 2017) as the baseline. The work runs in Rust; the GIL is released.
+
+Box conventions: image axes, x to the right and y downwards. "to the left of" is image-left;
+"in front of" means lower in the image, "behind" higher (the paper's 2D proxies).
+"""
+
+from __future__ import annotations
+
+from typing import Any, Mapping, Optional, Sequence, Union
+
+from . import _refexp
+from ._convert import as_array
+from ._refexp import (
+    COORD_TOLERANCE,
+    FORMAT_VERSION,
+    MAX_OBJECTS,
+    PHRASES,
+    RELATIONS,
+    Expression,
+    parallel_enabled,
+    set_parallel,
+)
+from .errors import (
+    InputError,
+    ModelError,
+    ModelNotFoundError,
+    RefexpError,
+    SceneFileError,
+)
+from .model import Model
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "COORD_TOLERANCE",
+    "FORMAT_VERSION",
+    "MAX_OBJECTS",
+    "PHRASES",
+    "RELATIONS",
+    "Expression",
+    "InputError",
+    "Model",
+    "ModelError",
+    "ModelNotFoundError",
+    "RefexpError",
+    "SceneFileError",
+    "__version__",
+    "convert_keras",
+    "describe",
+    "describe_all",
+    "parallel_enabled",
+    "set_parallel",
+]
+
+Names = Union[Mapping[int, str], Sequence[str], None]
+
+
+def _core(model: Optional[Model]) -> _refexp.Model:
+    return (model if model is not None else Model.default())._core
+
+
+def describe(
+    boxes: Any,
+    labels: Any,
+    t: int,
+    *,
+    image_size: Optional[tuple[float, float]] = None,
+    box_format: str = "xyxy",
+    method: str = "learned",
+    model: Optional[Model] = None,
+    names: Names = None,
+    threshold: float = 0.5,
+) -> Expression:
+    """Describe object ``t`` of a scene.
+
+    Args:
+        boxes: (N, 4) array-like: numpy, nested lists or a torch tensor.
+        labels: N class names, or N integer ids together with ``names``.
+        t: index of the object to describe.
+        image_size: ``(width, height)`` when boxes are in pixels; without it boxes must be
+            normalised to [0, 1] (up to ``COORD_TOLERANCE``).
+        box_format: ``"xyxy"`` (torchvision, default), ``"xywh"`` (COCO, the paper: top-left
+            corner + size) or ``"cxcywh"`` (ROS vision_msgs: centre + size).
+        method: ``"learned"`` (the paper) or ``"krreg"`` (the baseline; may say nothing, then
+            ``found`` is False and ``text`` is empty).
+        model: the networks; default ``Model.default()``.
+        names: for integer labels, a dict or a sequence mapping each id to a class name.
+        threshold: RPN presence threshold T (the paper: 0.5).
+
+    Raises:
+        InputError: malformed input; the message names what was wrong.
+    """
+    return _refexp.describe(
+        _core(model),
+        as_array(boxes),
+        as_array(labels),
+        t,
+        image_size,
+        box_format,
+        method,
+        names,
+        threshold,
+    )
+
+
+def describe_all(
+    boxes: Any,
+    labels: Any,
+    *,
+    image_size: Optional[tuple[float, float]] = None,
+    box_format: str = "xyxy",
+    method: str = "learned",
+    model: Optional[Model] = None,
+    names: Names = None,
+    threshold: float = 0.5,
+) -> list[Expression]:
+    """Describe every object of a scene (the all-pairs work is shared). Same arguments as
+    :func:`describe`; ``result[t] == describe(..., t)``."""
+    return _refexp.describe_all(
+        _core(model),
+        as_array(boxes),
+        as_array(labels),
+        image_size,
+        box_format,
+        method,
+        names,
+        threshold,
+    )
+
+
+def convert_keras(rpn_path: Any, rin_path: Any, out_path: Any = None) -> Model:
+    """Convert the paper authors' Keras HDF5 networks (needs the ``convert`` extra: h5py).
+    See :func:`refexp.keras.convert_keras`."""
+    from .keras import convert_keras as _convert
+
+    return _convert(rpn_path, rin_path, out_path)

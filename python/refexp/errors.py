@@ -1,0 +1,30 @@
+"""The one error hierarchy of refexp, raised from Rust and Python alike.
+
+``RefexpError`` is the root: ``except refexp.RefexpError`` catches everything refexp raises on
+purpose. Value problems also subclass ``ValueError``.
+"""
+
+from __future__ import annotations
+
+__all__ = ["InputError", "ModelError", "ModelNotFoundError", "RefexpError", "SceneFileError"]
+
+
+class RefexpError(Exception):
+    """Root of every error refexp raises."""
+
+
+class InputError(RefexpError, ValueError):
+    """A scene or argument is malformed: shapes, NaN/inf, negative sizes, out-of-range boxes,
+    an unknown target, mismatched lengths, bad labels. The message names what was wrong."""
+
+
+class SceneFileError(InputError):
+    """A scene file (JSON) is unreadable or does not follow the documented schema."""
+
+
+class ModelError(RefexpError, ValueError):
+    """A weights file is corrupt, of another format or version, or inconsistent."""
+
+
+class ModelNotFoundError(RefexpError, FileNotFoundError):
+    """A weights file does not exist (or the package has no bundled default model)."""

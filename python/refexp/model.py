@@ -1,0 +1,165 @@
+"""`Model`: the RPN and RIN networks, loaded from a refexp weights file (safetensors)."""
+
+from __future__ import annotations
+
+import os
+import threading
+from importlib import resources
+from pathlib import Path
+from typing import Any, Optional, Sequence, Union
+
+import numpy as np
+
+from . import _refexp
+from ._convert import as_array
+from .errors import InputError, ModelNotFoundError
+
+__all__ = ["DEFAULT_MODEL_FILE", "Model"]
+
+#: Name of the bundled model inside the package's ``data`` folder.
+DEFAULT_MODEL_FILE = "default.safetensors"
+
+PathLike = Union[str, "os.PathLike[str]"]
+
+_default: Optional[Model] = None
+_default_lock = threading.Lock()
+
+
+class Model:
+    """The paper's two networks: RPN (relation presence) and RIN (relation informativeness).
+
+    Immutable once loaded, and safe to share across threads. ``Model(path)`` reads a refexp
+    weights file (see ``docs/weights-format.md``); ``Model.default()`` is the bundled one.
+    """
+
+    __slots__ = ("_core", "path")
+
+    def __init__(self, path: PathLike) -> None:
+        p = Path(path)
+        if not p.is_file():
+            raise ModelNotFoundError(f"weights file {str(p)!r} does not exist")
+        self._core = _refexp.Model.load(str(p))
+        self.path: Optional[Path] = p
+
+    @classmethod
+    def _wrap(cls, core: _refexp.Model, path: Optional[Path] = None) -> Model:
+        m = cls.__new__(cls)
+        m._core = core
+        m.path = path
+        return m
+
+    @classmethod
+    def from_bytes(cls, data: bytes) -> Model:
+        """A model from the bytes of a weights file."""
+        return cls._wrap(_refexp.Model.from_bytes(bytes(data)))
+
+    @classmethod
+    def from_layers(
+        cls,
+        rpn: Sequence[tuple[Any, Any, str]],
+        rin: Sequence[tuple[Any, Any, str]],
+        metadata: Optional[dict[str, str]] = None,
+    ) -> Model:
+        """A model from ``(weight, bias, activation)`` layers; weights are ``(out, in)`` as in
+        torch. RPN maps 8 inputs to 6 (softmax last), RIN 14 to 1 (sigmoid last)."""
+
+        def prep(layers: Sequence[tuple[Any, Any, str]]) -> list[tuple[Any, Any, str]]:
+            return [
+                (
+                    np.ascontiguousarray(as_array(w), dtype=np.float32),
+                    np.ascontiguousarray(as_array(b), dtype=np.float32).reshape(-1),
+                    str(a),
+                )
+                for w, b, a in layers
+            ]
+
+        meta = {str(k): str(v) for k, v in (metadata or {}).items()}
+        return cls._wrap(_refexp.Model.from_layers(prep(rpn), prep(rin), meta))
+
+    @classmethod
+    def default(cls) -> Model:
+        """The model bundled with the package (trained on VRD; see the README)."""
+        global _default
+        with _default_lock:
+            if _default is None:
+                ref = resources.files("refexp") / "data" / DEFAULT_MODEL_FILE
+                if not ref.is_file():
+                    raise ModelNotFoundError(
+                        "this installation of refexp has no bundled default model "
+                        f"(refexp/data/{DEFAULT_MODEL_FILE}); load one with "
+                        "refexp.Model('path/to/model.safetensors') and pass model=..., or "
+                        "convert the paper authors' networks with `refexp convert-keras`"
+                    )
+                with resources.as_file(ref) as path:
+                    _default = cls(path)
+            return _default
+
+    @property
+    def metadata(self) -> dict[str, str]:
+        """Metadata stored in the weights file (format, provenance, metrics, ...)."""
+        return self._core.metadata
+
+    @property
+    def layer_sizes(self) -> dict[str, list[int]]:
+        """Layer widths, e.g. ``{"rpn": [8, 32, 16, 6], "rin": [14, 64, 16, 8, 1]}``."""
+        return self._core.layer_sizes
+
+    def to_bytes(self, metadata: Optional[dict[str, str]] = None) -> bytes:
+        """The weights file's bytes, with ``metadata`` added to the model's own."""
+        return self._core.to_bytes(metadata)
+
+    def save(self, path: PathLike, metadata: Optional[dict[str, str]] = None) -> Path:
+        """Writes the model as a weights file."""
+        p = Path(path)
+        p.write_bytes(self.to_bytes(metadata))
+        return p
+
+    def presence(
+        self,
+        target_boxes: Any,
+        reference_boxes: Any,
+        *,
+        image_size: Optional[tuple[float, float]] = None,
+        box_format: str = "xyxy",
+    ) -> np.ndarray:
+        """RPN: for M (target, reference) box pairs, the (M, 6) probabilities of
+        ``refexp.RELATIONS``. Boxes follow the same conventions as ``describe``."""
+        return self._core.presence(
+            as_array(target_boxes), as_array(reference_boxes), image_size, box_format
+        )
+
+    def informativeness(
+        self,
+        target_boxes: Any,
+        reference_boxes: Any,
+        relations: Any,
+        *,
+        image_size: Optional[tuple[float, float]] = None,
+        box_format: str = "xyxy",
+    ) -> np.ndarray:
+        """RIN: for M (target, reference, relation) triples, the (M,) informativeness scores.
+        ``relations`` holds indices into ``refexp.RELATIONS`` or their keys (``"left_of"``)."""
+        rels = [_relation_index(r) for r in as_array(relations, keep_lists=True)]
+        return self._core.informativeness(
+            as_array(target_boxes), as_array(reference_boxes), rels, image_size, box_format
+        )
+
+    def __repr__(self) -> str:
+        where = f"{str(self.path)!r}" if self.path is not None else "<bytes>"
+        return f"Model({where}, layers={self.layer_sizes})"
+
+
+def _relation_index(r: Any) -> int:
+    if isinstance(r, str):
+        try:
+            return _refexp.RELATIONS.index(r)
+        except ValueError:
+            raise InputError(
+                f"unknown relation {r!r}; expected one of {', '.join(_refexp.RELATIONS)}"
+            ) from None
+    if isinstance(r, (bool, np.bool_)):
+        raise InputError("relations must be indices or relation keys, not bools")
+    try:
+        return int(r.__index__())
+    except (AttributeError, TypeError):
+        raise InputError(f"relations must be indices or relation keys, got {r!r}") from None

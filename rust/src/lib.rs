@@ -1,0 +1,64 @@
+//! refexp: unambiguous spatial referring expressions for robots.
+//!
+//! Implements Doğan, Kalkan & Leite, "Learning to Generate Unambiguous Spatial Referring
+//! Expressions for Real-World Environments" (IROS 2019) and, as its baseline, KRREG
+//! (Kunze et al. 2017). The pipeline is scene → pair features → networks → selection → words:
+//!
+//! * [`scene`]: validated boxes and labels, encoded as the networks expect;
+//! * [`relation`]: the six relations, their words and the paper's geometric rules;
+//! * [`mlp`] and [`model`]: the RPN and RIN networks, loaded from safetensors;
+//! * [`select`]: the learned method and KRREG;
+//! * [`realise`]: the resulting [`realise::Expression`].
+//!
+//! Nothing here knows Python; the bindings live in `py.rs` behind the `python` feature.
+
+pub mod error;
+pub mod mlp;
+pub mod model;
+pub mod parallel;
+pub mod realise;
+pub mod relation;
+pub mod scene;
+pub mod select;
+
+#[cfg(feature = "python")]
+mod py;
+
+pub use error::{Error, Result};
+pub use model::Model;
+pub use realise::{Expression, Method};
+pub use relation::Relation;
+pub use scene::{BoxFormat, Scene};
+pub use select::Options;
+
+/// Describes `target` in `scene` with `method`.
+pub fn describe(
+    model: &Model,
+    scene: &Scene,
+    target: usize,
+    method: Method,
+    opts: &Options,
+) -> Result<Expression> {
+    match method {
+        Method::Learned => select::learned::describe(model, scene, target, opts),
+        Method::Krreg => select::krreg::describe(model, scene, target, opts),
+    }
+}
+
+/// Describes every object of `scene` with `method`.
+pub fn describe_all(
+    model: &Model,
+    scene: &Scene,
+    method: Method,
+    opts: &Options,
+) -> Vec<Expression> {
+    match method {
+        Method::Learned => select::learned::describe_all(model, scene, opts),
+        Method::Krreg => (0..scene.len())
+            .map(|t| {
+                select::krreg::describe(model, scene, t, opts)
+                    .unwrap_or_else(|_| Expression::none(t, Method::Krreg))
+            })
+            .collect(),
+    }
+}

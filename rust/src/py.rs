@@ -1,0 +1,557 @@
+//! The only file that knows Python: extract inputs, release the GIL for the core, convert the
+//! result, map [`Error`] onto the hierarchy defined once in `refexp/errors.py`.
+
+use std::collections::{BTreeMap, HashMap};
+use std::path::PathBuf;
+
+use numpy::{
+    AllowTypeChange, PyArray1, PyArrayLikeDyn, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2,
+    PyUntypedArrayMethods,
+};
+use pyo3::prelude::*;
+use pyo3::types::{PyBool, PyBytes, PyDict, PyString, PyTuple};
+
+use crate::error::Error;
+use crate::mlp::{Activation, Dense, Mlp};
+use crate::model::Model;
+use crate::realise::{Expression, Method};
+use crate::relation::Relation;
+use crate::scene::{encode_boxes, BoxFormat, Scene, MAX_OBJECTS};
+use crate::select::Options;
+
+pyo3::import_exception!(refexp.errors, InputError);
+pyo3::import_exception!(refexp.errors, ModelError);
+
+fn to_py(e: Error) -> PyErr {
+    match e {
+        Error::Input(m) => InputError::new_err(m),
+        Error::Model(m) => ModelError::new_err(m),
+    }
+}
+
+fn input(msg: String) -> PyErr {
+    InputError::new_err(msg)
+}
+
+fn model_error(msg: String) -> PyErr {
+    ModelError::new_err(msg)
+}
+
+/// Any array-like of shape (N, 4) → rows. An empty input gives no rows.
+fn extract_boxes(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Vec<[f32; 4]>> {
+    let arr: PyArrayLikeDyn<'_, f32, AllowTypeChange> = obj.extract().map_err(|e: PyErr| {
+        input(format!(
+            "{what} must be an array-like of numbers with shape (N, 4): {}",
+            e.value(obj.py())
+        ))
+    })?;
+    let shape = arr.shape().to_vec();
+    if arr.len() == 0 {
+        return Ok(Vec::new());
+    }
+    if shape.len() != 2 || shape[1] != 4 {
+        return Err(input(format!(
+            "{what} must have shape (N, 4), got shape {}",
+            fmt_shape(&shape)
+        )));
+    }
+    if let Ok(flat) = arr.as_slice() {
+        return Ok(flat
+            .chunks_exact(4)
+            .map(|c| [c[0], c[1], c[2], c[3]])
+            .collect());
+    }
+    let view = arr.as_array();
+    Ok((0..shape[0])
+        .map(|i| [view[[i, 0]], view[[i, 1]], view[[i, 2]], view[[i, 3]]])
+        .collect())
+}
+
+fn fmt_shape(shape: &[usize]) -> String {
+    match shape {
+        [n] => format!("({n},)"),
+        _ => format!(
+            "({})",
+            shape
+                .iter()
+                .map(|s| s.to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+    }
+}
+
+/// N strings, or N integers looked up in `names` (a dict or a sequence).
+fn extract_labels(
+    obj: &Bound<'_, PyAny>,
+    names: Option<&Bound<'_, PyAny>>,
+) -> PyResult<Vec<String>> {
+    if obj.is_instance_of::<PyString>() {
+        return Err(input(
+            "labels must be a sequence of N strings (or N integers with names=...), not one string"
+                .into(),
+        ));
+    }
+    let Some(names) = names else {
+        return obj.extract::<Vec<String>>().map_err(|_| {
+            if obj.extract::<Vec<i64>>().is_ok() {
+                input("labels are integers: pass names=... (a dict or a sequence mapping each id to a class name)".into())
+            } else {
+                input("labels must be a sequence of N strings (or N integers with names=...)".into())
+            }
+        });
+    };
+    let ids: Vec<i64> = obj
+        .extract()
+        .map_err(|_| input("with names=..., labels must be a sequence of N integers".into()))?;
+    let lookup: Box<dyn Fn(i64) -> Option<String>> = if let Ok(d) = names.cast::<PyDict>() {
+        let map: HashMap<i64, String> = d.extract().map_err(|_| {
+            input("names must map integer ids to strings (dict[int, str]) or be a sequence of strings".into())
+        })?;
+        Box::new(move |i| map.get(&i).cloned())
+    } else {
+        let seq: Vec<String> = names.extract().map_err(|_| {
+            input("names must map integer ids to strings (dict[int, str]) or be a sequence of strings".into())
+        })?;
+        Box::new(move |i| usize::try_from(i).ok().and_then(|i| seq.get(i).cloned()))
+    };
+    ids.iter()
+        .enumerate()
+        .map(|(k, &i)| {
+            lookup(i).ok_or_else(|| {
+                input(format!(
+                    "label {k} has id {i}, which names does not contain"
+                ))
+            })
+        })
+        .collect()
+}
+
+fn extract_image_size(obj: Option<&Bound<'_, PyAny>>) -> PyResult<Option<(f32, f32)>> {
+    let Some(obj) = obj else { return Ok(None) };
+    if obj.is_none() {
+        return Ok(None);
+    }
+    let v: Vec<f32> = obj
+        .extract()
+        .map_err(|_| input("image_size must be a pair (width, height) of numbers".into()))?;
+    match v.as_slice() {
+        [w, h] => Ok(Some((*w, *h))),
+        _ => Err(input(format!(
+            "image_size must be a pair (width, height), got {} numbers",
+            v.len()
+        ))),
+    }
+}
+
+fn extract_index(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<usize> {
+    if obj.is_instance_of::<PyBool>() {
+        return Err(input(format!(
+            "{what} must be an integer index, not a bool"
+        )));
+    }
+    let i: i64 = obj
+        .extract()
+        .map_err(|_| input(format!("{what} must be an integer index")))?;
+    usize::try_from(i).map_err(|_| input(format!("{what} must be a non-negative index, got {i}")))
+}
+
+fn parse_format(s: &str) -> PyResult<BoxFormat> {
+    s.parse().map_err(to_py)
+}
+
+fn parse_method(s: &str) -> PyResult<Method> {
+    Method::parse(s).ok_or_else(|| input(format!("method must be 'learned' or 'krreg', got {s:?}")))
+}
+
+/// A referring expression. Compare with `==`; `str()` gives the words.
+#[pyclass(frozen, eq, name = "Expression", module = "refexp")]
+#[derive(Clone, PartialEq)]
+pub struct PyExpression {
+    /// The words, e.g. "the cup to the left of the book"; "" when the method said nothing.
+    #[pyo3(get)]
+    text: String,
+    /// Index of the described object.
+    #[pyo3(get)]
+    target: usize,
+    /// Display label of the target.
+    #[pyo3(get)]
+    target_label: String,
+    /// Key of the (first) relation said ("left_of", ...), or None.
+    #[pyo3(get)]
+    relation: Option<&'static str>,
+    relations: Vec<&'static str>,
+    /// Index of the reference object, or None.
+    #[pyo3(get)]
+    reference: Option<usize>,
+    /// Display label of the reference, or None.
+    #[pyo3(get)]
+    reference_label: Option<String>,
+    /// RPN presence p of the relation.
+    #[pyo3(get)]
+    presence: Option<f32>,
+    /// RIN informativeness c of the relation (learned method only).
+    #[pyo3(get)]
+    informativeness: Option<f32>,
+    /// True when no other object of the target's class fits the expression.
+    #[pyo3(get)]
+    unique: bool,
+    /// False when the method produced no expression (KRREG can be silent).
+    #[pyo3(get)]
+    found: bool,
+    /// "learned" or "krreg".
+    #[pyo3(get)]
+    method: &'static str,
+}
+
+impl PyExpression {
+    fn new(e: Expression, scene: &Scene) -> PyExpression {
+        PyExpression {
+            target_label: scene.label(e.target).to_string(),
+            reference_label: e.reference.map(|r| scene.label(r).to_string()),
+            relation: e.relation().map(Relation::key),
+            relations: e.relations.iter().map(|r| r.key()).collect(),
+            text: e.text,
+            target: e.target,
+            reference: e.reference,
+            presence: e.presence,
+            informativeness: e.informativeness,
+            unique: e.unique,
+            found: e.found,
+            method: e.method.name(),
+        }
+    }
+}
+
+#[pymethods]
+impl PyExpression {
+    /// Keys of all relations said, in order (KRREG may combine several).
+    #[getter]
+    fn relations<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
+        PyTuple::new(py, &self.relations)
+    }
+
+    /// A plain dict of every field (JSON-ready).
+    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        d.set_item("text", &self.text)?;
+        d.set_item("target", self.target)?;
+        d.set_item("target_label", &self.target_label)?;
+        d.set_item("relation", self.relation)?;
+        d.set_item("relations", self.relations(py)?)?;
+        d.set_item("reference", self.reference)?;
+        d.set_item("reference_label", &self.reference_label)?;
+        d.set_item("presence", self.presence)?;
+        d.set_item("informativeness", self.informativeness)?;
+        d.set_item("unique", self.unique)?;
+        d.set_item("found", self.found)?;
+        d.set_item("method", self.method)?;
+        Ok(d)
+    }
+
+    fn __str__(&self) -> &str {
+        &self.text
+    }
+
+    fn __repr__(&self) -> String {
+        let score = |v: Option<f32>| v.map_or("None".to_string(), |v| format!("{v:.3}"));
+        format!(
+            "Expression({:?}, target={}, relation={}, reference={}, presence={}, informativeness={}, unique={}, method={:?})",
+            self.text,
+            self.target,
+            self.relation.map_or("None".to_string(), |r| format!("{r:?}")),
+            self.reference.map_or("None".to_string(), |r| r.to_string()),
+            score(self.presence),
+            score(self.informativeness),
+            if self.unique { "True" } else { "False" },
+            self.method,
+        )
+    }
+}
+
+/// The RPN and RIN networks, immutable and safe to share across threads.
+#[pyclass(frozen, name = "Model", module = "refexp._refexp")]
+pub struct PyModel {
+    inner: Model,
+}
+
+#[pymethods]
+impl PyModel {
+    /// Loads a weights file.
+    #[staticmethod]
+    fn load(py: Python<'_>, path: PathBuf) -> PyResult<PyModel> {
+        let inner = py.detach(|| Model::load(&path)).map_err(to_py)?;
+        Ok(PyModel { inner })
+    }
+
+    /// Builds a model from layers `(weight (out, in) float32, bias (out,) float32, activation)`
+    /// for RPN (8 -> ... -> 6, softmax last) and RIN (14 -> ... -> 1, sigmoid last).
+    #[staticmethod]
+    #[pyo3(signature = (rpn, rin, metadata=None))]
+    fn from_layers(
+        rpn: Vec<(PyReadonlyArray2<'_, f32>, PyReadonlyArray1<'_, f32>, String)>,
+        rin: Vec<(PyReadonlyArray2<'_, f32>, PyReadonlyArray1<'_, f32>, String)>,
+        metadata: Option<BTreeMap<String, String>>,
+    ) -> PyResult<PyModel> {
+        let net = |name: &str, layers: &[(PyReadonlyArray2<'_, f32>, PyReadonlyArray1<'_, f32>, String)]| {
+            let dense = layers
+                .iter()
+                .enumerate()
+                .map(|(k, (w, b, act))| {
+                    let act = Activation::parse(act).ok_or_else(|| {
+                        model_error(format!("{name} layer {k}: unknown activation {act:?}"))
+                    })?;
+                    let shape = w.shape();
+                    let wv: Vec<f32> = w.as_array().iter().copied().collect();
+                    let bv: Vec<f32> = b.as_array().iter().copied().collect();
+                    Dense::from_row_major(shape[0], shape[1], &wv, &bv, act)
+                        .map_err(|e| model_error(format!("{name} layer {k}: {e}")))
+                })
+                .collect::<PyResult<Vec<_>>>()?;
+            Mlp::new(dense).map_err(|e| model_error(format!("{name}: {e}")))
+        };
+        let inner = Model::new(
+            net("RPN", &rpn)?,
+            net("RIN", &rin)?,
+            metadata.unwrap_or_default(),
+        )
+        .map_err(to_py)?;
+        Ok(PyModel { inner })
+    }
+
+    /// Parses the bytes of a weights file.
+    #[staticmethod]
+    fn from_bytes(py: Python<'_>, data: Vec<u8>) -> PyResult<PyModel> {
+        let inner = py.detach(|| Model::from_bytes(&data)).map_err(to_py)?;
+        Ok(PyModel { inner })
+    }
+
+    /// The weights file's bytes; `metadata` entries are added to the model's own.
+    #[pyo3(signature = (metadata=None))]
+    fn to_bytes<'py>(
+        &self,
+        py: Python<'py>,
+        metadata: Option<BTreeMap<String, String>>,
+    ) -> PyResult<Bound<'py, PyBytes>> {
+        let bytes = self
+            .inner
+            .to_bytes(&metadata.unwrap_or_default())
+            .map_err(to_py)?;
+        Ok(PyBytes::new(py, &bytes))
+    }
+
+    /// The metadata stored in the weights file.
+    #[getter]
+    fn metadata(&self) -> BTreeMap<String, String> {
+        self.inner.metadata().clone()
+    }
+
+    /// Layer widths of each network, e.g. {"rpn": [8, 32, 16, 6], ...}.
+    #[getter]
+    fn layer_sizes(&self) -> BTreeMap<&'static str, Vec<usize>> {
+        let sizes = |m: &Mlp| {
+            let mut v = vec![m.inputs()];
+            v.extend(m.layers().iter().map(|l| l.outputs()));
+            v
+        };
+        BTreeMap::from([
+            ("rpn", sizes(self.inner.rpn())),
+            ("rin", sizes(self.inner.rin())),
+        ])
+    }
+
+    /// RPN presence (M, 6) for M (target, reference) box pairs.
+    #[pyo3(signature = (target_boxes, reference_boxes, image_size=None, box_format="xyxy"))]
+    fn presence<'py>(
+        &self,
+        py: Python<'py>,
+        target_boxes: &Bound<'py, PyAny>,
+        reference_boxes: &Bound<'py, PyAny>,
+        image_size: Option<&Bound<'py, PyAny>>,
+        box_format: &str,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let (t, r) = pair_boxes(target_boxes, reference_boxes, image_size, box_format)?;
+        let m = &self.inner;
+        let out: Vec<f32> = py.detach(|| {
+            let mut s = m.scratch_vec();
+            t.iter()
+                .zip(&r)
+                .flat_map(|(a, b)| m.presence_into(&mut s, a, b))
+                .collect()
+        });
+        Ok(PyArray1::from_vec(py, out)
+            .reshape([t.len(), 6])?
+            .into_any())
+    }
+
+    /// RIN informativeness (M,) for M (target, reference, relation index) triples.
+    #[pyo3(signature = (target_boxes, reference_boxes, relations, image_size=None, box_format="xyxy"))]
+    fn informativeness<'py>(
+        &self,
+        py: Python<'py>,
+        target_boxes: &Bound<'py, PyAny>,
+        reference_boxes: &Bound<'py, PyAny>,
+        relations: Vec<i64>,
+        image_size: Option<&Bound<'py, PyAny>>,
+        box_format: &str,
+    ) -> PyResult<Bound<'py, PyArray1<f32>>> {
+        let (t, r) = pair_boxes(target_boxes, reference_boxes, image_size, box_format)?;
+        if relations.len() != t.len() {
+            return Err(input(format!(
+                "got {} box pairs but {} relations: they must have the same length",
+                t.len(),
+                relations.len()
+            )));
+        }
+        let rels = relations
+            .iter()
+            .map(|&i| {
+                usize::try_from(i)
+                    .ok()
+                    .and_then(Relation::from_index)
+                    .ok_or_else(|| input(format!("relation index {i} is out of range 0..6")))
+            })
+            .collect::<PyResult<Vec<_>>>()?;
+        let m = &self.inner;
+        let out: Vec<f32> = py.detach(|| {
+            let mut s = m.scratch_vec();
+            t.iter()
+                .zip(&r)
+                .zip(&rels)
+                .map(|((a, b), &rel)| m.informativeness_one(&mut s, a, b, rel))
+                .collect()
+        });
+        Ok(PyArray1::from_vec(py, out))
+    }
+}
+
+fn pair_boxes(
+    t: &Bound<'_, PyAny>,
+    r: &Bound<'_, PyAny>,
+    image_size: Option<&Bound<'_, PyAny>>,
+    box_format: &str,
+) -> PyResult<(Vec<[f32; 4]>, Vec<[f32; 4]>)> {
+    let format = parse_format(box_format)?;
+    let size = extract_image_size(image_size)?;
+    let t = extract_boxes(t, "target_boxes")?;
+    let r = extract_boxes(r, "reference_boxes")?;
+    if t.len() != r.len() {
+        return Err(input(format!(
+            "got {} target boxes but {} reference boxes: they must have the same length",
+            t.len(),
+            r.len()
+        )));
+    }
+    let t = encode_boxes(&t, format, size, "target box").map_err(to_py)?;
+    let r = encode_boxes(&r, format, size, "reference box").map_err(to_py)?;
+    Ok((t, r))
+}
+
+fn build_scene(
+    boxes: &Bound<'_, PyAny>,
+    labels: &Bound<'_, PyAny>,
+    names: Option<&Bound<'_, PyAny>>,
+    image_size: Option<&Bound<'_, PyAny>>,
+    box_format: &str,
+) -> PyResult<Scene> {
+    let format = parse_format(box_format)?;
+    let size = extract_image_size(image_size)?;
+    let raw = extract_boxes(boxes, "boxes")?;
+    if raw.len() > MAX_OBJECTS {
+        return Err(input(format!(
+            "the scene has {} objects; at most {MAX_OBJECTS} are supported",
+            raw.len()
+        )));
+    }
+    let labels = extract_labels(labels, names)?;
+    Scene::new(&raw, format, size, &labels).map_err(to_py)
+}
+
+/// Describes object `target`; see `refexp.describe`.
+#[pyfunction]
+#[pyo3(signature = (model, boxes, labels, target, image_size=None, box_format="xyxy", method="learned", names=None, threshold=0.5))]
+#[allow(clippy::too_many_arguments)]
+fn describe(
+    py: Python<'_>,
+    model: &PyModel,
+    boxes: &Bound<'_, PyAny>,
+    labels: &Bound<'_, PyAny>,
+    target: &Bound<'_, PyAny>,
+    image_size: Option<&Bound<'_, PyAny>>,
+    box_format: &str,
+    method: &str,
+    names: Option<&Bound<'_, PyAny>>,
+    threshold: f32,
+) -> PyResult<PyExpression> {
+    let method = parse_method(method)?;
+    let opts = Options::new(threshold).map_err(to_py)?;
+    let scene = build_scene(boxes, labels, names, image_size, box_format)?;
+    let t = extract_index(target, "target")?;
+    let m = &model.inner;
+    let e = py
+        .detach(|| crate::describe(m, &scene, t, method, &opts))
+        .map_err(to_py)?;
+    Ok(PyExpression::new(e, &scene))
+}
+
+/// Describes every object; see `refexp.describe_all`.
+#[pyfunction]
+#[pyo3(signature = (model, boxes, labels, image_size=None, box_format="xyxy", method="learned", names=None, threshold=0.5))]
+#[allow(clippy::too_many_arguments)]
+fn describe_all(
+    py: Python<'_>,
+    model: &PyModel,
+    boxes: &Bound<'_, PyAny>,
+    labels: &Bound<'_, PyAny>,
+    image_size: Option<&Bound<'_, PyAny>>,
+    box_format: &str,
+    method: &str,
+    names: Option<&Bound<'_, PyAny>>,
+    threshold: f32,
+) -> PyResult<Vec<PyExpression>> {
+    let method = parse_method(method)?;
+    let opts = Options::new(threshold).map_err(to_py)?;
+    let scene = build_scene(boxes, labels, names, image_size, box_format)?;
+    let m = &model.inner;
+    let all = py.detach(|| crate::describe_all(m, &scene, method, &opts));
+    Ok(all
+        .into_iter()
+        .map(|e| PyExpression::new(e, &scene))
+        .collect())
+}
+
+/// Turns rayon parallelism on or off for this process (also: environment `REFEXP_PARALLEL=0`).
+#[pyfunction]
+fn set_parallel(enabled: bool) {
+    crate::parallel::set_enabled(enabled);
+}
+
+/// Whether rayon parallelism is on.
+#[pyfunction]
+fn parallel_enabled() -> bool {
+    crate::parallel::enabled()
+}
+
+#[pymodule]
+#[pyo3(name = "_refexp")]
+fn refexp_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    let py = m.py();
+    m.add_class::<PyModel>()?;
+    m.add_class::<PyExpression>()?;
+    m.add_function(wrap_pyfunction!(describe, m)?)?;
+    m.add_function(wrap_pyfunction!(describe_all, m)?)?;
+    m.add_function(wrap_pyfunction!(set_parallel, m)?)?;
+    m.add_function(wrap_pyfunction!(parallel_enabled, m)?)?;
+    m.add(
+        "RELATIONS",
+        PyTuple::new(py, Relation::ALL.map(Relation::key))?,
+    )?;
+    m.add(
+        "PHRASES",
+        PyTuple::new(py, Relation::ALL.map(Relation::phrase))?,
+    )?;
+    m.add("FORMAT_VERSION", crate::model::FORMAT_VERSION)?;
+    m.add("MAX_OBJECTS", MAX_OBJECTS)?;
+    m.add("COORD_TOLERANCE", crate::scene::COORD_TOLERANCE)?;
+    Ok(())
+}

@@ -1,0 +1,154 @@
+//! The six spatial relations, in the paper's order, with their words and the paper's
+//! geometric rules (its figure "Simple logical rules for relations").
+//!
+//! Image axes: x grows to the right, y grows downwards. "to the left of" is image-left;
+//! "in front of" means lower in the image (the paper's 2D proxy for depth).
+
+use crate::scene::BoxXywh;
+
+/// A spatial relation "target REL reference".
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+#[repr(u8)]
+pub enum Relation {
+    RightOf = 0,
+    LeftOf = 1,
+    OnTopOf = 2,
+    AtBottomOf = 3,
+    InFrontOf = 4,
+    Behind = 5,
+}
+
+/// Number of relations (the RPN's output width, the RIN's one-hot width).
+pub const COUNT: usize = 6;
+
+impl Relation {
+    /// All relations in the paper's order R = (right, left, on top, at the bottom, in front, behind).
+    pub const ALL: [Relation; COUNT] = [
+        Relation::RightOf,
+        Relation::LeftOf,
+        Relation::OnTopOf,
+        Relation::AtBottomOf,
+        Relation::InFrontOf,
+        Relation::Behind,
+    ];
+
+    /// Position in [`Relation::ALL`] (the network index).
+    pub fn index(self) -> usize {
+        self as usize
+    }
+
+    /// The relation at network index `i`.
+    pub fn from_index(i: usize) -> Option<Relation> {
+        Self::ALL.get(i).copied()
+    }
+
+    /// Stable identifier used in the API, JSON and weights metadata.
+    pub fn key(self) -> &'static str {
+        match self {
+            Relation::RightOf => "right_of",
+            Relation::LeftOf => "left_of",
+            Relation::OnTopOf => "on_top_of",
+            Relation::AtBottomOf => "at_bottom_of",
+            Relation::InFrontOf => "in_front_of",
+            Relation::Behind => "behind",
+        }
+    }
+
+    /// The relation whose [`Relation::key`] is `key`.
+    pub fn from_key(key: &str) -> Option<Relation> {
+        Self::ALL.into_iter().find(|r| r.key() == key)
+    }
+
+    /// The words said between the two noun phrases.
+    pub fn phrase(self) -> &'static str {
+        match self {
+            Relation::RightOf => "to the right of",
+            Relation::LeftOf => "to the left of",
+            Relation::OnTopOf => "on top of",
+            Relation::AtBottomOf => "at the bottom of",
+            Relation::InFrontOf => "in front of",
+            Relation::Behind => "behind",
+        }
+    }
+
+    /// The relation a horizontally mirrored scene (x -> 1 - x - w) gives: left and right swap.
+    pub fn mirrored(self) -> Relation {
+        match self {
+            Relation::RightOf => Relation::LeftOf,
+            Relation::LeftOf => Relation::RightOf,
+            other => other,
+        }
+    }
+
+    /// The paper's geometric rule for "target `self` reference", on `(x, y, w, h)` boxes.
+    pub fn rule_holds(self, t: &BoxXywh, r: &BoxXywh) -> bool {
+        let (xt, yt, wt, ht) = (t[0], t[1], t[2], t[3]);
+        let (xr, yr, wr, hr) = (r[0], r[1], r[2], r[3]);
+        match self {
+            Relation::RightOf => xt > xr && xt + wt > xr + wr,
+            Relation::LeftOf => xt < xr && xt + wt < xr + wr,
+            Relation::OnTopOf => xt > xr && xt + wt < xr + wr,
+            Relation::AtBottomOf => xt < xr && xt + wt > xr + wr,
+            Relation::InFrontOf => yt > yr && yt + ht > yr + hr,
+            Relation::Behind => yt < yr && yt + ht < yr + hr,
+        }
+    }
+}
+
+/// The relation order written into weights files: `right_of,left_of,...`.
+pub fn order_string() -> String {
+    Relation::ALL.map(Relation::key).join(",")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn order_and_keys_round_trip() {
+        for (i, r) in Relation::ALL.into_iter().enumerate() {
+            assert_eq!(r.index(), i);
+            assert_eq!(Relation::from_index(i), Some(r));
+            assert_eq!(Relation::from_key(r.key()), Some(r));
+        }
+        assert_eq!(Relation::from_index(6), None);
+        assert_eq!(Relation::from_key("near"), None);
+        assert_eq!(
+            order_string(),
+            "right_of,left_of,on_top_of,at_bottom_of,in_front_of,behind"
+        );
+    }
+
+    #[test]
+    fn rules_follow_the_paper() {
+        let small_left = [0.1, 0.4, 0.1, 0.1];
+        let big = [0.3, 0.2, 0.4, 0.5];
+        let inside = [0.4, 0.1, 0.1, 0.1];
+        assert!(Relation::LeftOf.rule_holds(&small_left, &big));
+        assert!(!Relation::RightOf.rule_holds(&small_left, &big));
+        assert!(Relation::RightOf.rule_holds(&big, &small_left));
+        assert!(Relation::OnTopOf.rule_holds(&inside, &big));
+        assert!(Relation::AtBottomOf.rule_holds(&big, &inside));
+        // y grows downwards: a box lower in the image is in front.
+        assert!(Relation::InFrontOf.rule_holds(&small_left, &inside));
+        assert!(Relation::Behind.rule_holds(&inside, &small_left));
+        // identical boxes satisfy no strict rule
+        for r in Relation::ALL {
+            assert!(!r.rule_holds(&big, &big));
+        }
+    }
+
+    #[test]
+    fn mirroring_swaps_only_left_and_right() {
+        assert_eq!(Relation::LeftOf.mirrored(), Relation::RightOf);
+        assert_eq!(Relation::RightOf.mirrored(), Relation::LeftOf);
+        for r in [
+            Relation::OnTopOf,
+            Relation::AtBottomOf,
+            Relation::InFrontOf,
+            Relation::Behind,
+        ] {
+            assert_eq!(r.mirrored(), r);
+        }
+    }
+}

@@ -1,0 +1,361 @@
+//! A validated scene: boxes in the networks' encoding plus class ids and class names.
+//!
+//! Encoding (the paper's, see `docs/notes.md` of the data share): each box is `(x, y, w, h)` with
+//! `(x, y)` the top-left corner, everything divided by the image width (x, w) or height (y, h).
+
+use std::collections::HashMap;
+use std::str::FromStr;
+
+use nalgebra::Point2;
+
+use crate::error::{input_err, Error, Result};
+
+/// A box in the networks' encoding: normalised top-left `(x, y)`, width, height.
+pub type BoxXywh = [f32; 4];
+
+/// The largest scene accepted. `describe_all` is quadratic in N; beyond this a call is refused.
+pub const MAX_OBJECTS: usize = 10_000;
+
+/// How far (in normalised units) a box may reach outside `[0, 1]`: detectors often return
+/// corners a few pixels outside the image.
+pub const COORD_TOLERANCE: f32 = 0.02;
+
+/// How the four numbers of an input box are laid out.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BoxFormat {
+    /// `(x1, y1, x2, y2)`: torchvision detection output.
+    Xyxy,
+    /// `(x, y, w, h)` with `(x, y)` the top-left corner: COCO and the paper.
+    Xywh,
+    /// `(cx, cy, w, h)`: ROS `vision_msgs` centre + size.
+    Cxcywh,
+}
+
+impl FromStr for BoxFormat {
+    type Err = Error;
+    fn from_str(s: &str) -> Result<Self> {
+        match s {
+            "xyxy" => Ok(BoxFormat::Xyxy),
+            "xywh" => Ok(BoxFormat::Xywh),
+            "cxcywh" => Ok(BoxFormat::Cxcywh),
+            other => Err(input_err!(
+                "box_format must be one of 'xyxy', 'xywh', 'cxcywh', got {other:?}"
+            )),
+        }
+    }
+}
+
+impl BoxFormat {
+    /// Converts one box to `(x, y, w, h)` in the input's units (pixels or normalised).
+    pub fn to_xywh(self, b: [f32; 4]) -> [f32; 4] {
+        match self {
+            BoxFormat::Xyxy => [b[0], b[1], b[2] - b[0], b[3] - b[1]],
+            BoxFormat::Xywh => b,
+            BoxFormat::Cxcywh => [b[0] - 0.5 * b[2], b[1] - 0.5 * b[3], b[2], b[3]],
+        }
+    }
+
+    /// The names of the four numbers, for error messages.
+    fn fields(self) -> &'static str {
+        match self {
+            BoxFormat::Xyxy => "x1, y1, x2, y2",
+            BoxFormat::Xywh => "x, y, w, h",
+            BoxFormat::Cxcywh => "cx, cy, w, h",
+        }
+    }
+}
+
+/// Turns a user label into the words said: underscores become spaces, runs of white space
+/// fold into one, ends are trimmed (`"sports_ball"` reads "sports ball").
+pub fn display_label(label: &str) -> String {
+    label
+        .split(|c: char| c == '_' || c.is_whitespace())
+        .filter(|w| !w.is_empty())
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+/// Checks raw boxes (finite, non-negative size, inside the image up to [`COORD_TOLERANCE`]) and
+/// encodes them as the networks expect. `what` names the boxes in error messages.
+pub fn encode_boxes(
+    raw: &[[f32; 4]],
+    format: BoxFormat,
+    image_size: Option<(f32, f32)>,
+    what: &str,
+) -> Result<Vec<BoxXywh>> {
+    let (iw, ih) = match image_size {
+        Some((w, h)) => {
+            if !(w.is_finite() && h.is_finite() && w > 0.0 && h > 0.0) {
+                return Err(input_err!(
+                    "image_size must be (width, height) with positive finite numbers, got ({w}, {h})"
+                ));
+            }
+            (w, h)
+        }
+        None => (1.0, 1.0),
+    };
+    let mut boxes = Vec::with_capacity(raw.len());
+    for (i, b) in raw.iter().enumerate() {
+        if b.iter().any(|v| !v.is_finite()) {
+            return Err(input_err!(
+                "{what} {i} ({}) = {b:?} contains NaN or infinity",
+                format.fields()
+            ));
+        }
+        let p = format.to_xywh(*b);
+        if p[2] < 0.0 || p[3] < 0.0 {
+            return Err(input_err!(
+                "{what} {i} ({}) = {b:?} has a negative width or height ({} x {}); is box_format right?",
+                format.fields(),
+                p[2],
+                p[3]
+            ));
+        }
+        let q = [p[0] / iw, p[1] / ih, p[2] / iw, p[3] / ih];
+        let lo = -COORD_TOLERANCE;
+        let hi = 1.0 + COORD_TOLERANCE;
+        if q[0] < lo || q[1] < lo || q[0] + q[2] > hi || q[1] + q[3] > hi {
+            return Err(match image_size {
+                None => input_err!(
+                    "{what} {i} ({}) = {b:?} is outside [0, 1]: boxes must be normalised, \
+                     or pass image_size=(width, height) for pixel boxes",
+                    format.fields()
+                ),
+                Some((w, h)) => input_err!(
+                    "{what} {i} ({}) = {b:?} lies outside the image of image_size=({w}, {h})",
+                    format.fields()
+                ),
+            });
+        }
+        boxes.push(q);
+    }
+    Ok(boxes)
+}
+
+/// Validated boxes, class ids and class names. Classes are identified by their display label,
+/// so `"sports_ball"` and `"sports ball"` are one class.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Scene {
+    boxes: Vec<BoxXywh>,
+    classes: Vec<u32>,
+    names: Vec<String>,
+}
+
+impl Scene {
+    /// Builds a scene from raw boxes in `format`. Without `image_size` the boxes must already be
+    /// normalised; with `image_size = (width, height)` they are pixels and get divided.
+    pub fn new<S: AsRef<str>>(
+        raw: &[[f32; 4]],
+        format: BoxFormat,
+        image_size: Option<(f32, f32)>,
+        labels: &[S],
+    ) -> Result<Scene> {
+        let n = raw.len();
+        if n == 0 {
+            return Err(input_err!(
+                "the scene is empty: boxes must have shape (N, 4) with N >= 1"
+            ));
+        }
+        if n > MAX_OBJECTS {
+            return Err(input_err!(
+                "the scene has {n} objects; at most {MAX_OBJECTS} are supported"
+            ));
+        }
+        if labels.len() != n {
+            return Err(input_err!(
+                "got {n} boxes but {} labels: boxes and labels must have the same length",
+                labels.len()
+            ));
+        }
+        let boxes = encode_boxes(raw, format, image_size, "box")?;
+        let mut names: Vec<String> = Vec::new();
+        let mut ids: HashMap<String, u32> = HashMap::new();
+        let mut classes = Vec::with_capacity(n);
+        for (i, l) in labels.iter().enumerate() {
+            let shown = display_label(l.as_ref());
+            if shown.is_empty() {
+                return Err(input_err!("label {i} ({:?}) is empty", l.as_ref()));
+            }
+            let next = names.len() as u32;
+            let id = *ids.entry(shown).or_insert_with_key(|k| {
+                names.push(k.clone());
+                next
+            });
+            classes.push(id);
+        }
+        Ok(Scene {
+            boxes,
+            classes,
+            names,
+        })
+    }
+
+    /// Number of objects.
+    pub fn len(&self) -> usize {
+        self.boxes.len()
+    }
+
+    /// Always false: a scene has at least one object.
+    pub fn is_empty(&self) -> bool {
+        self.boxes.is_empty()
+    }
+
+    /// Encoded boxes.
+    pub fn boxes(&self) -> &[BoxXywh] {
+        &self.boxes
+    }
+
+    /// Class id per object (an index into [`Scene::names`]).
+    pub fn classes(&self) -> &[u32] {
+        &self.classes
+    }
+
+    /// Class id of object `i`.
+    pub fn class(&self, i: usize) -> u32 {
+        self.classes[i]
+    }
+
+    /// Display label of object `i`.
+    pub fn label(&self, i: usize) -> &str {
+        &self.names[self.classes[i] as usize]
+    }
+
+    /// Distinct class names, in order of first appearance.
+    pub fn names(&self) -> &[String] {
+        &self.names
+    }
+
+    /// Checks that `t` names an object of this scene.
+    pub fn check_target(&self, t: usize) -> Result<()> {
+        if t < self.len() {
+            Ok(())
+        } else {
+            Err(input_err!(
+                "target index {t} is out of range for a scene of {} objects (valid: 0..{})",
+                self.len(),
+                self.len() - 1
+            ))
+        }
+    }
+
+    /// Centre of object `i`'s box.
+    pub fn centre(&self, i: usize) -> Point2<f32> {
+        let b = &self.boxes[i];
+        Point2::new(b[0] + 0.5 * b[2], b[1] + 0.5 * b[3])
+    }
+
+    /// Normalised area `w * h` of object `i`.
+    pub fn area(&self, i: usize) -> f32 {
+        self.boxes[i][2] * self.boxes[i][3]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn err(r: Result<Scene>) -> String {
+        match r {
+            Err(Error::Input(m)) => m,
+            other => panic!("expected an input error, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn formats_encode_to_the_same_box() {
+        let size = Some((200.0, 100.0));
+        let xyxy =
+            Scene::new(&[[20.0, 10.0, 60.0, 50.0]], BoxFormat::Xyxy, size, &["cup"]).unwrap();
+        let xywh =
+            Scene::new(&[[20.0, 10.0, 40.0, 40.0]], BoxFormat::Xywh, size, &["cup"]).unwrap();
+        let cxcy = Scene::new(
+            &[[40.0, 30.0, 40.0, 40.0]],
+            BoxFormat::Cxcywh,
+            size,
+            &["cup"],
+        )
+        .unwrap();
+        assert_eq!(xyxy.boxes(), &[[0.1, 0.1, 0.2, 0.4]]);
+        assert_eq!(xyxy.boxes(), xywh.boxes());
+        assert_eq!(xyxy.boxes(), cxcy.boxes());
+    }
+
+    #[test]
+    fn labels_are_interned_by_display_form() {
+        let s = Scene::new(
+            &[[0.0, 0.0, 0.1, 0.1]; 3],
+            BoxFormat::Xywh,
+            None,
+            &["sports_ball", "cup", " sports  ball "],
+        )
+        .unwrap();
+        assert_eq!(s.classes(), &[0, 1, 0]);
+        assert_eq!(s.label(2), "sports ball");
+        assert_eq!(display_label("dining__table"), "dining table");
+    }
+
+    #[test]
+    fn bad_inputs_name_the_problem() {
+        let ok = [0.1, 0.1, 0.2, 0.2];
+        assert!(err(Scene::new::<&str>(&[], BoxFormat::Xywh, None, &[])).contains("empty"));
+        assert!(err(Scene::new(&[ok], BoxFormat::Xywh, None, &["a", "b"])).contains("same length"));
+        assert!(err(Scene::new(
+            &[[f32::NAN, 0.1, 0.1, 0.1]],
+            BoxFormat::Xywh,
+            None,
+            &["a"]
+        ))
+        .contains("NaN"));
+        assert!(err(Scene::new(
+            &[[0.5, 0.5, 0.1, 0.1]],
+            BoxFormat::Xyxy,
+            None,
+            &["a"]
+        ))
+        .contains("negative width"));
+        assert!(err(Scene::new(
+            &[[10.0, 10.0, 5.0, 5.0]],
+            BoxFormat::Xywh,
+            None,
+            &["a"]
+        ))
+        .contains("image_size"));
+        assert!(err(Scene::new(
+            &[ok],
+            BoxFormat::Xywh,
+            Some((0.0, 10.0)),
+            &["a"]
+        ))
+        .contains("image_size"));
+        assert!(err(Scene::new(&[ok], BoxFormat::Xywh, None, &["__"])).contains("empty"));
+        let s = Scene::new(&[ok], BoxFormat::Xywh, None, &["a"]).unwrap();
+        assert!(s.check_target(0).is_ok());
+        assert!(matches!(s.check_target(1), Err(Error::Input(m)) if m.contains("out of range")));
+        assert!("xxyy".parse::<BoxFormat>().is_err());
+    }
+
+    #[test]
+    fn small_overshoot_is_tolerated() {
+        let s = Scene::new(
+            &[[-2.0, -2.0, 514.0, 514.0]],
+            BoxFormat::Xyxy,
+            Some((512.0, 512.0)),
+            &["a"],
+        );
+        assert!(s.is_ok());
+        let too_far = Scene::new(
+            &[[-40.0, 0.0, 10.0, 10.0]],
+            BoxFormat::Xyxy,
+            Some((512.0, 512.0)),
+            &["a"],
+        );
+        assert!(err(too_far).contains("outside the image"));
+    }
+
+    #[test]
+    fn too_many_objects_are_refused() {
+        let boxes = vec![[0.1, 0.1, 0.1, 0.1]; MAX_OBJECTS + 1];
+        let labels = vec!["a"; MAX_OBJECTS + 1];
+        assert!(err(Scene::new(&boxes, BoxFormat::Xywh, None, &labels)).contains("at most"));
+    }
+}

@@ -1,0 +1,281 @@
+//! The paper's method (Eq. 1-4 and ambiguity elimination), worded as in the data share's
+//! `docs/notes.md`:
+//!
+//! 1. For each ordered pair (i, j), the relations r with RPN presence p(r) > T are candidates
+//!    of i (Eq. 1); each gets its RIN informativeness c.
+//! 2. For every object i and relation r, keep the most informative reference (Eq. 2: max c over
+//!    the candidates (i, r, j); the lowest j wins a tie).
+//! 3. The kept relations that do not involve the target (neither as subject nor as reference)
+//!    are the distractor relations (Eq. 3). Only subjects of the target's class can make a
+//!    candidate ambiguous, so only those are computed.
+//! 4. A target candidate (t, r, j) is ambiguous when another object u of the target's class has
+//!    a kept relation (u, r, v) with v of j's class; it is removed.
+//! 5. The surviving candidate with the highest c is said (Eq. 4; ties: lowest reference index,
+//!    then relation order).
+//!
+//! Where the paper is silent (documented choices):
+//! * nothing survives: the best candidate before elimination is said, marked `unique = false`;
+//! * the target has no candidate at all: "the <label>" (`unique` when its class is unique);
+//! * one object alone: "the <label>";
+//! * a reference of the target's own class is allowed ("the book to the left of the book"),
+//!   as in the paper's 2019 study outputs.
+
+use rayon::prelude::*;
+
+use crate::error::Result;
+use crate::realise::{Expression, Method};
+use crate::relation::{Relation, COUNT};
+use crate::scene::Scene;
+use crate::select::{present, Networks, Options};
+
+/// One candidate relation "subject `relation` reference" with its scores.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Candidate {
+    pub relation: Relation,
+    pub reference: usize,
+    pub presence: f32,
+    pub informativeness: f32,
+}
+
+/// Eq. 1 for subject `i`: every (r, j) with p > T, scored by RIN, appended to `out` in order of
+/// j then r. RIN runs only on those candidates.
+pub fn candidates_of<N: Networks>(
+    net: &N,
+    s: &mut N::Scratch,
+    scene: &Scene,
+    i: usize,
+    threshold: f32,
+    out: &mut Vec<Candidate>,
+) {
+    let boxes = scene.boxes();
+    let bi = &boxes[i];
+    for (j, bj) in boxes.iter().enumerate() {
+        if j == i {
+            continue;
+        }
+        let p = net.presence(s, bi, bj);
+        for r in present(&p, threshold) {
+            out.push(Candidate {
+                relation: r,
+                reference: j,
+                presence: p[r.index()],
+                informativeness: net.informativeness(s, bi, bj, r),
+            });
+        }
+    }
+}
+
+/// Eq. 2: for each relation, the candidate with the highest informativeness (first on ties).
+pub fn kept(cands: &[Candidate]) -> [Option<Candidate>; COUNT] {
+    let mut best: [Option<Candidate>; COUNT] = [None; COUNT];
+    for c in cands {
+        let slot = &mut best[c.relation.index()];
+        if slot.is_none_or(|b| c.informativeness > b.informativeness) {
+            *slot = Some(*c);
+        }
+    }
+    best
+}
+
+/// Marks in `blocked[class]` (bit r) each kept relation of a distractor that does not
+/// involve the target `t`.
+fn block(scene: &Scene, t: usize, kept: &[Option<Candidate>; COUNT], blocked: &mut [u8]) {
+    for k in kept.iter().flatten() {
+        if k.reference != t {
+            blocked[scene.class(k.reference) as usize] |= 1 << k.relation.index();
+        }
+    }
+}
+
+/// Steps 4 and 5 on the target's candidates, given the blocked (relation, class) pairs.
+fn choose(scene: &Scene, t: usize, cands: &[Candidate], blocked: &[u8]) -> Expression {
+    if scene.len() == 1 {
+        return Expression::bare(scene, t, true, Method::Learned);
+    }
+    let best = |survivors_only: bool| {
+        let mut best: Option<&Candidate> = None;
+        for c in cands {
+            let ambiguous =
+                blocked[scene.class(c.reference) as usize] & (1 << c.relation.index()) != 0;
+            if survivors_only && ambiguous {
+                continue;
+            }
+            if best.is_none_or(|b| c.informativeness > b.informativeness) {
+                best = Some(c);
+            }
+        }
+        best.copied()
+    };
+    let said = |c: Candidate, unique: bool| {
+        Expression::relational(
+            scene,
+            t,
+            vec![c.relation],
+            c.reference,
+            c.presence,
+            Some(c.informativeness),
+            unique,
+            Method::Learned,
+        )
+    };
+    if let Some(c) = best(true) {
+        return said(c, true);
+    }
+    if let Some(c) = best(false) {
+        return said(c, false);
+    }
+    let class_unique = (0..scene.len()).all(|u| u == t || scene.class(u) != scene.class(t));
+    Expression::bare(scene, t, class_unique, Method::Learned)
+}
+
+/// Describes target `t`, evaluating RPN only on the pairs (t, j) and (u, v) for the objects u
+/// of the target's class, and RIN only on candidates.
+pub fn describe<N: Networks>(
+    net: &N,
+    scene: &Scene,
+    t: usize,
+    opts: &Options,
+) -> Result<Expression> {
+    scene.check_target(t)?;
+    let mut s = net.scratch();
+    let mut cands = Vec::new();
+    candidates_of(net, &mut s, scene, t, opts.threshold, &mut cands);
+    let mut blocked = vec![0u8; scene.names().len()];
+    let mut tmp = Vec::new();
+    let ct = scene.class(t);
+    for u in 0..scene.len() {
+        if u != t && scene.class(u) == ct {
+            tmp.clear();
+            candidates_of(net, &mut s, scene, u, opts.threshold, &mut tmp);
+            block(scene, t, &kept(&tmp), &mut blocked);
+        }
+    }
+    Ok(choose(scene, t, &cands, &blocked))
+}
+
+/// Describes every object, sharing the all-pairs work; equals `describe(t)` for each t.
+pub fn describe_all<N: Networks>(net: &N, scene: &Scene, opts: &Options) -> Vec<Expression> {
+    let n = scene.len();
+    let per_object = |s: &mut N::Scratch, i: usize| {
+        let mut c = Vec::new();
+        candidates_of(net, s, scene, i, opts.threshold, &mut c);
+        let k = kept(&c);
+        (c, k)
+    };
+    let rows: Vec<(Vec<Candidate>, [Option<Candidate>; COUNT])> =
+        if crate::parallel::enabled() && n >= 32 {
+            (0..n)
+                .into_par_iter()
+                .map_init(|| net.scratch(), per_object)
+                .collect()
+        } else {
+            let mut s = net.scratch();
+            (0..n).map(|i| per_object(&mut s, i)).collect()
+        };
+    let mut blocked = vec![0u8; scene.names().len()];
+    (0..n)
+        .map(|t| {
+            blocked.iter_mut().for_each(|b| *b = 0);
+            let ct = scene.class(t);
+            for (u, (_, k)) in rows.iter().enumerate() {
+                if u != t && scene.class(u) == ct {
+                    block(scene, t, k, &mut blocked);
+                }
+            }
+            choose(scene, t, &rows[t].0, &blocked)
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::tests::toy_model;
+    use crate::scene::BoxFormat;
+    use crate::select::testnet::RuleNet;
+
+    fn scene(boxes: &[[f32; 4]], labels: &[&str]) -> Scene {
+        Scene::new(boxes, BoxFormat::Xywh, None, labels).unwrap()
+    }
+
+    #[test]
+    fn picks_a_relation_only_the_target_has() {
+        // Two cups; only cup 0 is left of the book; both cups are behind the plate.
+        let s = scene(
+            &[
+                [0.05, 0.10, 0.10, 0.10], // cup 0
+                [0.70, 0.10, 0.10, 0.10], // cup 1
+                [0.30, 0.15, 0.20, 0.20], // book
+                [0.05, 0.60, 0.90, 0.30], // plate
+            ],
+            &["cup", "cup", "book", "plate"],
+        );
+        let e = describe(&RuleNet, &s, 0, &Options::default()).unwrap();
+        assert_eq!(e.text, "the cup to the left of the book");
+        assert!(e.unique && e.found);
+        assert_eq!(e.reference, Some(2));
+        let e1 = describe(&RuleNet, &s, 1, &Options::default()).unwrap();
+        assert_eq!(e1.text, "the cup to the right of the book");
+    }
+
+    #[test]
+    fn falls_back_to_the_best_candidate_when_all_are_ambiguous() {
+        // Two identical cups in a row above one plate: everything cup 0 has, cup 1 has too
+        // (relative to the plate), except relations to each other.
+        let s = scene(
+            &[
+                [0.1, 0.1, 0.1, 0.1],
+                [0.1, 0.1, 0.1, 0.1],
+                [0.0, 0.5, 1.0, 0.3],
+            ],
+            &["cup", "cup", "plate"],
+        );
+        let e = describe(&RuleNet, &s, 0, &Options::default()).unwrap();
+        assert!(!e.unique);
+        assert_eq!(e.reference, Some(2));
+        // on_top_of and behind tie on c; the relation order breaks the tie
+        assert_eq!(e.relation(), Some(Relation::OnTopOf));
+    }
+
+    #[test]
+    fn single_object_and_no_candidates() {
+        let one = scene(&[[0.1, 0.1, 0.1, 0.1]], &["cup"]);
+        let e = describe(&RuleNet, &one, 0, &Options::default()).unwrap();
+        assert_eq!(e.text, "the cup");
+        assert!(e.unique);
+        // identical boxes: no rule holds, no candidate
+        let same = scene(
+            &[[0.1, 0.1, 0.1, 0.1], [0.1, 0.1, 0.1, 0.1]],
+            &["cup", "book"],
+        );
+        let e = describe(&RuleNet, &same, 0, &Options::default()).unwrap();
+        assert_eq!(e.text, "the cup");
+        assert!(e.unique && e.relations.is_empty());
+        assert!(describe(&RuleNet, &same, 2, &Options::default()).is_err());
+    }
+
+    #[test]
+    fn describe_all_equals_describe_for_every_target() {
+        let m = toy_model();
+        let mut state = 7u32;
+        let mut rnd = || {
+            state = state.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+            (state >> 8) as f32 / (1u32 << 24) as f32
+        };
+        for n in [2usize, 5, 12, 40] {
+            let boxes: Vec<[f32; 4]> = (0..n)
+                .map(|_| {
+                    let (x, y) = (rnd() * 0.8, rnd() * 0.8);
+                    [x, y, rnd() * (1.0 - x), rnd() * (1.0 - y)]
+                })
+                .collect();
+            let names = ["cup", "book", "cup", "plate"];
+            let labels: Vec<&str> = (0..n).map(|i| names[i % 4]).collect();
+            let s = scene(&boxes, &labels);
+            let all = describe_all(&m, &s, &Options::default());
+            for (t, e) in all.iter().enumerate() {
+                assert_eq!(e, &describe(&m, &s, t, &Options::default()).unwrap());
+            }
+        }
+    }
+}
