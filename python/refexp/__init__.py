@@ -11,7 +11,8 @@ Box conventions: image axes, x to the right and y downwards. "to the left of" is
 
 from __future__ import annotations
 
-from typing import Any, Mapping, Optional, Sequence, Union
+from collections.abc import Mapping, Sequence
+from typing import Any, Union
 
 from . import _refexp
 from ._convert import as_array
@@ -60,7 +61,7 @@ __all__ = [
 Names = Union[Mapping[int, str], Sequence[str], None]
 
 
-def _core(model: Optional[Model]) -> _refexp.Model:
+def _core(model: Model | None) -> _refexp.Model:
     return (model if model is not None else Model.default())._core
 
 
@@ -69,10 +70,10 @@ def describe(
     labels: Any,
     t: int,
     *,
-    image_size: Optional[tuple[float, float]] = None,
+    image_size: tuple[float, float] | None = None,
     box_format: str = "xyxy",
     method: str = "learned",
-    model: Optional[Model] = None,
+    model: Model | None = None,
     names: Names = None,
     threshold: float = 0.5,
 ) -> Expression:
@@ -112,10 +113,10 @@ def describe_all(
     boxes: Any,
     labels: Any,
     *,
-    image_size: Optional[tuple[float, float]] = None,
+    image_size: tuple[float, float] | None = None,
     box_format: str = "xyxy",
     method: str = "learned",
-    model: Optional[Model] = None,
+    model: Model | None = None,
     names: Names = None,
     threshold: float = 0.5,
 ) -> list[Expression]:

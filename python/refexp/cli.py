@@ -6,7 +6,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from typing import Optional, Sequence
+from collections.abc import Sequence
 
 from . import describe, describe_all
 from .errors import RefexpError
@@ -67,9 +67,7 @@ def _parser() -> argparse.ArgumentParser:
 def _describe(args: argparse.Namespace) -> int:
     scene = load_scene(args.scene)
     model = Model(args.model) if args.model else None
-    common = dict(
-        method=args.method, model=model, threshold=args.threshold, **scene.kwargs()
-    )
+    common = dict(method=args.method, model=model, threshold=args.threshold, **scene.kwargs())
     if args.all:
         exprs = describe_all(scene.boxes, scene.labels, **common)
         if args.json:
@@ -97,7 +95,7 @@ def _convert(args: argparse.Namespace) -> int:
     return 0
 
 
-def main(argv: Optional[Sequence[str]] = None) -> int:
+def main(argv: Sequence[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
         if args.command == "describe":

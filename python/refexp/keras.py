@@ -12,7 +12,7 @@ from __future__ import annotations
 import hashlib
 import json
 from pathlib import Path
-from typing import Any, Optional
+from typing import Any
 
 import numpy as np
 
@@ -55,7 +55,11 @@ def read_keras_sequential(path: Any) -> list[dict[str, Any]]:
                         short = wn.split("/")[-1].split(":")[0]
                         weights[short] = np.asarray(g[wn], dtype=np.float64)
                 out.append(
-                    {"class_name": layer["class_name"], "config": layer["config"], "weights": weights}
+                    {
+                        "class_name": layer["class_name"],
+                        "config": layer["config"],
+                        "weights": weights,
+                    }
                 )
             return out
     except (OSError, KeyError, ValueError, TypeError) as e:
@@ -70,7 +74,7 @@ def fold_sequential(layers: list[dict[str, Any]], source: str) -> list[Layer]:
     """Dense layers in torch layout ``(out, in)`` with every BatchNormalization folded into the
     next Dense: BN(x) = a * x + c, so W'(in, out) = a[:, None] * W and b' = b + c @ W."""
     dense: list[Layer] = []
-    pending: Optional[tuple[np.ndarray, np.ndarray]] = None
+    pending: tuple[np.ndarray, np.ndarray] | None = None
     for layer in layers:
         kind, cfg, w = layer["class_name"], layer["config"], layer["weights"]
         if kind == "Dense":
@@ -122,7 +126,9 @@ def convert_keras(rpn_path: Any, rin_path: Any, out_path: Any = None) -> Model:
     rin[0] = (np.ascontiguousarray(w0[:, cols]), b0, act0)
     meta = {
         "source": "Dogan, Kalkan & Leite (IROS 2019), authors' Keras models (Visual Genome)",
-        "converted_from": f"{rpn_p.name} sha256:{_sha256(rpn_p)}; {rin_p.name} sha256:{_sha256(rin_p)}",
+        "converted_from": (
+            f"{rpn_p.name} sha256:{_sha256(rpn_p)}; {rin_p.name} sha256:{_sha256(rin_p)}"
+        ),
         "converter": "refexp.keras.convert_keras (BatchNorm folded, outputs remapped)",
         "authors_order": ",".join(AUTHORS_ORDER),
     }

@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import os
 import threading
+from collections.abc import Sequence
 from importlib import resources
 from pathlib import Path
-from typing import Any, Optional, Sequence, Union
+from typing import Any, Union
 
 import numpy as np
 
@@ -21,7 +22,7 @@ DEFAULT_MODEL_FILE = "default.safetensors"
 
 PathLike = Union[str, "os.PathLike[str]"]
 
-_default: Optional[Model] = None
+_default: Model | None = None
 _default_lock = threading.Lock()
 
 
@@ -39,10 +40,10 @@ class Model:
         if not p.is_file():
             raise ModelNotFoundError(f"weights file {str(p)!r} does not exist")
         self._core = _refexp.Model.load(str(p))
-        self.path: Optional[Path] = p
+        self.path: Path | None = p
 
     @classmethod
-    def _wrap(cls, core: _refexp.Model, path: Optional[Path] = None) -> Model:
+    def _wrap(cls, core: _refexp.Model, path: Path | None = None) -> Model:
         m = cls.__new__(cls)
         m._core = core
         m.path = path
@@ -58,7 +59,7 @@ class Model:
         cls,
         rpn: Sequence[tuple[Any, Any, str]],
         rin: Sequence[tuple[Any, Any, str]],
-        metadata: Optional[dict[str, str]] = None,
+        metadata: dict[str, str] | None = None,
     ) -> Model:
         """A model from ``(weight, bias, activation)`` layers; weights are ``(out, in)`` as in
         torch. RPN maps 8 inputs to 6 (softmax last), RIN 14 to 1 (sigmoid last)."""
@@ -104,11 +105,11 @@ class Model:
         """Layer widths, e.g. ``{"rpn": [8, 32, 16, 6], "rin": [14, 64, 16, 8, 1]}``."""
         return self._core.layer_sizes
 
-    def to_bytes(self, metadata: Optional[dict[str, str]] = None) -> bytes:
+    def to_bytes(self, metadata: dict[str, str] | None = None) -> bytes:
         """The weights file's bytes, with ``metadata`` added to the model's own."""
         return self._core.to_bytes(metadata)
 
-    def save(self, path: PathLike, metadata: Optional[dict[str, str]] = None) -> Path:
+    def save(self, path: PathLike, metadata: dict[str, str] | None = None) -> Path:
         """Writes the model as a weights file."""
         p = Path(path)
         p.write_bytes(self.to_bytes(metadata))
@@ -119,7 +120,7 @@ class Model:
         target_boxes: Any,
         reference_boxes: Any,
         *,
-        image_size: Optional[tuple[float, float]] = None,
+        image_size: tuple[float, float] | None = None,
         box_format: str = "xyxy",
     ) -> np.ndarray:
         """RPN: for M (target, reference) box pairs, the (M, 6) probabilities of
@@ -134,7 +135,7 @@ class Model:
         reference_boxes: Any,
         relations: Any,
         *,
-        image_size: Optional[tuple[float, float]] = None,
+        image_size: tuple[float, float] | None = None,
         box_format: str = "xyxy",
     ) -> np.ndarray:
         """RIN: for M (target, reference, relation) triples, the (M,) informativeness scores.

@@ -20,7 +20,7 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Optional, Union
+from typing import Any
 
 from .errors import SceneFileError
 
@@ -36,7 +36,7 @@ class SceneFile:
 
     boxes: list[list[float]]
     labels: list[str]
-    image_size: Optional[tuple[float, float]]
+    image_size: tuple[float, float] | None
     box_format: str
 
     def kwargs(self) -> dict[str, Any]:
@@ -62,7 +62,7 @@ def parse_scene(doc: Any, source: str = "<scene>") -> SceneFile:
     if not isinstance(objects, list) or not objects:
         raise fail("'objects' must be a non-empty list of {'label': str, 'box': [4 numbers]}")
     size = doc.get("image_size")
-    image_size: Optional[tuple[float, float]] = None
+    image_size: tuple[float, float] | None = None
     if size is not None:
         if not (isinstance(size, list) and len(size) == 2 and all(_num(v) for v in size)):
             raise fail("'image_size' must be [width, height]")
@@ -88,7 +88,7 @@ def parse_scene(doc: Any, source: str = "<scene>") -> SceneFile:
     return SceneFile(boxes, labels, image_size, fmt)
 
 
-def load_scene(path: Union[str, Path]) -> SceneFile:
+def load_scene(path: str | Path) -> SceneFile:
     """Reads and validates a scene file."""
     p = Path(path)
     try:

@@ -16,7 +16,7 @@ use crate::mlp::{Activation, Dense, Mlp};
 use crate::model::Model;
 use crate::realise::{Expression, Method};
 use crate::relation::Relation;
-use crate::scene::{encode_boxes, BoxFormat, Scene, MAX_OBJECTS};
+use crate::scene::{encode_boxes, BoxFormat, BoxXywh, Scene, MAX_OBJECTS};
 use crate::select::Options;
 
 pyo3::import_exception!(refexp.errors, InputError);
@@ -55,7 +55,8 @@ fn extract_boxes(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Vec<[f32; 4]>> 
             fmt_shape(&shape)
         )));
     }
-    if let Ok(flat) = arr.as_slice() {
+    // as_slice accepts Fortran order too: only take the flat path for C order.
+    if let (true, Ok(flat)) = (arr.is_c_contiguous(), arr.as_slice()) {
         return Ok(flat
             .chunks_exact(4)
             .map(|c| [c[0], c[1], c[2], c[3]])
@@ -253,21 +254,28 @@ impl PyExpression {
         &self.text
     }
 
-    fn __repr__(&self) -> String {
+    fn __repr__(&self, py: Python<'_>) -> PyResult<String> {
+        let text = PyString::new(py, &self.text).repr()?;
         let score = |v: Option<f32>| v.map_or("None".to_string(), |v| format!("{v:.3}"));
-        format!(
-            "Expression({:?}, target={}, relation={}, reference={}, presence={}, informativeness={}, unique={}, method={:?})",
-            self.text,
+        Ok(format!(
+            "Expression({text}, target={}, relation={}, reference={}, presence={}, informativeness={}, unique={}, method='{}')",
             self.target,
-            self.relation.map_or("None".to_string(), |r| format!("{r:?}")),
+            self.relation.map_or("None".to_string(), |r| format!("'{r}'")),
             self.reference.map_or("None".to_string(), |r| r.to_string()),
             score(self.presence),
             score(self.informativeness),
             if self.unique { "True" } else { "False" },
             self.method,
-        )
+        ))
     }
 }
+
+/// One dense layer as Python hands it over: weight (out, in), bias (out,), activation name.
+type PyLayer<'py> = (
+    PyReadonlyArray2<'py, f32>,
+    PyReadonlyArray1<'py, f32>,
+    String,
+);
 
 /// The RPN and RIN networks, immutable and safe to share across threads.
 #[pyclass(frozen, name = "Model", module = "refexp._refexp")]
@@ -289,11 +297,11 @@ impl PyModel {
     #[staticmethod]
     #[pyo3(signature = (rpn, rin, metadata=None))]
     fn from_layers(
-        rpn: Vec<(PyReadonlyArray2<'_, f32>, PyReadonlyArray1<'_, f32>, String)>,
-        rin: Vec<(PyReadonlyArray2<'_, f32>, PyReadonlyArray1<'_, f32>, String)>,
+        rpn: Vec<PyLayer<'_>>,
+        rin: Vec<PyLayer<'_>>,
         metadata: Option<BTreeMap<String, String>>,
     ) -> PyResult<PyModel> {
-        let net = |name: &str, layers: &[(PyReadonlyArray2<'_, f32>, PyReadonlyArray1<'_, f32>, String)]| {
+        let net = |name: &str, layers: &[PyLayer<'_>]| {
             let dense = layers
                 .iter()
                 .enumerate()
@@ -430,7 +438,7 @@ fn pair_boxes(
     r: &Bound<'_, PyAny>,
     image_size: Option<&Bound<'_, PyAny>>,
     box_format: &str,
-) -> PyResult<(Vec<[f32; 4]>, Vec<[f32; 4]>)> {
+) -> PyResult<(Vec<BoxXywh>, Vec<BoxXywh>)> {
     let format = parse_format(box_format)?;
     let size = extract_image_size(image_size)?;
     let t = extract_boxes(t, "target_boxes")?;

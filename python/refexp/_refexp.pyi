@@ -1,0 +1,113 @@
+"""Type stub of the compiled core (``refexp._refexp``), checked by mypy.stubtest."""
+
+from typing import Any, final
+
+import numpy as np
+import numpy.typing as npt
+
+__all__ = [
+    "COORD_TOLERANCE",
+    "FORMAT_VERSION",
+    "MAX_OBJECTS",
+    "PHRASES",
+    "RELATIONS",
+    "Expression",
+    "Model",
+    "describe",
+    "describe_all",
+    "parallel_enabled",
+    "set_parallel",
+]
+
+RELATIONS: tuple[str, ...]
+PHRASES: tuple[str, ...]
+FORMAT_VERSION: str
+MAX_OBJECTS: int
+COORD_TOLERANCE: float
+
+@final
+class Expression:
+    @property
+    def text(self) -> str: ...
+    @property
+    def target(self) -> int: ...
+    @property
+    def target_label(self) -> str: ...
+    @property
+    def relation(self) -> str | None: ...
+    @property
+    def relations(self) -> tuple[str, ...]: ...
+    @property
+    def reference(self) -> int | None: ...
+    @property
+    def reference_label(self) -> str | None: ...
+    @property
+    def presence(self) -> float | None: ...
+    @property
+    def informativeness(self) -> float | None: ...
+    @property
+    def unique(self) -> bool: ...
+    @property
+    def found(self) -> bool: ...
+    @property
+    def method(self) -> str: ...
+    def to_dict(self) -> dict[str, Any]: ...
+    def __eq__(self, value: object, /) -> bool: ...
+    def __ne__(self, value: object, /) -> bool: ...
+
+@final
+class Model:
+    @staticmethod
+    def load(path: str) -> Model: ...
+    @staticmethod
+    def from_layers(
+        rpn: list[tuple[npt.NDArray[np.float32], npt.NDArray[np.float32], str]],
+        rin: list[tuple[npt.NDArray[np.float32], npt.NDArray[np.float32], str]],
+        metadata: dict[str, str] | None = None,
+    ) -> Model: ...
+    @staticmethod
+    def from_bytes(data: bytes) -> Model: ...
+    def to_bytes(self, metadata: dict[str, str] | None = None) -> bytes: ...
+    @property
+    def metadata(self) -> dict[str, str]: ...
+    @property
+    def layer_sizes(self) -> dict[str, list[int]]: ...
+    def presence(
+        self,
+        target_boxes: Any,
+        reference_boxes: Any,
+        image_size: Any = None,
+        box_format: str = "xyxy",
+    ) -> npt.NDArray[np.float32]: ...
+    def informativeness(
+        self,
+        target_boxes: Any,
+        reference_boxes: Any,
+        relations: list[int],
+        image_size: Any = None,
+        box_format: str = "xyxy",
+    ) -> npt.NDArray[np.float32]: ...
+
+def describe(
+    model: Model,
+    boxes: Any,
+    labels: Any,
+    target: Any,
+    image_size: Any = None,
+    box_format: str = "xyxy",
+    method: str = "learned",
+    names: Any = None,
+    threshold: float = 0.5,
+) -> Expression: ...
+def describe_all(
+    model: Model,
+    boxes: Any,
+    labels: Any,
+    image_size: Any = None,
+    box_format: str = "xyxy",
+    method: str = "learned",
+    names: Any = None,
+    threshold: float = 0.5,
+) -> list[Expression]: ...
+def set_parallel(enabled: bool) -> None: ...
+def parallel_enabled() -> bool: ...

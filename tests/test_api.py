@@ -1,0 +1,205 @@
+"""The public Python API: inputs in every accepted form, results, and every bad-input path."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import refexp
+from refexp import InputError, RefexpError
+
+from conftest import AMBIGUOUS_SCENE
+
+B, L, SIZE = AMBIGUOUS_SCENE["boxes"], AMBIGUOUS_SCENE["labels"], AMBIGUOUS_SCENE["image_size"]
+
+
+def xyxy_to(fmt: str, b: np.ndarray) -> np.ndarray:
+    x1, y1, x2, y2 = b.T
+    if fmt == "xywh":
+        return np.stack([x1, y1, x2 - x1, y2 - y1], 1)
+    if fmt == "cxcywh":
+        return np.stack([(x1 + x2) / 2, (y1 + y2) / 2, x2 - x1, y2 - y1], 1)
+    return b
+
+
+@pytest.mark.parametrize("fmt", ["xyxy", "xywh", "cxcywh"])
+def test_box_formats_agree(toy_model: refexp.Model, fmt: str) -> None:
+    b = xyxy_to(fmt, np.array(B, dtype=np.float64))
+    want = refexp.describe_all(B, L, image_size=SIZE, model=toy_model)
+    got = refexp.describe_all(b, L, image_size=SIZE, box_format=fmt, model=toy_model)
+    assert [e.text for e in got] == [e.text for e in want]
+
+
+def test_pixels_with_image_size_equal_normalised(toy_model: refexp.Model) -> None:
+    norm = np.array(B, dtype=np.float32) / np.array(SIZE * 2, dtype=np.float32)
+    a = refexp.describe(B, L, 2, image_size=SIZE, model=toy_model)
+    b = refexp.describe(norm, L, 2, model=toy_model)
+    assert a.text == b.text and a.reference == b.reference
+
+
+def test_inputs_numpy_lists_tuples_float64_int_and_torch(toy_model: refexp.Model) -> None:
+    base = refexp.describe(B, L, 1, image_size=SIZE, model=toy_model)
+    arr = np.array(B)
+    for boxes in (
+        arr,
+        arr.astype(np.float32),
+        arr.astype(np.int64),
+        tuple(map(tuple, B)),
+        np.asfortranarray(arr),
+        arr[::1, :],
+    ):
+        assert refexp.describe(boxes, L, 1, image_size=SIZE, model=toy_model) == base
+    assert refexp.describe(B, np.array(L), np.int64(1), image_size=SIZE, model=toy_model) == base
+    torch = pytest.importorskip("torch")
+    tb = torch.tensor(B, dtype=torch.float32, requires_grad=True)
+    assert refexp.describe(tb, L, 1, image_size=SIZE, model=toy_model) == base
+
+
+def test_integer_labels_with_names(toy_model: refexp.Model) -> None:
+    vocab = sorted(set(L))
+    ids = [vocab.index(x) for x in L]
+    base = refexp.describe(B, L, 0, image_size=SIZE, model=toy_model)
+    assert (
+        refexp.describe(B, ids, 0, image_size=SIZE, names=vocab, model=toy_model).text == base.text
+    )
+    as_dict = {i: n for i, n in enumerate(vocab)}
+    assert (
+        refexp.describe(B, np.array(ids), 0, image_size=SIZE, names=as_dict, model=toy_model).text
+        == base.text
+    )
+
+
+def test_expression_fields(dogan_model: refexp.Model) -> None:
+    e = refexp.describe(B, L, 2, image_size=SIZE, model=dogan_model)
+    assert isinstance(e, refexp.Expression)
+    assert str(e) == e.text and e.text.startswith("the banana ")
+    assert e.target == 2 and e.target_label == "banana" and e.method == "learned"
+    assert e.relation in refexp.RELATIONS and e.relations == (e.relation,)
+    assert e.reference is not None and e.reference_label == L[e.reference]
+    assert (
+        e.text
+        == f"the banana {refexp.PHRASES[refexp.RELATIONS.index(e.relation)]} the {L[e.reference]}"
+    )
+    assert e.presence is not None and 0.5 < e.presence <= 1
+    assert e.informativeness is not None and 0 <= e.informativeness <= 1
+    assert e.found and isinstance(e.unique, bool)
+    d = e.to_dict()
+    assert d["text"] == e.text and d["relations"] == e.relations and set(d) >= {"unique", "found"}
+    assert repr(e).startswith("Expression('the banana")
+    k = refexp.describe(B, L, 2, image_size=SIZE, model=dogan_model, method="krreg")
+    assert k.method == "krreg" and k.informativeness is None
+
+
+def test_one_object_and_labels_with_underscores(toy_model: refexp.Model) -> None:
+    e = refexp.describe([[0.1, 0.1, 0.5, 0.5]], ["sports_ball"], 0, model=toy_model)
+    assert e.text == "the sports ball" and e.unique and e.reference is None and e.relation is None
+    for m in ("learned", "krreg"):
+        assert refexp.describe([[0.1, 0.1, 0.5, 0.5]], ["cup"], 0, model=toy_model, method=m).found
+
+
+def test_threshold_changes_candidates(toy_model: refexp.Model) -> None:
+    # With T just below 1 nearly nothing is present: the target falls back to its bare label.
+    e = refexp.describe(B, L, 3, image_size=SIZE, model=toy_model, threshold=0.999999)
+    assert e.text == "the apple" and e.unique
+
+
+def test_default_model_error_says_how_to_load(monkeypatch: pytest.MonkeyPatch) -> None:
+    import refexp.model as mod
+
+    monkeypatch.setattr(mod, "_default", None)
+    monkeypatch.setattr(mod, "DEFAULT_MODEL_FILE", "missing.safetensors")
+    with pytest.raises(refexp.ModelNotFoundError, match=r"refexp\.Model"):
+        refexp.Model.default()
+    with pytest.raises(RefexpError):
+        refexp.describe(B, L, 0, image_size=SIZE)
+
+
+BAD = [
+    # (boxes, labels, t, kwargs, message fragment)
+    ([], [], 0, {}, "empty"),
+    ([[0.1, 0.1, 0.2]], ["a"], 0, {}, r"shape \(N, 4\)"),
+    ([0.1, 0.1, 0.2, 0.2], ["a"], 0, {}, r"shape \(N, 4\), got shape \(4,\)"),
+    ([[[0.1, 0.1, 0.2, 0.2]]], ["a"], 0, {}, r"\(1, 1, 4\)"),
+    ([["a", "b", "c", "d"]], ["a"], 0, {}, "numbers"),
+    ([[0.1, 0.1], [0.2, 0.2, 0.3, 0.3]], ["a", "b"], 0, {}, "array-like"),
+    ([[math.nan, 0.1, 0.2, 0.2]], ["a"], 0, {}, "NaN"),
+    ([[math.inf, 0.1, 0.2, 0.2]], ["a"], 0, {}, "infinity"),
+    ([[0.5, 0.5, 0.2, 0.2]], ["a"], 0, {}, "negative width"),
+    ([[0.1, 0.1, -0.2, 0.2]], ["a"], 0, {"box_format": "xywh"}, "negative"),
+    ([[10, 10, 50, 50]], ["a"], 0, {}, "image_size"),
+    ([[10, 10, 5000, 50]], ["a"], 0, {"image_size": (640, 480)}, "outside the image"),
+    ([[0.1, 0.1, 0.2, 0.2]], ["a"], 0, {"image_size": (0, 480)}, "image_size"),
+    ([[0.1, 0.1, 0.2, 0.2]], ["a"], 0, {"image_size": (640,)}, "image_size"),
+    ([[0.1, 0.1, 0.2, 0.2]], ["a"], 0, {"image_size": "big"}, "image_size"),
+    ([[0.1, 0.1, 0.2, 0.2]], ["a", "b"], 0, {}, "same length"),
+    ([[0.1, 0.1, 0.2, 0.2]], "a", 0, {}, "not one string"),
+    ([[0.1, 0.1, 0.2, 0.2]], [1], 0, {}, "names="),
+    ([[0.1, 0.1, 0.2, 0.2]], [None], 0, {}, "labels must be"),
+    ([[0.1, 0.1, 0.2, 0.2]], [5], 0, {"names": ["a"]}, "id 5"),
+    ([[0.1, 0.1, 0.2, 0.2]], ["cup"], 0, {"names": ["a"]}, "integers"),
+    ([[0.1, 0.1, 0.2, 0.2]], [" _ "], 0, {}, "empty"),
+    ([[0.1, 0.1, 0.2, 0.2]], ["a"], 1, {}, "out of range"),
+    ([[0.1, 0.1, 0.2, 0.2]], ["a"], -1, {}, "non-negative"),
+    ([[0.1, 0.1, 0.2, 0.2]], ["a"], 0.0, {}, "integer"),
+    ([[0.1, 0.1, 0.2, 0.2]], ["a"], True, {}, "bool"),
+    ([[0.1, 0.1, 0.2, 0.2]], ["a"], 0, {"box_format": "yxyx"}, "box_format"),
+    ([[0.1, 0.1, 0.2, 0.2]], ["a"], 0, {"method": "greedy"}, "method"),
+    ([[0.1, 0.1, 0.2, 0.2]], ["a"], 0, {"threshold": 1.5}, "threshold"),
+    ([[0.1, 0.1, 0.2, 0.2]], ["a"], 0, {"threshold": math.nan}, "threshold"),
+]
+
+
+@pytest.mark.parametrize(("boxes", "labels", "t", "kw", "msg"), BAD)
+def test_bad_input_raises_input_error(
+    toy_model: refexp.Model, boxes: object, labels: object, t: object, kw: dict, msg: str
+) -> None:
+    with pytest.raises(InputError, match=msg) as info:
+        refexp.describe(boxes, labels, t, model=toy_model, **kw)
+    assert isinstance(info.value, ValueError) and isinstance(info.value, RefexpError)
+    if type(t) is int and t == 0 and "threshold" not in kw and "method" not in kw:
+        with pytest.raises(InputError, match=msg):
+            refexp.describe_all(boxes, labels, model=toy_model, **kw)
+
+
+def test_too_many_objects(toy_model: refexp.Model) -> None:
+    n = refexp.MAX_OBJECTS + 1
+    with pytest.raises(InputError, match="at most"):
+        refexp.describe(np.full((n, 4), 0.1), ["a"] * n, 0, model=toy_model)
+
+
+def test_raw_networks(toy_model: refexp.Model) -> None:
+    t = np.array([[0.1, 0.1, 0.2, 0.2], [0.5, 0.5, 0.1, 0.1]], dtype=np.float32)
+    r = t[::-1].copy()
+    p = toy_model.presence(t, r, box_format="xywh")
+    assert p.shape == (2, 6) and p.dtype == np.float32
+    assert np.allclose(p.sum(1), 1, atol=1e-5)
+    c = toy_model.informativeness(t, r, ["left_of", 5], box_format="xywh")
+    assert c.shape == (2,) and ((c >= 0) & (c <= 1)).all()
+    assert toy_model.presence(np.zeros((0, 4)), np.zeros((0, 4))).shape == (0, 6)
+    with pytest.raises(InputError, match="same length"):
+        toy_model.presence(t, r[:1], box_format="xywh")
+    with pytest.raises(InputError, match="relation"):
+        toy_model.informativeness(t, r, ["near", 0], box_format="xywh")
+    with pytest.raises(InputError, match="out of range"):
+        toy_model.informativeness(t, r, [0, 6], box_format="xywh")
+    with pytest.raises(InputError, match="same length"):
+        toy_model.informativeness(t, r, [0], box_format="xywh")
+    with pytest.raises(InputError, match="reference box 0"):
+        toy_model.presence(t, [[0.1, 0.1, math.nan, 0.1], [0, 0, 0, 0]], box_format="xywh")
+
+
+def test_parallel_switch_does_not_change_results(toy_model: refexp.Model) -> None:
+    rng = np.random.default_rng(4)
+    xy = rng.uniform(0, 0.8, (80, 2))
+    boxes = np.concatenate([xy, rng.uniform(0, 0.2, (80, 2))], 1)
+    labels = [["cup", "book", "plate"][i % 3] for i in range(80)]
+    on = refexp.describe_all(boxes, labels, box_format="xywh", model=toy_model)
+    refexp.set_parallel(False)
+    try:
+        assert not refexp.parallel_enabled()
+        off = refexp.describe_all(boxes, labels, box_format="xywh", model=toy_model)
+    finally:
+        refexp.set_parallel(True)
+    assert on == off
