@@ -40,8 +40,9 @@ def test_describe_json_and_all(model_file: Path) -> None:
     r = run("describe", str(SCENE), "-t", "1", "--json", "--model", str(model_file))
     d = json.loads(r.stdout)
     assert d["target"] == 1 and d["target_label"] == "banana" and d["method"] == "learned"
-    r = run("describe", str(SCENE), "--all", "--json", "--method", "krreg", "--model",
-            str(model_file))
+    r = run(
+        "describe", str(SCENE), "--all", "--json", "--method", "krreg", "--model", str(model_file)
+    )
     lst = json.loads(r.stdout)
     assert [e["target"] for e in lst] == list(range(6)) and {e["method"] for e in lst} == {"krreg"}
 

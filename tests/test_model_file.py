@@ -72,7 +72,6 @@ def test_wrong_tensors(toy_model: refexp.Model) -> None:
     header, body = split(toy_model.to_bytes())
     h = json.loads(json.dumps(header))
     h["rpn.0.weight"]["dtype"] = "F16"
-    lo, hi = h["rpn.0.weight"]["data_offsets"]
     with pytest.raises(ModelError):
         refexp.Model.from_bytes(join(h, body))
     h = json.loads(json.dumps(header))
@@ -83,7 +82,7 @@ def test_wrong_tensors(toy_model: refexp.Model) -> None:
     h["extra"] = {"dtype": "F32", "shape": [0], "data_offsets": [len(body), len(body)]}
     with pytest.raises(ModelError, match="unexpected tensors"):
         refexp.Model.from_bytes(join(h, body))
-    lo, hi = header["rin.0.bias"]["data_offsets"]
+    lo = header["rin.0.bias"]["data_offsets"][0]
     nan = body[:lo] + struct.pack("<f", float("nan")) + body[lo + 4 :]
     with pytest.raises(ModelError, match="NaN"):
         refexp.Model.from_bytes(join(header, nan))

@@ -15,7 +15,10 @@ REPO = Path(__file__).resolve().parents[1]
 def test_stub_matches_the_compiled_module() -> None:
     r = subprocess.run(
         [sys.executable, "-m", "mypy.stubtest", "refexp._refexp"],
-        capture_output=True, text=True, cwd=REPO, timeout=300,
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+        timeout=300,
     )
     assert r.returncode == 0, r.stdout + r.stderr
 
@@ -23,6 +26,9 @@ def test_stub_matches_the_compiled_module() -> None:
 def test_package_type_checks() -> None:
     r = subprocess.run(
         [sys.executable, "-m", "mypy", "python/refexp"],
-        capture_output=True, text=True, cwd=REPO, timeout=300,
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+        timeout=300,
     )
     assert r.returncode == 0, r.stdout + r.stderr
