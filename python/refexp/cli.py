@@ -24,6 +24,18 @@ relation, relations, reference, reference_label, presence, informativeness, uniq
 method; with --all a list of them.
 """
 
+EPILOG_TRAIN = """\
+examples:
+  refexp train --data ../shared/data/vrd --format vrd --out model.safetensors
+  refexp train --data ../shared/data/vrd --cv 10 --seed 0 --peer dogan2019.safetensors --report r.json
+  refexp train --data visual_genome/ --format vg --out vg.safetensors
+"""
+
+EPILOG_EVAL = """\
+example:
+  refexp evaluate-model --data ../shared/data/vrd --model model.safetensors --model dogan2019.safetensors
+"""
+
 EPILOG_CONVERT = """\
 example:
   refexp convert-keras RPN.hdf5 RIN.hdf5 -o dogan2019.safetensors
@@ -61,7 +73,80 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("rpn", help="RPN.hdf5")
     c.add_argument("rin", help="RIN.hdf5")
     c.add_argument("-o", "--out", required=True, help="output .safetensors file")
+    t = sub.add_parser(
+        "train",
+        help="train RPN and RIN on relation annotations (needs the train extra)",
+        epilog=EPILOG_TRAIN,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    t.add_argument("--data", required=True, help="dataset folder")
+    t.add_argument("--format", choices=["vrd", "vg"], default="vrd")
+    t.add_argument("--mapping", help="predicate mapping: vrd, vrd-with-on, vg or a JSON file")
+    t.add_argument("--out", help="output .safetensors file")
+    t.add_argument("--cv", type=int, default=10, help="cross-validation folds (0: none)")
+    t.add_argument("--seed", type=int, default=0)
+    t.add_argument("--peer", help="a refexp model to compare with on the same test sets")
+    t.add_argument("--report", help="write the full report (JSON) here")
+    t.add_argument("--max-epochs", type=int, default=300)
+
+    e = sub.add_parser(
+        "evaluate-model",
+        help="accuracy table of any refexp model on a dataset's test split",
+        epilog=EPILOG_EVAL,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    e.add_argument("--data", required=True)
+    e.add_argument("--format", choices=["vrd", "vg"], default="vrd")
+    e.add_argument("--mapping")
+    e.add_argument("--model", required=True, action="append", help="repeatable")
+    e.add_argument("--json", action="store_true")
     return p
+
+
+def _train(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from .train.fit import FitConfig
+    from .train.pipeline import format_table, run_training
+
+    peer = Model(args.peer) if args.peer else None
+    cfg = FitConfig(seed=args.seed, max_epochs=args.max_epochs)
+    report = run_training(
+        Path(args.data),
+        args.format,
+        Path(args.out) if args.out else None,
+        args.mapping,
+        args.cv,
+        args.seed,
+        peer,
+        cfg,
+    )
+    report.pop("_model")
+    print(format_table(report))
+    if args.report:
+        Path(args.report).write_text(json.dumps(report, indent=2))
+        print(f"report written to {args.report}", file=sys.stderr)
+    return 0
+
+
+def _evaluate(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from .train.data import RELATIONS, load_images
+    from .train.pipeline import evaluate_model, test_sets
+
+    images = load_images(Path(args.data), args.format, "test", args.mapping)
+    rpn_test, rin_test = test_sets(images, 0)
+    rows = {m: evaluate_model(Model(m), rpn_test, rin_test) for m in args.model}
+    if args.json:
+        print(json.dumps(rows, indent=2))
+        return 0
+    print(f"{len(images)} test images, {len(rpn_test)} RPN pairs, {len(rin_test)} RIN pairs")
+    print(f"{'model':40}{'RPN':>8}{'RIN':>8}   " + " ".join(f"{k:>12}" for k in RELATIONS))
+    for m, r in rows.items():
+        per = " ".join(f"{100 * r['rpn_per_relation'][k]:>12.1f}" for k in RELATIONS)
+        print(f"{m[-40:]:40}{100 * r['rpn_accuracy']:>8.2f}{100 * r['rin_accuracy']:>8.2f}   {per}")
+    return 0
 
 
 def _describe(args: argparse.Namespace) -> int:
@@ -98,9 +183,13 @@ def _convert(args: argparse.Namespace) -> int:
 def main(argv: Sequence[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
-        if args.command == "describe":
-            return _describe(args)
-        return _convert(args)
+        commands = {
+            "describe": _describe,
+            "convert-keras": _convert,
+            "train": _train,
+            "evaluate-model": _evaluate,
+        }
+        return commands[args.command](args)
     except RefexpError as e:
         print(f"refexp: error: {e}", file=sys.stderr)
         return 2

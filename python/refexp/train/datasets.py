@@ -1,0 +1,184 @@
+"""Training sets for RPN and RIN, as the paper's section "Training Data" builds them.
+
+* RPN: (target box, reference box) → relation, from the annotated triples, balanced to the same
+  count per relation.
+* RIN: informative = an annotated (subject, relation, object); uninformative = a pair of the
+  same image for which the paper's geometric rule for that relation holds but no such relation
+  is annotated. Balanced: the same count of informative and uninformative per relation.
+* Mirroring (x → 1 − x − w, left ↔ right) is a label-preserving augmentation.
+* Splits are by image: an image's pairs never straddle two splits.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import InputError
+from .data import RELATIONS, AnnotatedImage
+
+MIRROR = [
+    RELATIONS.index(k)
+    for k in ("left_of", "right_of", "on_top_of", "at_bottom_of", "in_front_of", "behind")
+]
+
+
+def rule_holds(r: int, t: np.ndarray, ref: np.ndarray) -> bool:
+    """The paper's rule for relation index ``r`` on ``(x, y, w, h)`` boxes (Fig. "Simple
+    logical rules for relations")."""
+    xt, yt, wt, ht = (float(v) for v in t)
+    xr, yr, wr, hr = (float(v) for v in ref)
+    key = RELATIONS[r]
+    if key == "right_of":
+        return xt > xr and xt + wt > xr + wr
+    if key == "left_of":
+        return xt < xr and xt + wt < xr + wr
+    if key == "on_top_of":
+        return xt > xr and xt + wt < xr + wr
+    if key == "at_bottom_of":
+        return xt < xr and xt + wt > xr + wr
+    if key == "in_front_of":
+        return yt > yr and yt + ht > yr + hr
+    return yt < yr and yt + ht < yr + hr  # behind
+
+
+def mirror_images(images: list[AnnotatedImage]) -> list[AnnotatedImage]:
+    """Each image mirrored horizontally: x → 1 − x − w and left ↔ right."""
+    out = []
+    for im in images:
+        b = im.boxes.copy()
+        b[:, 0] = 1 - im.boxes[:, 0] - im.boxes[:, 2]
+        rels = {(s, o, MIRROR[r]) for (s, o, r) in im.relations}
+        out.append(
+            AnnotatedImage(
+                im.name + "#mirror",
+                im.width,
+                im.height,
+                b,
+                im.labels,
+                rels,
+                set(im.annotated_pairs),
+            )
+        )
+    return out
+
+
+@dataclass
+class PairSet:
+    """Inputs ``x`` (M, 8) for RPN or (M, 14) for RIN, targets ``y``, the relation of each row
+    and the image each row came from."""
+
+    x: np.ndarray
+    y: np.ndarray
+    relation: np.ndarray
+    image: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.y)
+
+    def subset(self, mask: np.ndarray) -> PairSet:
+        return PairSet(self.x[mask], self.y[mask], self.relation[mask], self.image[mask])
+
+    def counts(self) -> dict[str, int]:
+        return {k: int((self.relation == i).sum()) for i, k in enumerate(RELATIONS)}
+
+
+def _balance(groups: dict, per: int | None, rng: np.random.Generator) -> dict:
+    n = min(len(v) for v in groups.values()) if per is None else per
+    out = {}
+    for k, rows in groups.items():
+        if len(rows) < n or n == 0:
+            raise InputError(
+                f"cannot balance: {len(rows)} examples for relation {RELATIONS[k]}, {n} needed"
+            )
+        idx = rng.permutation(len(rows))[:n]
+        out[k] = [rows[i] for i in sorted(idx)]
+    return out
+
+
+def _image_ids(images: list[AnnotatedImage]) -> dict[str, int]:
+    ids: dict[str, int] = {}
+    for im in images:
+        ids.setdefault(im.name.split("#")[0], len(ids))
+    return ids
+
+
+def rpn_set(
+    images: list[AnnotatedImage],
+    per_relation: int | None = None,
+    seed: int = 0,
+    mirror: bool = True,
+    balance: bool = True,
+) -> PairSet:
+    """The RPN set: one row per annotated triple (plus mirrored copies), balanced."""
+    rng = np.random.default_rng(seed)
+    src = images + (mirror_images(images) if mirror else [])
+    ids = _image_ids(src)
+    groups: dict[int, list] = {r: [] for r in range(6)}
+    for im in src:
+        for s, o, r in sorted(im.relations):
+            groups[r].append(
+                (np.concatenate([im.boxes[s], im.boxes[o]]), r, ids[im.name.split("#")[0]])
+            )
+    if balance:
+        groups = _balance(groups, per_relation, rng)
+    rows = [row for r in range(6) for row in groups[r]]
+    return PairSet(
+        np.asarray([x for x, _, _ in rows], dtype=np.float32).reshape(-1, 8),
+        np.asarray([r for _, r, _ in rows], dtype=np.int64),
+        np.asarray([r for _, r, _ in rows], dtype=np.int64),
+        np.asarray([i for _, _, i in rows], dtype=np.int64),
+    )
+
+
+def rin_set(
+    images: list[AnnotatedImage],
+    per_relation: int | None = None,
+    seed: int = 0,
+    mirror: bool = True,
+    balance: bool = True,
+) -> PairSet:
+    """The RIN set: informative (annotated) and uninformative (rule holds, not annotated)
+    rows, ``per_relation`` of each per relation (default: the largest balanced count)."""
+    rng = np.random.default_rng(seed)
+    src = images + (mirror_images(images) if mirror else [])
+    ids = _image_ids(src)
+    pos: dict[int, list] = {r: [] for r in range(6)}
+    neg: dict[int, list] = {r: [] for r in range(6)}
+    eye = np.eye(6, dtype=np.float32)
+    for im in src:
+        img = ids[im.name.split("#")[0]]
+        for s, o, r in sorted(im.relations):
+            pos[r].append((np.concatenate([im.boxes[s], im.boxes[o], eye[r]]), 1, img))
+        k = len(im.boxes)
+        for i in range(k):
+            for j in range(k):
+                if i == j:
+                    continue
+                for r in range(6):
+                    if (i, j, r) not in im.relations and rule_holds(r, im.boxes[i], im.boxes[j]):
+                        neg[r].append((np.concatenate([im.boxes[i], im.boxes[j], eye[r]]), 0, img))
+    rows = []
+    if balance:
+        n = min(min(len(pos[r]), len(neg[r])) for r in range(6))
+        if per_relation is not None:
+            n = min(n, per_relation)
+        pos = _balance(pos, n, rng)
+        neg = _balance(neg, n, rng)
+    for r in range(6):
+        rows += [(x, y, r, i) for x, y, i in pos[r]] + [(x, y, r, i) for x, y, i in neg[r]]
+    return PairSet(
+        np.asarray([x for x, _, _, _ in rows], dtype=np.float32).reshape(-1, 14),
+        np.asarray([y for _, y, _, _ in rows], dtype=np.float32),
+        np.asarray([r for _, _, r, _ in rows], dtype=np.int64),
+        np.asarray([i for _, _, _, i in rows], dtype=np.int64),
+    )
+
+
+def split_by_image(image_ids: np.ndarray, folds: int, seed: int = 0) -> np.ndarray:
+    """A fold number per row such that all rows of one image share a fold."""
+    uniq = np.unique(image_ids)
+    perm = np.random.default_rng(seed).permutation(len(uniq))
+    fold_of = dict(zip(uniq[perm].tolist(), (np.arange(len(uniq)) % folds).tolist()))
+    return np.asarray([fold_of[i] for i in image_ids.tolist()], dtype=np.int64)

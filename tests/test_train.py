@@ -1,0 +1,280 @@
+"""Training data builders (counts, balance, the uninformative rule, mirroring, splits by image),
+the Visual Genome loader on a fixture in the real schema, export parity torch vs Rust, and
+seeded determinism."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import need_shared
+
+import refexp
+from refexp.train import (
+    AnnotatedImage,
+    load_mapping,
+    load_vg,
+    load_vrd,
+    mirror_images,
+    rin_set,
+    rpn_set,
+    split_by_image,
+)
+from refexp.train.datasets import rule_holds
+
+R = {k: i for i, k in enumerate(refexp.RELATIONS)}
+
+
+def toy_images() -> list[AnnotatedImage]:
+    """Two images with known geometry: in each, a cup left of a book, a lamp behind both."""
+    ims = []
+    for n in range(2):
+        boxes = np.array(
+            [[0.05, 0.5, 0.1, 0.1], [0.4, 0.5, 0.3, 0.2], [0.2, 0.05, 0.1, 0.1]], np.float32
+        )
+        rels = {(0, 1, R["left_of"]), (2, 1, R["behind"]), (1, 0, R["right_of"])}
+        ims.append(
+            AnnotatedImage(
+                f"im{n}", 100, 100, boxes, ["cup", "book", "lamp"], rels, {(0, 1), (2, 1), (1, 0)}
+            )
+        )
+    return ims
+
+
+def test_rule_matches_the_core() -> None:
+    rng = np.random.default_rng(0)
+    a, b = rng.uniform(0, 0.5, (200, 4)), rng.uniform(0, 0.5, (200, 4))
+    for t, r in zip(a, b):
+        held = [k for k in range(6) if rule_holds(k, t, r)]
+        # opposite relations never hold together
+        assert not ({R["left_of"], R["right_of"]} <= set(held))
+        assert not ({R["in_front_of"], R["behind"]} <= set(held))
+
+
+def test_mirroring_swaps_left_and_right_only() -> None:
+    im = toy_images()[0]
+    (m,) = mirror_images([im])
+    assert np.allclose(m.boxes[:, 0], 1 - im.boxes[:, 0] - im.boxes[:, 2])
+    assert np.array_equal(m.boxes[:, 1:], im.boxes[:, 1:])
+    assert m.relations == {(0, 1, R["right_of"]), (2, 1, R["behind"]), (1, 0, R["left_of"])}
+    for s, o, r in m.relations:
+        assert rule_holds(r, m.boxes[s], m.boxes[o])
+
+
+def test_rpn_set_counts_and_balance() -> None:
+    ims = toy_images()
+    full = rpn_set(ims, balance=False, mirror=True)
+    # 3 triples per image, 2 images, doubled by mirroring
+    assert len(full) == 12
+    assert full.counts() == {
+        **dict.fromkeys(refexp.RELATIONS, 0),
+        "left_of": 4,
+        "right_of": 4,
+        "behind": 4,
+    }
+    assert full.x.shape == (12, 8)
+    row = full.x[(full.y == R["left_of"])][0]
+    assert np.allclose(row[:4], [0.05, 0.5, 0.1, 0.1]) or np.allclose(row[:4], [0.6, 0.5, 0.3, 0.2])
+    with pytest.raises(ValueError):  # relations without examples cannot be balanced
+        rpn_set(ims, balance=True)
+
+
+def test_rin_set_uninformative_rule() -> None:
+    ims = toy_images()[:1]
+    s = rin_set(ims, balance=False, mirror=False)
+    pos, neg = s.subset(s.y == 1), s.subset(s.y == 0)
+    assert len(pos) == 3
+    boxes = ims[0].boxes
+    annotated = ims[0].relations
+    expected = {
+        (i, j, r)
+        for i in range(3)
+        for j in range(3)
+        if i != j
+        for r in range(6)
+        if rule_holds(r, boxes[i], boxes[j]) and (i, j, r) not in annotated
+    }
+    assert len(neg) == len(expected) > 0
+    got = {
+        (
+            int(np.flatnonzero((boxes == x[:4]).all(1))[0]),
+            int(np.flatnonzero((boxes == x[4:8]).all(1))[0]),
+            int(x[8:].argmax()),
+        )
+        for x in neg.x
+    }
+    assert got == expected
+    assert (neg.relation == neg.x[:, 8:].argmax(1)).all()
+
+
+def test_rin_set_balances_per_relation() -> None:
+    rng = np.random.default_rng(1)
+    ims = []
+    for n in range(30):  # random scenes, every relation annotated where its rule holds
+        b = np.concatenate([rng.uniform(0, 0.6, (6, 2)), rng.uniform(0.05, 0.4, (6, 2))], 1)
+        b = b.astype(np.float32)
+        rels = {
+            (i, j, r)
+            for i in range(6)
+            for j in range(6)
+            if i != j
+            for r in range(6)
+            if rule_holds(r, b[i], b[j]) and rng.random() < 0.3
+        }
+        ims.append(AnnotatedImage(f"s{n}", 1, 1, b, ["x"] * 6, rels, set()))
+    s = rin_set(ims, seed=3)
+    counts = s.counts()
+    assert len(set(counts.values())) == 1
+    for r in range(6):
+        sel = s.relation == r
+        assert s.y[sel].sum() * 2 == sel.sum()  # as many informative as uninformative
+    assert rin_set(ims, seed=3).x.tobytes() == s.x.tobytes()  # seeded
+
+
+def test_split_by_image_keeps_images_whole() -> None:
+    ids = np.repeat(np.arange(50), 7)
+    fold = split_by_image(ids, 10, seed=0)
+    for i in range(50):
+        assert len(set(fold[ids == i])) == 1
+    assert sorted(set(fold.tolist())) == list(range(10))
+
+
+def test_vg_loader_on_a_fixture(tmp_path: Path) -> None:
+    rels = [
+        {
+            "image_id": 1,
+            "relationships": [
+                {
+                    "predicate": "To The Left Of",
+                    "subject": {
+                        "object_id": 10,
+                        "x": 10,
+                        "y": 50,
+                        "w": 20,
+                        "h": 20,
+                        "names": ["cup"],
+                    },
+                    "object": {"object_id": 11, "x": 60, "y": 40, "w": 30, "h": 30, "name": "book"},
+                },
+                {
+                    "predicate": "ON",
+                    "subject": {
+                        "object_id": 12,
+                        "x": 60,
+                        "y": 10,
+                        "w": 10,
+                        "h": 10,
+                        "names": ["pen"],
+                    },
+                    "object": {"object_id": 11, "x": 60, "y": 40, "w": 30, "h": 30, "name": "book"},
+                },
+                {
+                    "predicate": "behind",
+                    "subject": {
+                        "object_id": 12,
+                        "x": 60,
+                        "y": 10,
+                        "w": 10,
+                        "h": 10,
+                        "names": ["pen"],
+                    },
+                    "object": {
+                        "object_id": 10,
+                        "x": 10,
+                        "y": 50,
+                        "w": 20,
+                        "h": 20,
+                        "names": ["cup"],
+                    },
+                },
+            ],
+        },
+        {"image_id": 2, "relationships": []},
+    ]
+    (tmp_path / "relationships.json").write_text(json.dumps(rels))
+    (tmp_path / "image_data.json").write_text(
+        json.dumps(
+            [
+                {"image_id": 1, "width": 100, "height": 100},
+                {"image_id": 2, "width": 50, "height": 50},
+            ]
+        )
+    )
+    ims = load_vg(tmp_path)
+    assert len(ims) == 1
+    im = ims[0]
+    assert im.labels == ["cup", "book", "pen"]
+    assert np.allclose(im.boxes[0], [0.1, 0.5, 0.2, 0.2])
+    assert im.relations == {(0, 1, R["left_of"]), (2, 0, R["behind"])}  # plain "on" unmapped
+    assert im.annotated_pairs == {(0, 1), (2, 1), (2, 0)}
+
+
+def test_mappings_are_declared_data() -> None:
+    for name in ("vrd", "vrd-with-on", "vg"):
+        m = load_mapping(name)
+        assert set(m.table.values()) == set(range(6))
+    assert load_mapping("vrd").relation_of("on") is None
+    assert load_mapping("vrd-with-on").relation_of("on") == R["on_top_of"]
+    assert load_mapping("vg").relation_of("  To the LEFT of ") == R["left_of"]
+    with pytest.raises(refexp.InputError):
+        load_mapping("nope")
+
+
+def test_vrd_loader_on_the_shared_data() -> None:
+    root = need_shared("data", "vrd")
+    ims = load_vrd(root, "test")
+    assert 900 < len(ims) <= 1000
+    n = sum(len(im.relations) for im in ims)
+    assert 2000 < n < 2600
+    for im in ims[:50]:
+        assert (im.boxes >= 0).all() and (im.boxes[:, :2] + im.boxes[:, 2:] <= 1.02).all()
+    # VRD's checked fact: "on the left of" subjects are mostly left of their objects
+    left = [
+        (im.boxes[s], im.boxes[o]) for im in ims for s, o, r in im.relations if r == R["left_of"]
+    ]
+    cx = np.array([(a[0] + a[2] / 2) < (b[0] + b[2] / 2) for a, b in left])
+    assert cx.mean() > 0.9
+
+
+def test_export_parity_and_determinism() -> None:
+    pytest.importorskip("torch")
+    from refexp.train.fit import FitConfig, fit, predict, to_model
+
+    ims = toy_images() * 1
+    rng = np.random.default_rng(0)
+    x = rng.uniform(0, 0.5, (300, 8)).astype(np.float32)
+    from refexp.train.datasets import PairSet
+
+    y = rng.integers(0, 6, 300)
+    rpn_data = PairSet(x, y, y, np.arange(300))
+    xr = np.concatenate([x, np.eye(6, dtype=np.float32)[y]], 1)
+    rin_data = PairSet(xr, (rng.random(300) > 0.5).astype(np.float32), y, np.arange(300))
+    for bn in (False, True):
+        cfg = FitConfig(seed=5, max_epochs=3, patience=2, progress=False, batchnorm=bn)
+        rpn, _ = fit("rpn", rpn_data, rpn_data, cfg)
+        rin, _ = fit("rin", rin_data, rin_data, cfg)
+        model = to_model(rpn, rin, {"source": "test"})
+        p = model.presence(x[:, :4], x[:, 4:], box_format="xywh")
+        assert np.abs(p - predict(rpn, x, "rpn")).max() < 1e-5
+        c = model.informativeness(x[:, :4], x[:, 4:], y, box_format="xywh")
+        assert np.abs(c - predict(rin, xr, "rin")).max() < 1e-5
+        rpn2, _ = fit("rpn", rpn_data, rpn_data, cfg)
+        assert all(
+            (a == b).all() for a, b in zip(rpn.state_dict().values(), rpn2.state_dict().values())
+        )
+    del ims
+
+
+def test_default_model_is_bundled_and_trained_on_vrd() -> None:
+    m = refexp.Model.default()
+    assert m.metadata["dataset"] == "vrd" and "metrics" in m.metadata
+    assert m.layer_sizes == {"rpn": [8, 32, 16, 6], "rin": [14, 64, 16, 8, 1]}
+    e = refexp.describe(
+        [[0.05, 0.4, 0.1, 0.1], [0.5, 0.4, 0.1, 0.1], [0.8, 0.4, 0.1, 0.1]],
+        ["cup", "book", "cup"],
+        0,
+        box_format="xywh",
+    )
+    assert e.text == "the cup to the left of the book" and e.unique
