@@ -9,7 +9,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import need_shared
 
 import refexp
 from refexp.train import (
@@ -23,6 +22,8 @@ from refexp.train import (
     split_by_image,
 )
 from refexp.train.datasets import rule_holds
+
+from conftest import need_shared
 
 R = {k: i for i, k in enumerate(refexp.RELATIONS)}
 

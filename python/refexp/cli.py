@@ -27,13 +27,13 @@ method; with --all a list of them.
 EPILOG_TRAIN = """\
 examples:
   refexp train --data ../shared/data/vrd --format vrd --out model.safetensors
-  refexp train --data ../shared/data/vrd --cv 10 --seed 0 --peer dogan2019.safetensors --report r.json
+  refexp train --data ../shared/data/vrd --cv 10 --peer dogan2019.safetensors --report r.json
   refexp train --data visual_genome/ --format vg --out vg.safetensors
 """
 
 EPILOG_EVAL = """\
 example:
-  refexp evaluate-model --data ../shared/data/vrd --model model.safetensors --model dogan2019.safetensors
+  refexp evaluate-model --data ../shared/data/vrd --model a.safetensors --model b.safetensors
 """
 
 EPILOG_CONVERT = """\

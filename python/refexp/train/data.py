@@ -86,7 +86,9 @@ class _Objects:
             self.labels.append(label)
         return self.index[key]
 
-    def image(self, name: str, rels: set[tuple[int, int, int]], pairs: set[tuple[int, int]]):
+    def image(
+        self, name: str, rels: set[tuple[int, int, int]], pairs: set[tuple[int, int]]
+    ) -> AnnotatedImage:
         boxes = np.asarray(self.boxes, dtype=np.float32).reshape(-1, 4)
         return AnnotatedImage(name, self.w, self.h, boxes, self.labels, rels, pairs)
 
@@ -173,7 +175,9 @@ def load_vg(root: Any, mapping: Mapping | None = None) -> list[AnnotatedImage]:
     return images
 
 
-def load_images(root: Any, fmt: str, split: str = "train", mapping: str | None = None):
+def load_images(
+    root: Any, fmt: str, split: str = "train", mapping: str | None = None
+) -> list[AnnotatedImage]:
     """Either loader by format name (``vrd`` or ``vg``)."""
     m = load_mapping(mapping or fmt)
     if fmt == "vrd":

@@ -12,6 +12,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -84,7 +85,7 @@ class PairSet:
         return {k: int((self.relation == i).sum()) for i, k in enumerate(RELATIONS)}
 
 
-def _balance(groups: dict, per: int | None, rng: np.random.Generator) -> dict:
+def _balance(groups: dict[int, Any], per: int | None, rng: np.random.Generator) -> dict[int, Any]:
     n = min(len(v) for v in groups.values()) if per is None else per
     out = {}
     for k, rows in groups.items():
@@ -115,7 +116,7 @@ def rpn_set(
     rng = np.random.default_rng(seed)
     src = images + (mirror_images(images) if mirror else [])
     ids = _image_ids(src)
-    groups: dict[int, list] = {r: [] for r in range(6)}
+    groups: dict[int, list[Any]] = {r: [] for r in range(6)}
     for im in src:
         for s, o, r in sorted(im.relations):
             groups[r].append(
@@ -144,8 +145,8 @@ def rin_set(
     rng = np.random.default_rng(seed)
     src = images + (mirror_images(images) if mirror else [])
     ids = _image_ids(src)
-    pos: dict[int, list] = {r: [] for r in range(6)}
-    neg: dict[int, list] = {r: [] for r in range(6)}
+    pos: dict[int, list[Any]] = {r: [] for r in range(6)}
+    neg: dict[int, list[Any]] = {r: [] for r in range(6)}
     eye = np.eye(6, dtype=np.float32)
     for im in src:
         img = ids[im.name.split("#")[0]]
@@ -159,7 +160,7 @@ def rin_set(
                 for r in range(6):
                     if (i, j, r) not in im.relations and rule_holds(r, im.boxes[i], im.boxes[j]):
                         neg[r].append((np.concatenate([im.boxes[i], im.boxes[j], eye[r]]), 0, img))
-    rows = []
+    rows: list[Any] = []
     if balance:
         n = min(min(len(pos[r]), len(neg[r])) for r in range(6))
         if per_relation is not None:

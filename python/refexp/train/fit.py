@@ -28,7 +28,7 @@ class FitConfig:
     progress: bool = True
 
 
-def _torch():
+def _torch() -> Any:
     try:
         import torch
     except ImportError as e:  # pragma: no cover - the extra is installed in CI
@@ -36,12 +36,15 @@ def _torch():
     return torch
 
 
-def build_rpn(cfg: FitConfig):
+def build_rpn(cfg: FitConfig) -> Any:
     """8→32→16→6; dropout between every layer, including after the input and before the output
     (the paper); optional BatchNorm after each hidden ReLU (the authors' release)."""
     nn = _torch().nn
     d = cfg.dropout
-    bn = (lambda n: [nn.BatchNorm1d(n, eps=1e-3)]) if cfg.batchnorm else (lambda n: [])
+
+    def bn(n: int) -> list[Any]:
+        return [nn.BatchNorm1d(n, eps=1e-3)] if cfg.batchnorm else []
+
     return nn.Sequential(
         nn.Dropout(d),
         nn.Linear(8, 32),
@@ -56,7 +59,7 @@ def build_rpn(cfg: FitConfig):
     )
 
 
-def build_rin(cfg: FitConfig):
+def build_rin(cfg: FitConfig) -> Any:
     """14→64→16→8→1 with ReLU and dropout after each hidden layer; sigmoid in the loss."""
     nn = _torch().nn
     d = cfg.dropout
@@ -81,7 +84,8 @@ def predict(net: Any, x: np.ndarray, kind: str) -> np.ndarray:
     with torch.no_grad():
         z = net(torch.from_numpy(np.ascontiguousarray(x, dtype=np.float32)))
         out = torch.softmax(z, 1) if kind == "rpn" else torch.sigmoid(z[:, 0])
-    return out.numpy()
+    result: np.ndarray = out.numpy()
+    return result
 
 
 def accuracy(kind: str, scores: np.ndarray, y: np.ndarray) -> float:
@@ -102,7 +106,7 @@ def fit(kind: str, train: PairSet, val: PairSet, cfg: FitConfig) -> tuple[Any, d
     loss_fn = torch.nn.CrossEntropyLoss() if kind == "rpn" else torch.nn.BCEWithLogitsLoss()
     x = torch.from_numpy(train.x)
     y = torch.from_numpy(train.y)
-    best = (-1.0, 0, None)
+    best: tuple[float, int, dict[str, Any] | None] = (-1.0, 0, None)
     for epoch in range(cfg.max_epochs):
         net.train()
         perm = torch.randperm(len(x), generator=gen)

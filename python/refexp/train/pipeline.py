@@ -4,7 +4,6 @@ Table I), fit the final networks, test on the held-out split, compare with a pee
 
 from __future__ import annotations
 
-import json
 import sys
 from pathlib import Path
 from typing import Any
