@@ -88,6 +88,12 @@ def _parser() -> argparse.ArgumentParser:
     t.add_argument("--peer", help="a refexp model to compare with on the same test sets")
     t.add_argument("--report", help="write the full report (JSON) here")
     t.add_argument("--max-epochs", type=int, default=300)
+    t.add_argument(
+        "--input-dropout",
+        type=float,
+        default=0.0,
+        help="dropout on RPN's inputs (the paper: 0.2; see README)",
+    )
 
     e = sub.add_parser(
         "evaluate-model",
@@ -110,7 +116,7 @@ def _train(args: argparse.Namespace) -> int:
     from .train.pipeline import format_table, run_training
 
     peer = Model(args.peer) if args.peer else None
-    cfg = FitConfig(seed=args.seed, max_epochs=args.max_epochs)
+    cfg = FitConfig(seed=args.seed, max_epochs=args.max_epochs, input_dropout=args.input_dropout)
     report = run_training(
         Path(args.data),
         args.format,

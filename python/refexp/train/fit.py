@@ -24,6 +24,10 @@ class FitConfig:
     max_epochs: int = 300
     patience: int = 30
     dropout: float = 0.2
+    # The paper also drops out RPN's 8 input coordinates. Measured on VRD (seed 0): with it,
+    # validation accuracy falls from 54 % to 49 % and only 12 % of training pairs get a relation
+    # with p > 0.5, so the learned method at T = 0.5 rarely says anything. Off by default.
+    input_dropout: float = 0.0
     batchnorm: bool = False
     progress: bool = True
 
@@ -37,8 +41,9 @@ def _torch() -> Any:
 
 
 def build_rpn(cfg: FitConfig) -> Any:
-    """8→32→16→6; dropout between every layer, including after the input and before the output
-    (the paper); optional BatchNorm after each hidden ReLU (the authors' release)."""
+    """8→32→16→6 with dropout before every hidden and the output layer (the paper), on the
+    input only with ``input_dropout`` (see FitConfig); optional BatchNorm after each hidden
+    ReLU (the authors' release)."""
     nn = _torch().nn
     d = cfg.dropout
 
@@ -46,7 +51,7 @@ def build_rpn(cfg: FitConfig) -> Any:
         return [nn.BatchNorm1d(n, eps=1e-3)] if cfg.batchnorm else []
 
     return nn.Sequential(
-        nn.Dropout(d),
+        nn.Dropout(cfg.input_dropout),
         nn.Linear(8, 32),
         nn.ReLU(),
         *bn(32),
