@@ -12,23 +12,17 @@ pytest.importorskip("mypy")
 REPO = Path(__file__).resolve().parents[1]
 
 
-def test_stub_matches_the_compiled_module() -> None:
-    r = subprocess.run(
-        [sys.executable, "-m", "mypy.stubtest", "refexp._refexp"],
-        capture_output=True,
-        text=True,
-        cwd=REPO,
-        timeout=300,
+def run(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-m", *args], capture_output=True, text=True, cwd=REPO, timeout=300
     )
+
+
+def test_stub_matches_the_compiled_module() -> None:
+    r = run("mypy.stubtest", "refexp._refexp")
     assert r.returncode == 0, r.stdout + r.stderr
 
 
 def test_package_type_checks() -> None:
-    r = subprocess.run(
-        [sys.executable, "-m", "mypy", "python/refexp"],
-        capture_output=True,
-        text=True,
-        cwd=REPO,
-        timeout=300,
-    )
+    r = run("mypy", "python/refexp")
     assert r.returncode == 0, r.stdout + r.stderr

@@ -98,11 +98,13 @@ def _balance(groups: dict[int, Any], per: int | None, rng: np.random.Generator) 
     return out
 
 
-def _image_ids(images: list[AnnotatedImage]) -> dict[str, int]:
-    ids: dict[str, int] = {}
-    for im in images:
-        ids.setdefault(im.name.split("#")[0], len(ids))
-    return ids
+def _sources(images: list[AnnotatedImage], mirror: bool) -> list[tuple[AnnotatedImage, int]]:
+    """The images (and their mirrored copies), each with the index of the image it came from:
+    a mirrored copy shares its original's index, so splits by image keep them together."""
+    pairs = list(zip(images, range(len(images))))
+    if mirror:
+        pairs += list(zip(mirror_images(images), range(len(images))))
+    return pairs
 
 
 def rpn_set(
@@ -114,14 +116,10 @@ def rpn_set(
 ) -> PairSet:
     """The RPN set: one row per annotated triple (plus mirrored copies), balanced."""
     rng = np.random.default_rng(seed)
-    src = images + (mirror_images(images) if mirror else [])
-    ids = _image_ids(src)
     groups: dict[int, list[Any]] = {r: [] for r in range(6)}
-    for im in src:
+    for im, img in _sources(images, mirror):
         for s, o, r in sorted(im.relations):
-            groups[r].append(
-                (np.concatenate([im.boxes[s], im.boxes[o]]), r, ids[im.name.split("#")[0]])
-            )
+            groups[r].append((np.concatenate([im.boxes[s], im.boxes[o]]), r, img))
     if balance:
         groups = _balance(groups, per_relation, rng)
     rows = [row for r in range(6) for row in groups[r]]
@@ -143,13 +141,10 @@ def rin_set(
     """The RIN set: informative (annotated) and uninformative (rule holds, not annotated)
     rows, ``per_relation`` of each per relation (default: the largest balanced count)."""
     rng = np.random.default_rng(seed)
-    src = images + (mirror_images(images) if mirror else [])
-    ids = _image_ids(src)
     pos: dict[int, list[Any]] = {r: [] for r in range(6)}
     neg: dict[int, list[Any]] = {r: [] for r in range(6)}
     eye = np.eye(6, dtype=np.float32)
-    for im in src:
-        img = ids[im.name.split("#")[0]]
+    for im, img in _sources(images, mirror):
         for s, o, r in sorted(im.relations):
             pos[r].append((np.concatenate([im.boxes[s], im.boxes[o], eye[r]]), 1, img))
         k = len(im.boxes)
