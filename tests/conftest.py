@@ -55,7 +55,8 @@ def keras_paths() -> tuple[Path, Path]:
 
 @pytest.fixture(scope="session")
 def dogan_model(keras_paths: tuple[Path, Path]) -> refexp.Model:
-    pytest.importorskip("h5py") if not required() else None
+    if not required():
+        pytest.importorskip("h5py")
     return refexp.convert_keras(*keras_paths)
 
 

@@ -243,7 +243,6 @@ def test_export_parity_and_determinism() -> None:
     pytest.importorskip("torch")
     from refexp.train.fit import FitConfig, fit, predict, to_model
 
-    ims = toy_images() * 1
     rng = np.random.default_rng(0)
     x = rng.uniform(0, 0.5, (300, 8)).astype(np.float32)
     from refexp.train.datasets import PairSet
@@ -265,7 +264,6 @@ def test_export_parity_and_determinism() -> None:
         assert all(
             (a == b).all() for a, b in zip(rpn.state_dict().values(), rpn2.state_dict().values())
         )
-    del ims
 
 
 def test_default_model_is_bundled_and_trained_on_vrd() -> None:
