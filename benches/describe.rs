@@ -8,8 +8,9 @@ use std::hint::black_box;
 use std::path::Path;
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
+use refexp::kernel::Isa;
 use refexp::mlp::{Activation, Dense, Mlp};
-use refexp::{describe, describe_all, BoxFormat, Method, Model, Options, Scene};
+use refexp::{describe, describe_all, BoxFormat, Method, Model, Options, Relation, Scene};
 
 struct Lcg(u64);
 
@@ -84,40 +85,45 @@ fn benches(c: &mut Criterion) {
     let mut g = c.benchmark_group("describe");
     for n in [5usize, 10, 20, 50, 100, 200] {
         let s = scene(n, n as u64);
-        g.bench_with_input(BenchmarkId::new("learned", n), &s, |b, s| {
-            b.iter(|| describe(&m, s, black_box(0), Method::Learned, &opts))
-        });
-        g.bench_with_input(BenchmarkId::new("krreg", n), &s, |b, s| {
-            b.iter(|| describe(&m, s, black_box(0), Method::Krreg, &opts))
-        });
+        for (name, method) in [("learned", Method::Learned), ("krreg", Method::Krreg)] {
+            // Cycle through the targets: their cost differs with their class's size.
+            let mut t = 0;
+            g.bench_with_input(BenchmarkId::new(name, n), &s, |b, s| {
+                b.iter(|| {
+                    t = (t + 1) % n;
+                    describe(&m, s, black_box(t), method, &opts)
+                })
+            });
+        }
     }
     g.finish();
     let mut g = c.benchmark_group("describe_all");
     g.sample_size(20);
-    for n in [10usize, 50, 100] {
+    for n in [10usize, 50, 100, 200] {
         let s = scene(n, n as u64);
         g.bench_with_input(BenchmarkId::new("learned", n), &s, |b, s| {
             b.iter(|| describe_all(&m, s, Method::Learned, &opts))
         });
     }
     g.finish();
-    let mut g = c.benchmark_group("networks");
-    let mut scratch = m.scratch_vec();
-    let t = [0.1, 0.2, 0.3, 0.2];
-    let r = [0.5, 0.4, 0.2, 0.3];
-    g.bench_function("rpn_pair", |b| {
-        b.iter(|| m.presence_into(&mut scratch, black_box(&t), black_box(&r)))
-    });
-    g.bench_function("rin_pair", |b| {
-        b.iter(|| {
-            m.informativeness_one(
-                &mut scratch,
-                black_box(&t),
-                black_box(&r),
-                refexp::Relation::LeftOf,
-            )
-        })
-    });
+    // The kernels alone, on 1,024 pairs, per instruction-set path this CPU has.
+    let mut g = c.benchmark_group("kernels_1024_pairs");
+    let s = scene(2048, 7);
+    let (t, r) = s.boxes().split_at(1024);
+    let rels: Vec<Relation> = (0..1024).map(|k| Relation::ALL[k % 6]).collect();
+    let mut p = vec![[0.0; 6]; 1024];
+    let mut ci = vec![0.0; 1024];
+    for isa in Isa::available() {
+        g.bench_function(BenchmarkId::new("rpn", isa.name()), |b| {
+            b.iter(|| m.engine().presence_pairs(isa, black_box(t), r, &mut p))
+        });
+        g.bench_function(BenchmarkId::new("rin", isa.name()), |b| {
+            b.iter(|| {
+                m.engine()
+                    .informativeness_pairs(isa, black_box(t), r, &rels, &mut ci)
+            })
+        });
+    }
     g.finish();
 }
 

@@ -11,7 +11,7 @@ Box conventions: image axes, x to the right and y downwards. "to the left of" is
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from typing import Any, Union
 
 from . import _refexp
@@ -23,8 +23,10 @@ from ._refexp import (
     PHRASES,
     RELATIONS,
     Expression,
+    num_threads,
     parallel_enabled,
     set_parallel,
+    simd_path,
 )
 from .errors import (
     InputError,
@@ -54,8 +56,11 @@ __all__ = [
     "convert_keras",
     "describe",
     "describe_all",
+    "describe_batch",
+    "num_threads",
     "parallel_enabled",
     "set_parallel",
+    "simd_path",
 ]
 
 Names = Union[Mapping[int, str], Sequence[str], None]
@@ -132,6 +137,50 @@ def describe_all(
         names,
         threshold,
     )
+
+
+def describe_batch(
+    scenes: Iterable[tuple[Any, Any, int]],
+    *,
+    image_size: tuple[float, float] | None = None,
+    box_format: str = "xyxy",
+    method: str = "learned",
+    model: Model | None = None,
+    names: Names = None,
+    threshold: float = 0.5,
+) -> list[Expression]:
+    """Describe many scenes in one call: ``scenes`` holds ``(boxes, labels, target)`` tuples,
+    all with the same ``image_size`` and ``box_format``; result ``k`` equals
+    ``describe(*scenes[k], ...)``.
+
+    The scenes are spread over refexp's own thread pool (``REFEXP_NUM_THREADS`` threads, else
+    one per core) with the GIL released. ``REFEXP_PARALLEL=0`` or ``set_parallel(False)``
+    runs them on the calling thread. The pool is rebuilt in a child process after
+    ``os.fork()``.
+
+    Raises:
+        InputError: a malformed scene; the message starts with its index (``scenes[3]: ...``).
+    """
+    return _refexp.describe_batch(
+        _core(model),
+        [(as_array(b), as_array(lab), t) for b, lab, t in _triples(scenes)],
+        image_size,
+        box_format,
+        method,
+        names,
+        threshold,
+    )
+
+
+def _triples(scenes: Any) -> list[tuple[Any, Any, Any]]:
+    if isinstance(scenes, (str, bytes, Mapping)):
+        raise InputError("scenes must be a sequence of (boxes, labels, target) tuples")
+    out = []
+    for k, item in enumerate(scenes):
+        if not isinstance(item, (tuple, list)) or len(item) != 3:
+            raise InputError(f"scenes[{k}] must be a (boxes, labels, target) tuple")
+        out.append((item[0], item[1], item[2]))
+    return out
 
 
 def convert_keras(rpn_path: Any, rin_path: Any, out_path: Any = None) -> Model:

@@ -15,8 +15,11 @@ __all__ = [
     "Model",
     "describe",
     "describe_all",
+    "describe_batch",
+    "num_threads",
     "parallel_enabled",
     "set_parallel",
+    "simd_path",
 ]
 
 RELATIONS: tuple[str, ...]
@@ -72,6 +75,9 @@ class Model:
     def metadata(self) -> dict[str, str]: ...
     @property
     def layer_sizes(self) -> dict[str, list[int]]: ...
+    def layers(
+        self, net: str
+    ) -> list[tuple[npt.NDArray[np.float32], npt.NDArray[np.float32], str]]: ...
     def presence(
         self,
         target_boxes: Any,
@@ -109,5 +115,16 @@ def describe_all(
     names: Any = None,
     threshold: float = 0.5,
 ) -> list[Expression]: ...
+def describe_batch(
+    model: Model,
+    scenes: Any,
+    image_size: Any = None,
+    box_format: str = "xyxy",
+    method: str = "learned",
+    names: Any = None,
+    threshold: float = 0.5,
+) -> list[Expression]: ...
+def simd_path() -> str: ...
+def num_threads() -> int: ...
 def set_parallel(enabled: bool) -> None: ...
 def parallel_enabled() -> bool: ...

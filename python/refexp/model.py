@@ -105,6 +105,11 @@ class Model:
         """Layer widths, e.g. ``{"rpn": [8, 32, 16, 6], "rin": [14, 64, 16, 8, 1]}``."""
         return self._core.layer_sizes
 
+    def layers(self, net: str) -> list[tuple[np.ndarray, np.ndarray, str]]:
+        """The layers of ``net`` (``"rpn"`` or ``"rin"``): ``(weight (out, in), bias (out,),
+        activation)`` in float32, e.g. to rebuild the network in torch."""
+        return self._core.layers(net)
+
     def to_bytes(self, metadata: dict[str, str] | None = None) -> bytes:
         """The weights file's bytes, with ``metadata`` added to the model's own."""
         return self._core.to_bytes(metadata)

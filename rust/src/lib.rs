@@ -7,12 +7,14 @@
 //! * [`scene`]: validated boxes and labels, encoded as the networks expect;
 //! * [`relation`]: the six relations, their words and the paper's geometric rules;
 //! * [`mlp`] and [`model`]: the RPN and RIN networks, loaded from safetensors;
+//! * [`kernel`]: their batched evaluation, with the instruction set chosen at run time;
 //! * [`select`]: the learned method and KRREG;
 //! * [`realise`]: the resulting [`realise::Expression`].
 //!
 //! Nothing here knows Python; the bindings live in `py.rs` behind the `python` feature.
 
 pub mod error;
+pub mod kernel;
 pub mod mlp;
 pub mod model;
 pub mod parallel;
@@ -42,6 +44,23 @@ pub fn describe(
     match method {
         Method::Learned => select::learned::describe(model, scene, target, opts),
         Method::Krreg => select::krreg::describe(model, scene, target, opts),
+    }
+}
+
+/// Describes `target` of each `(scene, target)`, spread over refexp's thread pool when
+/// parallelism is on (see [`parallel`]); result `k` is `describe` of item `k`.
+pub fn describe_batch(
+    model: &Model,
+    items: &[(Scene, usize)],
+    method: Method,
+    opts: &Options,
+) -> Vec<Result<Expression>> {
+    use rayon::prelude::*;
+    let one = |(scene, t): &(Scene, usize)| describe(model, scene, *t, method, opts);
+    if parallel::enabled() && items.len() > 1 {
+        parallel::install(|| items.par_iter().map(one).collect())
+    } else {
+        items.iter().map(one).collect()
     }
 }
 

@@ -19,6 +19,7 @@
 //! metadata keys (provenance, metrics) are kept and readable. Any other tensor, a missing key, a
 //! wrong value, a shape that does not chain, or a non-finite weight is rejected.
 
+use std::cell::RefCell;
 use std::collections::{BTreeMap, HashMap};
 use std::path::Path;
 
@@ -26,10 +27,11 @@ use safetensors::tensor::{Dtype, TensorView};
 use safetensors::SafeTensors;
 
 use crate::error::{model_err, Error, Result};
+use crate::kernel::{Engine, Isa, Work};
 use crate::mlp::{Activation, Dense, Mlp};
 use crate::relation::{self, Relation, COUNT};
-use crate::scene::BoxXywh;
-use crate::select::Networks;
+use crate::scene::{BoxXywh, Scene};
+use crate::select::{Candidate, Networks};
 
 /// Value of the `format` metadata key.
 pub const FORMAT: &str = "refexp-weights";
@@ -52,10 +54,9 @@ pub const RIN_INPUT_WIDTH: usize = 8 + COUNT;
 pub struct Model {
     rpn: Mlp,
     rin: Mlp,
-    /// RIN's first layer over the 8 box inputs only ...
-    rin_head: Mlp,
-    /// ... with the one-hot relation folded into one bias per relation.
-    rin_bias: Vec<Vec<f32>>,
+    /// Both networks prepared for batched evaluation (RIN's one-hot relation input folded into
+    /// one first-layer bias per relation).
+    engine: Engine,
     metadata: BTreeMap<String, String>,
 }
 
@@ -80,12 +81,11 @@ impl Model {
         };
         check("RPN", &rpn, RPN_INPUTS, COUNT, Activation::Softmax)?;
         check("RIN", &rin, RIN_INPUT_WIDTH, 1, Activation::Sigmoid)?;
-        let (rin_head, rin_bias) = rin.split_input(RPN_INPUTS)?;
+        let engine = Engine::new(&rpn, &rin)?;
         Ok(Model {
             rpn,
             rin,
-            rin_head,
-            rin_bias,
+            engine,
             metadata,
         })
     }
@@ -220,52 +220,78 @@ impl Model {
         &self.metadata
     }
 
-    /// Scratch space for [`Model::presence_into`] and [`Model::informativeness_one`].
-    pub fn scratch_vec(&self) -> Vec<f32> {
-        let a = self.rpn.scratch().len();
-        let b = self.rin_head.scratch().len();
-        vec![0.0; a.max(b)]
+    /// The batched kernels.
+    pub fn engine(&self) -> &Engine {
+        &self.engine
     }
 
-    /// RPN on one pair: the probability of each relation, in [`Relation::ALL`] order.
-    #[inline]
-    pub fn presence_into(&self, s: &mut [f32], t: &BoxXywh, r: &BoxXywh) -> [f32; COUNT] {
-        let x = [t[0], t[1], t[2], t[3], r[0], r[1], r[2], r[3]];
-        let mut out = [0.0; COUNT];
-        self.rpn.forward(&x, s, &mut out);
+    /// RPN on pairs: row `k` is p(r) of "targets[k] r references[k]", in [`Relation::ALL`]
+    /// order (the current instruction-set path).
+    pub fn presence(&self, targets: &[BoxXywh], references: &[BoxXywh]) -> Vec<[f32; COUNT]> {
+        let mut out = vec![[0.0; COUNT]; targets.len().min(references.len())];
+        self.engine
+            .presence_pairs(Isa::current(), targets, references, &mut out);
         out
     }
 
-    /// RIN on one pair and relation: how informative "t REL r" is.
-    #[inline]
-    pub fn informativeness_one(
+    /// RIN on triples: `out[k]` is how informative "targets[k] rels[k] references[k]" is.
+    pub fn informativeness(
         &self,
-        s: &mut [f32],
-        t: &BoxXywh,
-        r: &BoxXywh,
-        rel: Relation,
-    ) -> f32 {
-        let x = [t[0], t[1], t[2], t[3], r[0], r[1], r[2], r[3]];
-        let mut out = [0.0; 1];
-        self.rin_head
-            .forward_with_bias(&x, &self.rin_bias[rel.index()], s, &mut out);
-        out[0]
+        targets: &[BoxXywh],
+        references: &[BoxXywh],
+        rels: &[Relation],
+    ) -> Vec<f32> {
+        let mut out = vec![0.0; targets.len().min(references.len()).min(rels.len())];
+        self.engine
+            .informativeness_pairs(Isa::current(), targets, references, rels, &mut out);
+        out
     }
 }
 
 impl Networks for Model {
-    type Scratch = Vec<f32>;
+    type Work = Work;
 
-    fn scratch(&self) -> Vec<f32> {
-        self.scratch_vec()
+    fn work(&self, scene: &Scene) -> Work {
+        self.engine.work(scene.boxes())
     }
 
-    fn presence(&self, s: &mut Vec<f32>, t: &BoxXywh, r: &BoxXywh) -> [f32; COUNT] {
-        self.presence_into(s, t, r)
+    /// Reuses one [`Work`] per thread, so a call allocates nothing for the networks once the
+    /// thread has seen a scene as large (the memory is kept: about 400 bytes per object).
+    fn with_work<R>(&self, scene: &Scene, f: impl FnOnce(&mut Work) -> R) -> R {
+        thread_local! {
+            static WORK: RefCell<Work> = RefCell::new(Work::default());
+        }
+        WORK.with(|cell| match cell.try_borrow_mut() {
+            Ok(mut w) => {
+                self.engine.prepare(Isa::current(), scene.boxes(), &mut w);
+                f(&mut w)
+            }
+            // Re-entered on this thread: use memory of its own.
+            Err(_) => f(&mut self.work(scene)),
+        })
     }
 
-    fn informativeness(&self, s: &mut Vec<f32>, t: &BoxXywh, r: &BoxXywh, rel: Relation) -> f32 {
-        self.informativeness_one(s, t, r, rel)
+    fn presence(
+        &self,
+        w: &mut Work,
+        scene: &Scene,
+        pairs: &[(usize, usize)],
+        out: &mut Vec<[f32; COUNT]>,
+    ) {
+        self.engine.presence_of(scene.boxes(), w, pairs, out);
+    }
+
+    fn candidates(
+        &self,
+        w: &mut Work,
+        scene: &Scene,
+        i: usize,
+        threshold: f32,
+        mask: u8,
+        out: &mut Vec<Candidate>,
+    ) {
+        self.engine
+            .candidates(scene.boxes(), w, i, threshold, mask, out);
     }
 }
 
@@ -395,24 +421,66 @@ pub(crate) mod tests {
         );
     }
 
+    /// Seeded boxes in [0, 1] for the kernel tests.
+    pub(crate) fn random_boxes(n: usize, seed: u32) -> Vec<BoxXywh> {
+        let mut state = seed;
+        let mut rnd = || {
+            state = state.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+            (state >> 8) as f32 / (1u32 << 24) as f32
+        };
+        (0..n)
+            .map(|_| {
+                let (x, y) = (rnd() * 0.9, rnd() * 0.9);
+                [x, y, rnd() * (1.0 - x), rnd() * (1.0 - y)]
+            })
+            .collect()
+    }
+
     #[test]
-    fn folded_relation_bias_equals_one_hot_input() {
+    fn every_path_matches_the_plain_forward_pass() {
         let m = toy_model();
-        let mut s = m.scratch_vec();
-        let t = [0.1, 0.2, 0.3, 0.2];
-        let r = [0.5, 0.4, 0.2, 0.3];
-        for rel in Relation::ALL {
-            let mut x = vec![
-                0.1, 0.2, 0.3, 0.2, 0.5, 0.4, 0.2, 0.3, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
-            ];
-            x[8 + rel.index()] = 1.0;
-            let mut full = [0.0];
-            let mut scratch = m.rin().scratch();
-            m.rin().forward(&x, &mut scratch, &mut full);
-            assert!((full[0] - m.informativeness_one(&mut s, &t, &r, rel)).abs() < 1e-6);
+        let t = random_boxes(37, 3);
+        let r = random_boxes(37, 4);
+        let rels: Vec<Relation> = (0..37).map(|k| Relation::ALL[k % COUNT]).collect();
+        let mut by_path = Vec::new();
+        for isa in Isa::available() {
+            let mut p = vec![[0.0; COUNT]; t.len()];
+            let mut c = vec![0.0; t.len()];
+            m.engine().presence_pairs(isa, &t, &r, &mut p);
+            m.engine().informativeness_pairs(isa, &t, &r, &rels, &mut c);
+            let (mut s1, mut s2) = (m.rpn().scratch(), m.rin().scratch());
+            for k in 0..t.len() {
+                let x: Vec<f32> = t[k].iter().chain(&r[k]).copied().collect();
+                let mut want = [0.0; COUNT];
+                m.rpn().forward(&x, &mut s1, &mut want);
+                for (a, b) in p[k].iter().zip(&want) {
+                    assert!((a - b).abs() < 1e-6, "{isa:?} RPN pair {k}: {a} vs {b}");
+                }
+                let mut x14 = x.clone();
+                x14.extend((0..COUNT).map(|h| if h == rels[k].index() { 1.0 } else { 0.0 }));
+                let mut want_c = [0.0];
+                m.rin().forward(&x14, &mut s2, &mut want_c);
+                assert!((c[k] - want_c[0]).abs() < 1e-6, "{isa:?} RIN {k}");
+            }
+            by_path.push((isa, p, c));
         }
-        let p = m.presence_into(&mut s, &t, &r);
-        assert!((p.iter().sum::<f32>() - 1.0).abs() < 1e-5);
+        // The FMA paths (AVX2, AVX-512) agree bit for bit.
+        let fma: Vec<_> = by_path.iter().filter(|b| b.0 != Isa::Portable).collect();
+        for pair in fma.windows(2) {
+            assert_eq!(pair[0].1, pair[1].1);
+            assert_eq!(pair[0].2, pair[1].2);
+        }
+    }
+
+    #[test]
+    fn batching_does_not_change_a_pair_result() {
+        let m = toy_model();
+        let t = random_boxes(21, 8);
+        let r = random_boxes(21, 9);
+        let all = m.presence(&t, &r);
+        for k in [0, 7, 16, 20] {
+            assert_eq!(m.presence(&t[k..k + 1], &r[k..k + 1])[0], all[k]);
+        }
     }
 
     fn with_meta(key: &str, value: Option<&str>) -> Vec<u8> {

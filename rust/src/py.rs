@@ -277,6 +277,9 @@ type PyLayer<'py> = (
     String,
 );
 
+/// One dense layer as Python gets it back: weight (out, in), bias (out,), activation name.
+type LayerOut<'py> = (Bound<'py, PyAny>, Bound<'py, PyArray1<f32>>, &'static str);
+
 /// The RPN and RIN networks, immutable and safe to share across threads.
 #[pyclass(frozen, name = "Model", module = "refexp._refexp")]
 pub struct PyModel {
@@ -368,6 +371,29 @@ impl PyModel {
         ])
     }
 
+    /// The layers of `net` ("rpn" or "rin") as (weight (out, in), bias (out,), activation).
+    fn layers<'py>(&self, py: Python<'py>, net: &str) -> PyResult<Vec<LayerOut<'py>>> {
+        let mlp = match net {
+            "rpn" => self.inner.rpn(),
+            "rin" => self.inner.rin(),
+            _ => return Err(input(format!("net must be 'rpn' or 'rin', got {net:?}"))),
+        };
+        mlp.layers()
+            .iter()
+            .map(|l| {
+                let (o, i) = (l.outputs(), l.inputs());
+                let mut w = vec![0.0f32; o * i];
+                for c in 0..i {
+                    for (r, v) in l.column(c).iter().enumerate() {
+                        w[r * i + c] = *v;
+                    }
+                }
+                let w = PyArray1::from_vec(py, w).reshape([o, i])?.into_any();
+                Ok((w, PyArray1::from_slice(py, l.bias()), l.activation().name()))
+            })
+            .collect()
+    }
+
     /// RPN presence (M, 6) for M (target, reference) box pairs.
     #[pyo3(signature = (target_boxes, reference_boxes, image_size=None, box_format="xyxy"))]
     fn presence<'py>(
@@ -380,13 +406,7 @@ impl PyModel {
     ) -> PyResult<Bound<'py, PyAny>> {
         let (t, r) = pair_boxes(target_boxes, reference_boxes, image_size, box_format)?;
         let m = &self.inner;
-        let out: Vec<f32> = py.detach(|| {
-            let mut s = m.scratch_vec();
-            t.iter()
-                .zip(&r)
-                .flat_map(|(a, b)| m.presence_into(&mut s, a, b))
-                .collect()
-        });
+        let out: Vec<f32> = py.detach(|| m.presence(&t, &r).into_iter().flatten().collect());
         Ok(PyArray1::from_vec(py, out)
             .reshape([t.len(), 6])?
             .into_any())
@@ -421,14 +441,7 @@ impl PyModel {
             })
             .collect::<PyResult<Vec<_>>>()?;
         let m = &self.inner;
-        let out: Vec<f32> = py.detach(|| {
-            let mut s = m.scratch_vec();
-            t.iter()
-                .zip(&r)
-                .zip(&rels)
-                .map(|((a, b), &rel)| m.informativeness_one(&mut s, a, b, rel))
-                .collect()
-        });
+        let out: Vec<f32> = py.detach(|| m.informativeness(&t, &r, &rels));
         Ok(PyArray1::from_vec(py, out))
     }
 }
@@ -528,6 +541,72 @@ fn describe_all(
         .collect())
 }
 
+/// Describes many scenes in one call, in parallel; see `refexp.describe_batch`.
+#[pyfunction]
+#[pyo3(signature = (model, scenes, image_size=None, box_format="xyxy", method="learned", names=None, threshold=0.5))]
+#[allow(clippy::too_many_arguments)]
+fn describe_batch(
+    py: Python<'_>,
+    model: &PyModel,
+    scenes: &Bound<'_, PyAny>,
+    image_size: Option<&Bound<'_, PyAny>>,
+    box_format: &str,
+    method: &str,
+    names: Option<&Bound<'_, PyAny>>,
+    threshold: f32,
+) -> PyResult<Vec<PyExpression>> {
+    let method = parse_method(method)?;
+    let opts = Options::new(threshold).map_err(to_py)?;
+    if scenes.is_instance_of::<PyString>() || scenes.is_instance_of::<PyDict>() {
+        return Err(input(
+            "scenes must be a sequence of (boxes, labels, target) tuples".into(),
+        ));
+    }
+    let mut items = Vec::new();
+    for (k, item) in scenes
+        .try_iter()
+        .map_err(|_| input("scenes must be a sequence of (boxes, labels, target) tuples".into()))?
+        .enumerate()
+    {
+        let item = item?;
+        let parts: Vec<Bound<'_, PyAny>> = item
+            .extract()
+            .ok()
+            .filter(|p: &Vec<Bound<'_, PyAny>>| p.len() == 3)
+            .ok_or_else(|| {
+                input(format!(
+                    "scenes[{k}] must be a (boxes, labels, target) tuple"
+                ))
+            })?;
+        let at = |e: PyErr| input(format!("scenes[{k}]: {}", e.value(py)));
+        let scene = build_scene(&parts[0], &parts[1], names, image_size, box_format).map_err(at)?;
+        let t = extract_index(&parts[2], "target").map_err(at)?;
+        scene
+            .check_target(t)
+            .map_err(|e| input(format!("scenes[{k}]: {e}")))?;
+        items.push((scene, t));
+    }
+    let m = &model.inner;
+    let results = py.detach(|| crate::describe_batch(m, &items, method, &opts));
+    results
+        .into_iter()
+        .zip(&items)
+        .map(|(r, (scene, _))| r.map(|e| PyExpression::new(e, scene)).map_err(to_py))
+        .collect()
+}
+
+/// The instruction-set path the kernels use on this CPU: "avx512", "avx2" or "portable".
+#[pyfunction]
+fn simd_path() -> &'static str {
+    crate::kernel::Isa::current().name()
+}
+
+/// Threads of refexp's pool (`REFEXP_NUM_THREADS`, else one per core).
+#[pyfunction]
+fn num_threads() -> usize {
+    crate::parallel::threads()
+}
+
 /// Turns rayon parallelism on or off for this process (also: environment `REFEXP_PARALLEL=0`).
 #[pyfunction]
 fn set_parallel(enabled: bool) {
@@ -548,6 +627,9 @@ fn refexp_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyExpression>()?;
     m.add_function(wrap_pyfunction!(describe, m)?)?;
     m.add_function(wrap_pyfunction!(describe_all, m)?)?;
+    m.add_function(wrap_pyfunction!(describe_batch, m)?)?;
+    m.add_function(wrap_pyfunction!(simd_path, m)?)?;
+    m.add_function(wrap_pyfunction!(num_threads, m)?)?;
     m.add_function(wrap_pyfunction!(set_parallel, m)?)?;
     m.add_function(wrap_pyfunction!(parallel_enabled, m)?)?;
     m.add(

@@ -229,6 +229,10 @@ impl Scene {
     pub fn check_target(&self, t: usize) -> Result<()> {
         if t < self.len() {
             Ok(())
+        } else if self.is_empty() {
+            Err(input_err!(
+                "target index {t} is out of range: the scene has no objects"
+            ))
         } else {
             Err(input_err!(
                 "target index {t} is out of range for a scene of {} objects (valid: 0..{})",

@@ -16,7 +16,7 @@
 
 use crate::error::Result;
 use crate::realise::{Expression, Method};
-use crate::relation::Relation;
+use crate::relation::{Relation, COUNT};
 use crate::scene::Scene;
 use crate::select::{Networks, Options};
 
@@ -35,15 +35,7 @@ pub const PRIORITY: [Relation; 6] = [
 pub const MIN_DISTANCE: f32 = 1e-6;
 
 /// Bit mask (by relation index) of the relations present between two boxes.
-fn mask_of<N: Networks>(
-    net: &N,
-    s: &mut N::Scratch,
-    scene: &Scene,
-    a: usize,
-    b: usize,
-    th: f32,
-) -> u8 {
-    let p = net.presence(s, &scene.boxes()[a], &scene.boxes()[b]);
+fn mask_of(p: &[f32; COUNT], th: f32) -> u8 {
     Relation::ALL
         .into_iter()
         .filter(|r| p[r.index()] > th)
@@ -101,26 +93,32 @@ pub fn describe<N: Networks>(
     let distractors: Vec<usize> = (0..scene.len())
         .filter(|&u| u != t && scene.class(u) == ct)
         .collect();
-    let mut s = net.scratch();
+    let mut w = net.work(scene);
     // Relation masks from every distractor to every object of a class, computed once per class.
     let mut by_class: Vec<Option<Vec<u8>>> = vec![None; scene.names().len()];
-    for l in ranked_landmarks(scene, t) {
-        let p = net.presence(&mut s, &scene.boxes()[t], &scene.boxes()[l]);
+    let landmarks = ranked_landmarks(scene, t);
+    let pairs: Vec<(usize, usize)> = landmarks.iter().map(|&l| (t, l)).collect();
+    let mut to_landmarks = Vec::with_capacity(pairs.len());
+    net.presence(&mut w, scene, &pairs, &mut to_landmarks);
+    let mut rows = Vec::new();
+    for (&l, p) in landmarks.iter().zip(&to_landmarks) {
         let held: Vec<Relation> = PRIORITY.into_iter().filter(|r| p[r.index()] > th).collect();
         if held.is_empty() {
             continue;
         }
         let cl = scene.class(l) as usize;
         if by_class[cl].is_none() {
-            let mut masks = Vec::new();
-            for &d in &distractors {
-                for j in 0..scene.len() {
-                    if scene.class(j) as usize == cl {
-                        masks.push(mask_of(net, &mut s, scene, d, j, th));
-                    }
-                }
-            }
-            by_class[cl] = Some(masks);
+            let pairs: Vec<(usize, usize)> = distractors
+                .iter()
+                .flat_map(|&d| {
+                    (0..scene.len())
+                        .filter(|&j| scene.class(j) as usize == cl)
+                        .map(move |j| (d, j))
+                })
+                .collect();
+            rows.clear();
+            net.presence(&mut w, scene, &pairs, &mut rows);
+            by_class[cl] = Some(rows.iter().map(|p| mask_of(p, th)).collect());
         }
         let masks = by_class[cl].as_deref().unwrap_or_default();
         for set in subsets(&held) {

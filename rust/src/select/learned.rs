@@ -24,46 +24,9 @@ use rayon::prelude::*;
 
 use crate::error::Result;
 use crate::realise::{Expression, Method};
-use crate::relation::{Relation, COUNT};
+use crate::relation::COUNT;
 use crate::scene::Scene;
-use crate::select::{present, Networks, Options};
-
-/// One candidate relation "subject `relation` reference" with its scores.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Candidate {
-    pub relation: Relation,
-    pub reference: usize,
-    pub presence: f32,
-    pub informativeness: f32,
-}
-
-/// Eq. 1 for subject `i`: every (r, j) with p > T, scored by RIN, appended to `out` in order of
-/// j then r. RIN runs only on those candidates.
-pub fn candidates_of<N: Networks>(
-    net: &N,
-    s: &mut N::Scratch,
-    scene: &Scene,
-    i: usize,
-    threshold: f32,
-    out: &mut Vec<Candidate>,
-) {
-    let boxes = scene.boxes();
-    let bi = &boxes[i];
-    for (j, bj) in boxes.iter().enumerate() {
-        if j == i {
-            continue;
-        }
-        let p = net.presence(s, bi, bj);
-        for r in present(&p, threshold) {
-            out.push(Candidate {
-                relation: r,
-                reference: j,
-                presence: p[r.index()],
-                informativeness: net.informativeness(s, bi, bj, r),
-            });
-        }
-    }
-}
+use crate::select::{Candidate, Networks, Options, ALL_RELATIONS};
 
 /// Eq. 2: for each relation, the candidate with the highest informativeness (first on ties).
 pub fn kept(cands: &[Candidate]) -> [Option<Candidate>; COUNT] {
@@ -129,7 +92,8 @@ fn choose(scene: &Scene, t: usize, cands: &[Candidate], blocked: &[u8]) -> Expre
 }
 
 /// Describes target `t`, evaluating RPN only on the pairs (t, j) and (u, v) for the objects u
-/// of the target's class, and RIN only on candidates.
+/// of the target's class, and RIN only on candidates. A distractor's relations matter only
+/// where the target has a candidate of the same relation, so RIN scores only those.
 pub fn describe<N: Networks>(
     net: &N,
     scene: &Scene,
@@ -137,40 +101,48 @@ pub fn describe<N: Networks>(
     opts: &Options,
 ) -> Result<Expression> {
     scene.check_target(t)?;
-    let mut s = net.scratch();
-    let mut cands = Vec::new();
-    candidates_of(net, &mut s, scene, t, opts.threshold, &mut cands);
-    let mut blocked = vec![0u8; scene.names().len()];
-    let mut tmp = Vec::new();
-    let ct = scene.class(t);
-    for u in 0..scene.len() {
-        if u != t && scene.class(u) == ct {
-            tmp.clear();
-            candidates_of(net, &mut s, scene, u, opts.threshold, &mut tmp);
-            block(scene, t, &kept(&tmp), &mut blocked);
+    let (cands, blocked) = net.with_work(scene, |w| {
+        let mut cands = Vec::new();
+        net.candidates(w, scene, t, opts.threshold, ALL_RELATIONS, &mut cands);
+        let mask = cands.iter().fold(0u8, |m, c| m | (1 << c.relation.index()));
+        let mut blocked = vec![0u8; scene.names().len()];
+        let mut tmp = Vec::new();
+        let ct = scene.class(t);
+        if mask != 0 {
+            for u in 0..scene.len() {
+                if u != t && scene.class(u) == ct {
+                    tmp.clear();
+                    net.candidates(w, scene, u, opts.threshold, mask, &mut tmp);
+                    block(scene, t, &kept(&tmp), &mut blocked);
+                }
+            }
         }
-    }
+        (cands, blocked)
+    });
     Ok(choose(scene, t, &cands, &blocked))
 }
 
 /// Describes every object, sharing the all-pairs work; equals `describe(t)` for each t.
 pub fn describe_all<N: Networks>(net: &N, scene: &Scene, opts: &Options) -> Vec<Expression> {
     let n = scene.len();
-    let per_object = |s: &mut N::Scratch, i: usize| {
+    let work = net.work(scene);
+    let per_object = |w: &mut N::Work, i: usize| {
         let mut c = Vec::new();
-        candidates_of(net, s, scene, i, opts.threshold, &mut c);
+        net.candidates(w, scene, i, opts.threshold, ALL_RELATIONS, &mut c);
         let k = kept(&c);
         (c, k)
     };
     let rows: Vec<(Vec<Candidate>, [Option<Candidate>; COUNT])> =
         if crate::parallel::enabled() && n >= 32 {
-            (0..n)
-                .into_par_iter()
-                .map_init(|| net.scratch(), per_object)
-                .collect()
+            crate::parallel::install(|| {
+                (0..n)
+                    .into_par_iter()
+                    .map_init(|| work.clone(), per_object)
+                    .collect()
+            })
         } else {
-            let mut s = net.scratch();
-            (0..n).map(|i| per_object(&mut s, i)).collect()
+            let mut w = work.clone();
+            (0..n).map(|i| per_object(&mut w, i)).collect()
         };
     let mut blocked = vec![0u8; scene.names().len()];
     (0..n)
@@ -191,6 +163,7 @@ pub fn describe_all<N: Networks>(net: &N, scene: &Scene, opts: &Options) -> Vec<
 mod tests {
     use super::*;
     use crate::model::tests::toy_model;
+    use crate::relation::Relation;
     use crate::scene::BoxFormat;
     use crate::select::testnet::RuleNet;
 

@@ -5,25 +5,52 @@ pub mod learned;
 
 use crate::error::{input_err, Result};
 use crate::relation::{Relation, COUNT};
-use crate::scene::BoxXywh;
+use crate::scene::Scene;
+
+/// One candidate relation "subject `relation` reference" with its scores.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Candidate {
+    pub relation: Relation,
+    pub reference: usize,
+    pub presence: f32,
+    pub informativeness: f32,
+}
+
+/// Bit mask with every relation set.
+pub const ALL_RELATIONS: u8 = (1 << COUNT) - 1;
 
 /// Where relation presence and informativeness come from. [`crate::model::Model`] is the real
-/// one; tests plug in others.
+/// one (batched kernels); tests plug in others.
 pub trait Networks: Sync {
-    /// Per-call working memory, allocated once per call and reused for every pair.
-    type Scratch;
-    /// Fresh scratch space.
-    fn scratch(&self) -> Self::Scratch;
-    /// p(r) for every relation of "t r reference".
-    fn presence(&self, s: &mut Self::Scratch, t: &BoxXywh, r: &BoxXywh) -> [f32; COUNT];
-    /// c(r) of "t rel reference".
-    fn informativeness(
+    /// Per-scene working memory: prepared once per call, then reused for every pair.
+    type Work: Clone + Send + Sync;
+    /// Working memory for `scene`.
+    fn work(&self, scene: &Scene) -> Self::Work;
+    /// Runs `f` with working memory for `scene`; implementations may reuse memory between
+    /// calls (the model keeps one per thread).
+    fn with_work<R>(&self, scene: &Scene, f: impl FnOnce(&mut Self::Work) -> R) -> R {
+        f(&mut self.work(scene))
+    }
+    /// p(r) for every relation, for each pair `(a, b)` ("a r b") of `scene`; one row per pair
+    /// is appended to `out`.
+    fn presence(
         &self,
-        s: &mut Self::Scratch,
-        t: &BoxXywh,
-        r: &BoxXywh,
-        rel: Relation,
-    ) -> f32;
+        w: &mut Self::Work,
+        scene: &Scene,
+        pairs: &[(usize, usize)],
+        out: &mut Vec<[f32; COUNT]>,
+    );
+    /// Eq. 1 for subject `i`: every (r, j) with r in `mask` (a bit per relation index) and
+    /// p(r) > `threshold`, scored by RIN, appended to `out` in order of j, then r.
+    fn candidates(
+        &self,
+        w: &mut Self::Work,
+        scene: &Scene,
+        i: usize,
+        threshold: f32,
+        mask: u8,
+        out: &mut Vec<Candidate>,
+    );
 }
 
 /// Settings shared by both methods.
@@ -51,33 +78,68 @@ impl Options {
     }
 }
 
-/// The relations of a presence vector above the threshold, in [`Relation::ALL`] order.
-#[inline]
-pub(crate) fn present(p: &[f32; COUNT], threshold: f32) -> impl Iterator<Item = Relation> + '_ {
-    Relation::ALL
-        .into_iter()
-        .filter(move |r| p[r.index()] > threshold)
-}
-
 #[cfg(test)]
 pub(crate) mod testnet {
     //! A rule-based stand-in for the networks, so selection can be tested with known answers.
     use super::*;
+    use crate::scene::BoxXywh;
+
+    /// The relations of a presence vector above the threshold, in [`Relation::ALL`] order.
+    #[inline]
+    fn present(p: &[f32; COUNT], threshold: f32) -> impl Iterator<Item = Relation> + '_ {
+        Relation::ALL
+            .into_iter()
+            .filter(move |r| p[r.index()] > threshold)
+    }
 
     /// Presence 1 wherever the paper's rule holds, informativeness decreasing with the
     /// distance between box centres.
     pub struct RuleNet;
 
+    fn presence_of(t: &BoxXywh, r: &BoxXywh) -> [f32; COUNT] {
+        Relation::ALL.map(|x| if x.rule_holds(t, r) { 1.0 } else { 0.0 })
+    }
+
+    fn informativeness_of(t: &BoxXywh, r: &BoxXywh) -> f32 {
+        let dx = (t[0] + t[2] / 2.0) - (r[0] + r[2] / 2.0);
+        let dy = (t[1] + t[3] / 2.0) - (r[1] + r[3] / 2.0);
+        1.0 / (1.0 + (dx * dx + dy * dy).sqrt())
+    }
+
     impl Networks for RuleNet {
-        type Scratch = ();
-        fn scratch(&self) {}
-        fn presence(&self, _: &mut (), t: &BoxXywh, r: &BoxXywh) -> [f32; COUNT] {
-            Relation::ALL.map(|x| if x.rule_holds(t, r) { 1.0 } else { 0.0 })
+        type Work = ();
+        fn work(&self, _: &Scene) {}
+        fn presence(
+            &self,
+            _: &mut (),
+            scene: &Scene,
+            pairs: &[(usize, usize)],
+            out: &mut Vec<[f32; COUNT]>,
+        ) {
+            let b = scene.boxes();
+            out.extend(pairs.iter().map(|&(i, j)| presence_of(&b[i], &b[j])));
         }
-        fn informativeness(&self, _: &mut (), t: &BoxXywh, r: &BoxXywh, _: Relation) -> f32 {
-            let dx = (t[0] + t[2] / 2.0) - (r[0] + r[2] / 2.0);
-            let dy = (t[1] + t[3] / 2.0) - (r[1] + r[3] / 2.0);
-            1.0 / (1.0 + (dx * dx + dy * dy).sqrt())
+        fn candidates(
+            &self,
+            _: &mut (),
+            scene: &Scene,
+            i: usize,
+            threshold: f32,
+            mask: u8,
+            out: &mut Vec<Candidate>,
+        ) {
+            let b = scene.boxes();
+            for j in (0..scene.len()).filter(|&j| j != i) {
+                let p = presence_of(&b[i], &b[j]);
+                for r in present(&p, threshold).filter(|r| mask & (1 << r.index()) != 0) {
+                    out.push(Candidate {
+                        relation: r,
+                        reference: j,
+                        presence: p[r.index()],
+                        informativeness: informativeness_of(&b[i], &b[j]),
+                    });
+                }
+            }
         }
     }
 }

@@ -1,0 +1,1112 @@
+//! Batched evaluation of RPN and RIN: many box pairs at once, with the instruction set chosen
+//! at run time.
+//!
+//! Both networks start with a dense layer over "target box, reference box (, one-hot
+//! relation)". That layer splits into a target part and a reference part, so its
+//! pre-activation for a pair (i, j) is `T[i] + R[j]`:
+//! * `R[j]` is computed once per object and scene ([`Net::reference_into`]);
+//! * `T[i]` is computed once per subject ([`Net::target_into`]). It holds the bias, and for
+//!   RIN the one-hot relation, which selects one of six bias vectors.
+//!
+//! The pair's first layer is then `width` additions instead of `8 x width` multiply-adds. The
+//! remaining layers run on blocks of `L` pairs ("lanes"), stored as `[unit][lane]`. Every
+//! weight is broadcast against `L` pairs, and the compiler vectorises that.
+//!
+//! Each lane does the same operations in the same order whatever the block width, the block it
+//! sits in or the other lanes, so a pair's result does not depend on how it was batched. The
+//! instruction sets differ only in fused multiply-add:
+//! * [`Isa::Avx2`] (8 lanes) and [`Isa::Avx512`] (16 lanes) use FMA and give bit-identical
+//!   results;
+//! * [`Isa::Portable`] (any CPU) rounds after each multiply, and differs from them by at most
+//!   1e-6 (tested).
+//!
+//! `REFEXP_SIMD=portable|avx2|avx512` caps the choice; unsupported requests fall back to the
+//! best available path.
+
+use std::sync::atomic::{AtomicU8, Ordering};
+
+use crate::error::{model_err, Result};
+use crate::mlp::{Activation, Mlp};
+use crate::relation::{Relation, COUNT};
+use crate::scene::BoxXywh;
+use crate::select::Candidate;
+
+/// Calls `$f` of the path's module with its token; every path's functions are compiled from
+/// the same generic bodies.
+macro_rules! dispatch {
+    ($isa:expr, $f:ident($($arg:expr),*)) => {
+        match $isa {
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx512 => match x86::Avx512::new() {
+                // SAFETY: the token exists, so the CPU has the path's features.
+                Some(t) => unsafe { avx512::$f(t, $($arg),*) },
+                None => portable::$f(Portable, $($arg),*),
+            },
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx2 => match x86::Avx2::new() {
+                // SAFETY: as above.
+                Some(t) => unsafe { avx2::$f(t, $($arg),*) },
+                None => portable::$f(Portable, $($arg),*),
+            },
+            _ => portable::$f(Portable, $($arg),*),
+        }
+    };
+}
+
+/// Widest block of lanes any path uses.
+pub const MAX_LANES: usize = 16;
+/// Outputs computed together in the dense kernel (padded with zero weights).
+const OUT_BLOCK: usize = 8;
+
+/// An instruction-set path of the kernels.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Isa {
+    /// Any CPU; no fused multiply-add.
+    Portable,
+    /// x86-64 with AVX2 and FMA, 8 lanes.
+    Avx2,
+    /// x86-64 with AVX-512F, 16 lanes (and FMA).
+    Avx512,
+}
+
+impl Isa {
+    /// Paths in preference order, best first.
+    pub const ALL: [Isa; 3] = [Isa::Avx512, Isa::Avx2, Isa::Portable];
+
+    /// The name used by `REFEXP_SIMD`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Isa::Portable => "portable",
+            Isa::Avx2 => "avx2",
+            Isa::Avx512 => "avx512",
+        }
+    }
+
+    /// Parses a `REFEXP_SIMD` value.
+    pub fn parse(s: &str) -> Option<Isa> {
+        Isa::ALL.into_iter().find(|i| i.name() == s.trim())
+    }
+
+    /// Whether this CPU can run the path.
+    pub fn supported(self) -> bool {
+        match self {
+            Isa::Portable => true,
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx2 => is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma"),
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx512 => {
+                is_x86_feature_detected!("avx512f")
+                    && is_x86_feature_detected!("avx2")
+                    && is_x86_feature_detected!("fma")
+            }
+            #[cfg(not(target_arch = "x86_64"))]
+            _ => false,
+        }
+    }
+
+    /// The paths this CPU supports, best first.
+    pub fn available() -> Vec<Isa> {
+        Isa::ALL.into_iter().filter(|i| i.supported()).collect()
+    }
+
+    /// The path in use: the best supported one, capped by `REFEXP_SIMD` (read once).
+    pub fn current() -> Isa {
+        static CHOSEN: AtomicU8 = AtomicU8::new(u8::MAX);
+        let code = CHOSEN.load(Ordering::Relaxed);
+        if let Some(isa) = Isa::ALL.get(code as usize) {
+            return *isa;
+        }
+        let cap = std::env::var("REFEXP_SIMD")
+            .ok()
+            .and_then(|v| Isa::parse(&v))
+            .unwrap_or(Isa::Avx512);
+        let cap_rank = Isa::ALL.iter().position(|i| *i == cap).unwrap_or(0);
+        let isa = Isa::ALL[cap_rank..]
+            .iter()
+            .copied()
+            .find(|i| i.supported())
+            .unwrap_or(Isa::Portable);
+        let rank = Isa::ALL.iter().position(|i| *i == isa).unwrap_or(2);
+        CHOSEN.store(rank as u8, Ordering::Relaxed);
+        isa
+    }
+
+    fn checked(self) -> Isa {
+        if self.supported() {
+            self
+        } else {
+            Isa::Portable
+        }
+    }
+}
+
+/// A vector of lanes and the few operations the kernels need. Each implementation is a token
+/// that exists only where the CPU supports it.
+trait Simd: Copy {
+    const LANES: usize;
+    type V: Copy;
+    fn splat(self, x: f32) -> Self::V;
+    /// The first `LANES` values of `s`.
+    fn load(self, s: &[f32]) -> Self::V;
+    /// Into the first `LANES` values of `s`.
+    fn store(self, v: Self::V, s: &mut [f32]);
+    fn add(self, a: Self::V, b: Self::V) -> Self::V;
+    fn sub(self, a: Self::V, b: Self::V) -> Self::V;
+    fn mul(self, a: Self::V, b: Self::V) -> Self::V;
+    fn div(self, a: Self::V, b: Self::V) -> Self::V;
+    /// `a * b + c`: one rounding on the FMA paths, two on the portable one.
+    fn madd(self, a: Self::V, b: Self::V, c: Self::V) -> Self::V;
+    /// `max(a, b)`, `b` when `a` is NaN.
+    fn max(self, a: Self::V, b: Self::V) -> Self::V;
+    /// `min(a, b)`, `b` when `a` is NaN.
+    fn min(self, a: Self::V, b: Self::V) -> Self::V;
+    /// `2^(bits(t) - bits(1.5 * 2^23))`: the power of two of an integer rounded by adding
+    /// 1.5 * 2^23 (valid for results in [-126, 127]).
+    fn pow2_of_rounded(self, t: Self::V) -> Self::V;
+    /// Scalar `a * b + c`, rounded as [`Simd::madd`] is.
+    fn madd1(self, a: f32, b: f32, c: f32) -> f32;
+}
+
+/// Any CPU: eight lanes as an array (the compiler vectorises what it can).
+#[derive(Clone, Copy)]
+struct Portable;
+
+type Arr = [f32; 8];
+
+impl Simd for Portable {
+    const LANES: usize = 8;
+    type V = Arr;
+    #[inline(always)]
+    fn splat(self, x: f32) -> Arr {
+        [x; 8]
+    }
+    #[inline(always)]
+    fn load(self, s: &[f32]) -> Arr {
+        std::array::from_fn(|l| s[l])
+    }
+    #[inline(always)]
+    fn store(self, v: Arr, s: &mut [f32]) {
+        s[..8].copy_from_slice(&v);
+    }
+    #[inline(always)]
+    fn add(self, a: Arr, b: Arr) -> Arr {
+        std::array::from_fn(|l| a[l] + b[l])
+    }
+    #[inline(always)]
+    fn sub(self, a: Arr, b: Arr) -> Arr {
+        std::array::from_fn(|l| a[l] - b[l])
+    }
+    #[inline(always)]
+    fn mul(self, a: Arr, b: Arr) -> Arr {
+        std::array::from_fn(|l| a[l] * b[l])
+    }
+    #[inline(always)]
+    fn div(self, a: Arr, b: Arr) -> Arr {
+        std::array::from_fn(|l| a[l] / b[l])
+    }
+    #[inline(always)]
+    fn madd(self, a: Arr, b: Arr, c: Arr) -> Arr {
+        std::array::from_fn(|l| a[l] * b[l] + c[l])
+    }
+    #[inline(always)]
+    fn max(self, a: Arr, b: Arr) -> Arr {
+        std::array::from_fn(|l| if a[l] > b[l] { a[l] } else { b[l] })
+    }
+    #[inline(always)]
+    fn min(self, a: Arr, b: Arr) -> Arr {
+        std::array::from_fn(|l| if a[l] < b[l] { a[l] } else { b[l] })
+    }
+    #[inline(always)]
+    fn pow2_of_rounded(self, t: Arr) -> Arr {
+        std::array::from_fn(|l| pow2_bits(t[l]))
+    }
+    #[inline(always)]
+    fn madd1(self, a: f32, b: f32, c: f32) -> f32 {
+        a * b + c
+    }
+}
+
+const MAGIC: f32 = 12_582_912.0; // 1.5 * 2^23: adding it rounds to an integer
+
+#[inline(always)]
+fn pow2_bits(t: f32) -> f32 {
+    let n = (t.to_bits() as i32).wrapping_sub(MAGIC.to_bits() as i32);
+    f32::from_bits((n.wrapping_add(127) << 23) as u32)
+}
+
+#[cfg(target_arch = "x86_64")]
+mod x86 {
+    //! AVX2 + FMA (8 lanes) and AVX-512F (16 lanes). The tokens are built only after the CPU
+    //! was checked, which is what makes the intrinsics below sound.
+    use std::arch::x86_64::*;
+
+    use super::{Isa, Simd, MAGIC};
+
+    #[derive(Clone, Copy)]
+    pub struct Avx2(());
+
+    impl Avx2 {
+        pub fn new() -> Option<Avx2> {
+            Isa::Avx2.supported().then_some(Avx2(()))
+        }
+    }
+
+    #[derive(Clone, Copy)]
+    pub struct Avx512(());
+
+    impl Avx512 {
+        pub fn new() -> Option<Avx512> {
+            Isa::Avx512.supported().then_some(Avx512(()))
+        }
+    }
+
+    macro_rules! simd_impl {
+        ($token:ty, $lanes:literal, $v:ty, $vi:ty, $set1:ident, $loadu:ident, $storeu:ident,
+         $add:ident, $sub:ident, $mul:ident, $div:ident, $fmadd:ident, $max:ident, $min:ident,
+         $cast_si:ident, $cast_ps:ident, $sub_i:ident, $add_i:ident, $set1_i:ident,
+         $slli:ident) => {
+            // SAFETY (every block below): a token exists only when the CPU has the features
+            // (see `new`), and loads and stores go through slices of at least `LANES` values.
+            impl Simd for $token {
+                const LANES: usize = $lanes;
+                type V = $v;
+                #[inline(always)]
+                fn splat(self, x: f32) -> $v {
+                    unsafe { $set1(x) }
+                }
+                #[inline(always)]
+                fn load(self, s: &[f32]) -> $v {
+                    let s = &s[..$lanes];
+                    unsafe { $loadu(s.as_ptr()) }
+                }
+                #[inline(always)]
+                fn store(self, v: $v, s: &mut [f32]) {
+                    let s = &mut s[..$lanes];
+                    unsafe { $storeu(s.as_mut_ptr(), v) }
+                }
+                #[inline(always)]
+                fn add(self, a: $v, b: $v) -> $v {
+                    unsafe { $add(a, b) }
+                }
+                #[inline(always)]
+                fn sub(self, a: $v, b: $v) -> $v {
+                    unsafe { $sub(a, b) }
+                }
+                #[inline(always)]
+                fn mul(self, a: $v, b: $v) -> $v {
+                    unsafe { $mul(a, b) }
+                }
+                #[inline(always)]
+                fn div(self, a: $v, b: $v) -> $v {
+                    unsafe { $div(a, b) }
+                }
+                #[inline(always)]
+                fn madd(self, a: $v, b: $v, c: $v) -> $v {
+                    unsafe { $fmadd(a, b, c) }
+                }
+                #[inline(always)]
+                fn max(self, a: $v, b: $v) -> $v {
+                    unsafe { $max(a, b) }
+                }
+                #[inline(always)]
+                fn min(self, a: $v, b: $v) -> $v {
+                    unsafe { $min(a, b) }
+                }
+                #[inline(always)]
+                fn pow2_of_rounded(self, t: $v) -> $v {
+                    unsafe {
+                        let n: $vi = $sub_i($cast_si(t), $set1_i(MAGIC.to_bits() as i32));
+                        $cast_ps($slli::<23>($add_i(n, $set1_i(127))))
+                    }
+                }
+                #[inline(always)]
+                fn madd1(self, a: f32, b: f32, c: f32) -> f32 {
+                    a.mul_add(b, c)
+                }
+            }
+        };
+    }
+
+    simd_impl!(
+        Avx2,
+        8,
+        __m256,
+        __m256i,
+        _mm256_set1_ps,
+        _mm256_loadu_ps,
+        _mm256_storeu_ps,
+        _mm256_add_ps,
+        _mm256_sub_ps,
+        _mm256_mul_ps,
+        _mm256_div_ps,
+        _mm256_fmadd_ps,
+        _mm256_max_ps,
+        _mm256_min_ps,
+        _mm256_castps_si256,
+        _mm256_castsi256_ps,
+        _mm256_sub_epi32,
+        _mm256_add_epi32,
+        _mm256_set1_epi32,
+        _mm256_slli_epi32
+    );
+    simd_impl!(
+        Avx512,
+        16,
+        __m512,
+        __m512i,
+        _mm512_set1_ps,
+        _mm512_loadu_ps,
+        _mm512_storeu_ps,
+        _mm512_add_ps,
+        _mm512_sub_ps,
+        _mm512_mul_ps,
+        _mm512_div_ps,
+        _mm512_fmadd_ps,
+        _mm512_max_ps,
+        _mm512_min_ps,
+        _mm512_castps_si512,
+        _mm512_castsi512_ps,
+        _mm512_sub_epi32,
+        _mm512_add_epi32,
+        _mm512_set1_epi32,
+        _mm512_slli_epi32
+    );
+}
+
+/// `e^x` to within 2 ulp on [-87, 88] (Cephes' `expf` polynomial) on a vector; inputs beyond
+/// are clamped (NaN becomes `e^-87`).
+#[inline(always)]
+fn exp<S: Simd>(s: S, x: S::V) -> S::V {
+    let x = s.min(s.max(x, s.splat(-87.0)), s.splat(88.0));
+    let t = s.add(s.mul(x, s.splat(std::f32::consts::LOG2_E)), s.splat(MAGIC));
+    let n = s.sub(t, s.splat(MAGIC));
+    let r = s.madd(n, s.splat(-0.693_359_4), x);
+    let r = s.madd(n, s.splat(2.121_944_4e-4), r);
+    let mut p = s.splat(1.987_569_1e-4);
+    for c in [
+        1.398_2e-3,
+        8.333_452e-3,
+        4.166_579_6e-2,
+        1.666_666_5e-1,
+        0.5,
+    ] {
+        p = s.madd(p, r, s.splat(c));
+    }
+    let y = s.add(s.madd(p, s.mul(r, r), r), s.splat(1.0));
+    s.mul(y, s.pow2_of_rounded(t))
+}
+
+/// A dense layer after the first, its `out` rows padded with zeros to a multiple of
+/// [`OUT_BLOCK`] and stored block by block as `[input][OUT_BLOCK]`.
+#[derive(Clone, Debug, PartialEq)]
+struct Layer {
+    inputs: usize,
+    outputs: usize,
+    packed: Vec<f32>,
+    bias: Vec<f32>,
+    activation: Activation,
+}
+
+impl Layer {
+    fn padded(&self) -> usize {
+        self.outputs.div_ceil(OUT_BLOCK) * OUT_BLOCK
+    }
+}
+
+/// A network prepared for batched evaluation; see the module docs.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Net {
+    width: usize,
+    /// Column `c` (`width` values): what target coordinate `c` adds to each first-layer unit.
+    target_cols: Vec<f32>,
+    /// The same for the reference box.
+    reference_cols: Vec<f32>,
+    /// First-layer biases: one, or one per relation when the one-hot input is folded in.
+    biases: Vec<Vec<f32>>,
+    first: Activation,
+    tail: Vec<Layer>,
+    widest: usize,
+    outputs: usize,
+}
+
+impl Net {
+    /// Prepares `mlp`, whose inputs are the 4 target coordinates, the 4 reference ones and
+    /// then `one_hot` one-hot inputs (each folded into a bias of its own).
+    pub fn new(mlp: &Mlp, one_hot: usize) -> Result<Net> {
+        let layers = mlp.layers();
+        let first = &layers[0];
+        if first.inputs() != 8 + one_hot {
+            return Err(model_err!(
+                "a network over two boxes and {one_hot} one-hot inputs takes {} inputs, got {}",
+                8 + one_hot,
+                first.inputs()
+            ));
+        }
+        let width = first.outputs();
+        let cols = |range: std::ops::Range<usize>| -> Vec<f32> {
+            range.flat_map(|c| first.column(c).to_vec()).collect()
+        };
+        let biases = if one_hot == 0 {
+            vec![first.bias().to_vec()]
+        } else {
+            (0..one_hot)
+                .map(|h| {
+                    first
+                        .bias()
+                        .iter()
+                        .zip(first.column(8 + h))
+                        .map(|(b, w)| b + w)
+                        .collect()
+                })
+                .collect()
+        };
+        let tail: Vec<Layer> = layers[1..]
+            .iter()
+            .map(|l| {
+                let (inputs, outputs) = (l.inputs(), l.outputs());
+                let padded = outputs.div_ceil(OUT_BLOCK) * OUT_BLOCK;
+                let mut packed = vec![0.0; padded * inputs];
+                for ob in 0..padded / OUT_BLOCK {
+                    for k in 0..inputs {
+                        let col = l.column(k);
+                        for q in 0..OUT_BLOCK {
+                            let o = ob * OUT_BLOCK + q;
+                            if o < outputs {
+                                packed[(ob * inputs + k) * OUT_BLOCK + q] = col[o];
+                            }
+                        }
+                    }
+                }
+                let mut bias = l.bias().to_vec();
+                bias.resize(padded, 0.0);
+                Layer {
+                    inputs,
+                    outputs,
+                    packed,
+                    bias,
+                    activation: l.activation(),
+                }
+            })
+            .collect();
+        let widest = tail
+            .iter()
+            .map(Layer::padded)
+            .chain([width])
+            .max()
+            .unwrap_or(width);
+        Ok(Net {
+            width,
+            target_cols: cols(0..4),
+            reference_cols: cols(4..8),
+            biases,
+            first: first.activation(),
+            tail,
+            widest,
+            outputs: mlp.outputs(),
+        })
+    }
+
+    /// Width of the first layer.
+    pub fn width(&self) -> usize {
+        self.width
+    }
+
+    /// `out = bias[which] + sum_c target_cols[c] * b[c]`, in that order.
+    #[inline(always)]
+    fn target_with<S: Simd>(&self, s: S, b: &BoxXywh, which: usize, out: &mut [f32]) {
+        let out = &mut out[..self.width];
+        out.copy_from_slice(&self.biases[which]);
+        self.add_box(s, &self.target_cols, b, out);
+    }
+
+    /// `out = sum_c reference_cols[c] * b[c]`, in that order.
+    #[inline(always)]
+    fn reference_with<S: Simd>(&self, s: S, b: &BoxXywh, out: &mut [f32]) {
+        let out = &mut out[..self.width];
+        out.fill(0.0);
+        self.add_box(s, &self.reference_cols, b, out);
+    }
+
+    /// `out += sum_c cols[c] * b[c]`, one coordinate after the other, units in vectors.
+    #[inline(always)]
+    fn add_box<S: Simd>(&self, s: S, cols: &[f32], b: &BoxXywh, out: &mut [f32]) {
+        let l = S::LANES;
+        let whole = self.width / l * l;
+        for (c, col) in cols.chunks_exact(self.width).enumerate() {
+            let bc = s.splat(b[c]);
+            for (y, w) in out[..whole].chunks_exact_mut(l).zip(col.chunks_exact(l)) {
+                s.store(s.madd(s.load(w), bc, s.load(y)), y);
+            }
+            for (y, w) in out[whole..].iter_mut().zip(&col[whole..]) {
+                *y = s.madd1(*w, b[c], *y);
+            }
+        }
+    }
+
+    /// Scratch floats [`Net::eval_lanes`] needs.
+    fn scratch_len(&self) -> usize {
+        2 * self.widest * MAX_LANES
+    }
+
+    /// Evaluates one block whose first-layer pre-activations the caller wrote into
+    /// `scratch[..width * LANES]` as `[unit][lane]`; returns the outputs as `[output][lane]`.
+    #[inline(always)]
+    fn eval_filled<'a, S: Simd>(&self, s: S, scratch: &'a mut [f32]) -> &'a [f32] {
+        let l = S::LANES;
+        let (mut cur, mut next) = scratch.split_at_mut(self.widest * MAX_LANES);
+        activate(s, self.first, &mut cur[..self.width * l]);
+        for layer in &self.tail {
+            dense(
+                s,
+                layer,
+                &cur[..layer.inputs * l],
+                &mut next[..layer.padded() * l],
+            );
+            activate(s, layer.activation, &mut next[..layer.outputs * l]);
+            std::mem::swap(&mut cur, &mut next);
+        }
+        &cur[..self.outputs * l]
+    }
+}
+
+/// `y = W x + b` for a block of lanes (`x`: `[input][lane]`, `y`: `[padded output][lane]`).
+#[inline(always)]
+fn dense<S: Simd>(s: S, layer: &Layer, x: &[f32], y: &mut [f32]) {
+    let l = S::LANES;
+    let blocks = layer.packed.chunks_exact(layer.inputs * OUT_BLOCK);
+    for ((wb, bb), yb) in blocks
+        .zip(layer.bias.chunks_exact(OUT_BLOCK))
+        .zip(y.chunks_exact_mut(OUT_BLOCK * l))
+    {
+        let mut acc: [S::V; OUT_BLOCK] = std::array::from_fn(|q| s.splat(bb[q]));
+        for (wk, xk) in wb.chunks_exact(OUT_BLOCK).zip(x.chunks_exact(l)) {
+            let xv = s.load(xk);
+            for (a, w) in acc.iter_mut().zip(wk) {
+                *a = s.madd(s.splat(*w), xv, *a);
+            }
+        }
+        for (a, yo) in acc.iter().zip(yb.chunks_exact_mut(l)) {
+            s.store(*a, yo);
+        }
+    }
+}
+
+/// Applies an activation to values stored `[unit][lane]`.
+#[inline(always)]
+fn activate<S: Simd>(s: S, act: Activation, v: &mut [f32]) {
+    let l = S::LANES;
+    match act {
+        Activation::Identity => {}
+        Activation::Relu => {
+            for row in v.chunks_exact_mut(l) {
+                s.store(s.max(s.load(row), s.splat(0.0)), row);
+            }
+        }
+        Activation::Sigmoid => {
+            let one = s.splat(1.0);
+            for row in v.chunks_exact_mut(l) {
+                let e = exp(s, s.sub(s.splat(0.0), s.load(row)));
+                s.store(s.div(one, s.add(one, e)), row);
+            }
+        }
+        Activation::Softmax => {
+            let mut m = s.splat(f32::NEG_INFINITY);
+            for row in v.chunks_exact(l) {
+                m = s.max(s.load(row), m);
+            }
+            let mut sum = s.splat(0.0);
+            for row in v.chunks_exact_mut(l) {
+                let e = exp(s, s.sub(s.load(row), m));
+                sum = s.add(sum, e);
+                s.store(e, row);
+            }
+            let inv = s.div(s.splat(1.0), sum);
+            for row in v.chunks_exact_mut(l) {
+                s.store(s.mul(s.load(row), inv), row);
+            }
+        }
+    }
+}
+
+/// RPN and RIN prepared for batched evaluation.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Engine {
+    rpn: Net,
+    rin: Net,
+}
+
+/// Per-scene reference parts `R[j]` of both networks, and working memory. Reuse one per thread.
+#[derive(Clone, Debug, Default)]
+pub struct Work {
+    rpn_ref: Vec<f32>,
+    /// `rpn_ref` transposed, `[unit][object]`, objects padded to a multiple of
+    /// [`MAX_LANES`] with zeros.
+    rpn_ref_t: Vec<f32>,
+    padded: usize,
+    rin_ref: Vec<f32>,
+    rpn_target: Vec<f32>,
+    rin_target: Vec<f32>,
+    lane_targets: Vec<f32>,
+    scratch: Vec<f32>,
+    isa: Option<Isa>,
+}
+
+impl Engine {
+    /// Prepares RPN (8 inputs -> 6) and RIN (8 + 6 one-hot -> 1).
+    pub fn new(rpn: &Mlp, rin: &Mlp) -> Result<Engine> {
+        Ok(Engine {
+            rpn: Net::new(rpn, 0)?,
+            rin: Net::new(rin, COUNT)?,
+        })
+    }
+
+    /// Working memory for scenes of `boxes`, on the current path.
+    pub fn work(&self, boxes: &[BoxXywh]) -> Work {
+        self.work_on(Isa::current(), boxes)
+    }
+
+    /// Working memory for scenes of `boxes` on path `isa` (the portable one when the CPU
+    /// lacks it).
+    pub fn work_on(&self, isa: Isa, boxes: &[BoxXywh]) -> Work {
+        let mut w = Work::default();
+        self.prepare(isa, boxes, &mut w);
+        w
+    }
+
+    /// Fills `w` for `boxes` on path `isa`, reusing its memory.
+    pub fn prepare(&self, isa: Isa, boxes: &[BoxXywh], w: &mut Work) {
+        let mut isa = isa.checked();
+        // Blocks of 16 would be mostly padding: AVX2 gives the same bits with 8 lanes.
+        if isa == Isa::Avx512 && boxes.len() <= 8 && Isa::Avx2.supported() {
+            isa = Isa::Avx2;
+        }
+        w.isa = Some(isa);
+        let (a, b) = (self.rpn.width, self.rin.width);
+        w.rpn_ref.resize(boxes.len() * a, 0.0);
+        w.padded = boxes.len().div_ceil(MAX_LANES) * MAX_LANES;
+        w.rpn_ref_t.clear();
+        w.rpn_ref_t.resize(w.padded * a, 0.0);
+        w.rin_ref.resize(boxes.len() * b, 0.0);
+        w.rpn_target.resize(a, 0.0);
+        w.rin_target.resize(COUNT * b, 0.0);
+        w.lane_targets.resize(MAX_LANES * a.max(b), 0.0);
+        let need = self.rpn.scratch_len().max(self.rin.scratch_len());
+        w.scratch.resize(need, 0.0);
+        dispatch!(isa, references(self, boxes, w));
+    }
+
+    /// Eq. 1 for subject `i` of the boxes `w` was prepared for: every (r, j) with r in `mask`
+    /// (bit per relation index) and presence above `threshold`, with its informativeness,
+    /// appended to `out` in order of j, then r.
+    pub fn candidates(
+        &self,
+        boxes: &[BoxXywh],
+        w: &mut Work,
+        i: usize,
+        threshold: f32,
+        mask: u8,
+        out: &mut Vec<Candidate>,
+    ) {
+        let isa = w.isa.unwrap_or(Isa::Portable);
+        dispatch!(isa, candidates(self, boxes, w, i, threshold, mask, out));
+    }
+
+    /// RPN on pairs `(a, b)` of the boxes `w` was prepared for: `out` gets one row per pair.
+    pub fn presence_of(
+        &self,
+        boxes: &[BoxXywh],
+        w: &mut Work,
+        pairs: &[(usize, usize)],
+        out: &mut Vec<[f32; COUNT]>,
+    ) {
+        let isa = w.isa.unwrap_or(Isa::Portable);
+        dispatch!(isa, presence_of(self, boxes, w, pairs, out));
+    }
+
+    /// RPN on arbitrary pairs: row `k` of `out` is p(r) of "targets[k] r references[k]".
+    pub fn presence_pairs(
+        &self,
+        isa: Isa,
+        targets: &[BoxXywh],
+        references: &[BoxXywh],
+        out: &mut [[f32; COUNT]],
+    ) {
+        let isa = isa.checked();
+        dispatch!(isa, presence_pairs(self, targets, references, out));
+    }
+
+    /// RIN on arbitrary triples: `out[k]` is c of "targets[k] rels[k] references[k]".
+    pub fn informativeness_pairs(
+        &self,
+        isa: Isa,
+        targets: &[BoxXywh],
+        references: &[BoxXywh],
+        rels: &[Relation],
+        out: &mut [f32],
+    ) {
+        let isa = isa.checked();
+        dispatch!(
+            isa,
+            informativeness_pairs(self, targets, references, rels, out)
+        );
+    }
+}
+
+/// The generic bodies, instantiated per path by `path!`.
+mod body {
+    use super::*;
+
+    #[inline(always)]
+    pub fn references<S: Simd>(s: S, e: &Engine, boxes: &[BoxXywh], w: &mut Work) {
+        let (a, b) = (e.rpn.width, e.rin.width);
+        for (k, bx) in boxes.iter().enumerate() {
+            e.rpn
+                .reference_with(s, bx, &mut w.rpn_ref[k * a..(k + 1) * a]);
+            e.rin
+                .reference_with(s, bx, &mut w.rin_ref[k * b..(k + 1) * b]);
+        }
+        for (k, row) in w.rpn_ref.chunks_exact(a).enumerate() {
+            for (u, v) in row.iter().enumerate() {
+                w.rpn_ref_t[u * w.padded + k] = *v;
+            }
+        }
+    }
+
+    /// Writes `pre[unit][lane] = t_rows[t_idx[lane]][unit] + r_rows[r_idx[lane]][unit]`.
+    #[inline(always)]
+    fn fill_pairs(
+        pre: &mut [f32],
+        lanes: usize,
+        width: usize,
+        t_idx: &[usize; MAX_LANES],
+        t_rows: &[f32],
+        r_idx: &[usize; MAX_LANES],
+        r_rows: &[f32],
+    ) {
+        for l in 0..lanes {
+            let t = &t_rows[t_idx[l] * width..][..width];
+            let r = &r_rows[r_idx[l] * width..][..width];
+            for (k, (tv, rv)) in t.iter().zip(r).enumerate() {
+                pre[k * lanes + l] = tv + rv;
+            }
+        }
+    }
+
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    pub fn candidates<S: Simd>(
+        s: S,
+        e: &Engine,
+        boxes: &[BoxXywh],
+        w: &mut Work,
+        i: usize,
+        threshold: f32,
+        mask: u8,
+        out: &mut Vec<Candidate>,
+    ) {
+        let n = boxes.len();
+        let lanes = S::LANES;
+        if mask == 0 || i >= n || w.rpn_ref_t.len() < w.padded * e.rpn.width || w.padded < n {
+            return;
+        }
+        let b = e.rin.width;
+        e.rpn.target_with(s, &boxes[i], 0, &mut w.rpn_target);
+        for r in Relation::ALL {
+            if mask & (1 << r.index()) != 0 {
+                let dst = &mut w.rin_target[r.index() * b..(r.index() + 1) * b];
+                e.rin.target_with(s, &boxes[i], r.index(), dst);
+            }
+        }
+        let start = out.len();
+        // Blocks of consecutive references j0..j0 + LANES (the pair (i, i) and the padding are
+        // computed and dropped): the first layer is one vector add per unit.
+        let mut j0 = 0;
+        while j0 < n {
+            let pre = &mut w.scratch[..e.rpn.width * lanes];
+            for (u, (row, t)) in pre.chunks_exact_mut(lanes).zip(&w.rpn_target).enumerate() {
+                let r = s.load(&w.rpn_ref_t[u * w.padded + j0..]);
+                s.store(s.add(s.splat(*t), r), row);
+            }
+            let p = e.rpn.eval_filled(s, &mut w.scratch);
+            for l in 0..lanes.min(n - j0) {
+                let ref_j = j0 + l;
+                if ref_j == i {
+                    continue;
+                }
+                for r in Relation::ALL {
+                    let pr = p[r.index() * lanes + l];
+                    if mask & (1 << r.index()) != 0 && pr > threshold {
+                        out.push(Candidate {
+                            relation: r,
+                            reference: ref_j,
+                            presence: pr,
+                            informativeness: f32::NAN,
+                        });
+                    }
+                }
+            }
+            j0 += lanes;
+        }
+        let cands = &mut out[start..];
+        for block in cands.chunks_mut(lanes) {
+            let used = block.len();
+            let mut rel = [0usize; MAX_LANES];
+            let mut refs = [0usize; MAX_LANES];
+            for l in 0..lanes {
+                let c = &block[if l < used { l } else { 0 }];
+                rel[l] = c.relation.index();
+                refs[l] = c.reference;
+            }
+            let pre = &mut w.scratch[..b * lanes];
+            fill_pairs(pre, lanes, b, &rel, &w.rin_target, &refs, &w.rin_ref);
+            let c = e.rin.eval_filled(s, &mut w.scratch);
+            for (cand, v) in block.iter_mut().zip(c) {
+                cand.informativeness = *v;
+            }
+        }
+    }
+
+    #[inline(always)]
+    pub fn presence_of<S: Simd>(
+        s: S,
+        e: &Engine,
+        boxes: &[BoxXywh],
+        w: &mut Work,
+        pairs: &[(usize, usize)],
+        out: &mut Vec<[f32; COUNT]>,
+    ) {
+        let n = boxes.len();
+        let (a, lanes) = (e.rpn.width, S::LANES);
+        if w.rpn_ref.len() != n * a || pairs.iter().any(|&(i, j)| i >= n || j >= n) {
+            return;
+        }
+        let own: [usize; MAX_LANES] = std::array::from_fn(|l| l);
+        for block in pairs.chunks(lanes) {
+            let used = block.len();
+            let mut refs = [0usize; MAX_LANES];
+            for l in 0..lanes {
+                let (i, j) = block[if l < used { l } else { 0 }];
+                refs[l] = j;
+                let dst = &mut w.lane_targets[l * a..(l + 1) * a];
+                e.rpn.target_with(s, &boxes[i], 0, dst);
+            }
+            let pre = &mut w.scratch[..a * lanes];
+            fill_pairs(pre, lanes, a, &own, &w.lane_targets, &refs, &w.rpn_ref);
+            let p = e.rpn.eval_filled(s, &mut w.scratch);
+            for l in 0..used {
+                out.push(std::array::from_fn(|r| p[r * lanes + l]));
+            }
+        }
+    }
+
+    /// Target parts (row per pair, bias `which(k)`) and reference parts for arbitrary pairs.
+    #[inline(always)]
+    fn pair_parts<S: Simd>(
+        s: S,
+        net: &Net,
+        targets: &[BoxXywh],
+        references: &[BoxXywh],
+        which: impl Fn(usize) -> usize,
+    ) -> (Vec<f32>, Vec<f32>) {
+        let wd = net.width;
+        let mut t = vec![0.0; targets.len() * wd];
+        let mut r = vec![0.0; references.len() * wd];
+        for (k, bx) in targets.iter().enumerate() {
+            net.target_with(s, bx, which(k), &mut t[k * wd..(k + 1) * wd]);
+        }
+        for (k, bx) in references.iter().enumerate() {
+            net.reference_with(s, bx, &mut r[k * wd..(k + 1) * wd]);
+        }
+        (t, r)
+    }
+
+    #[inline(always)]
+    fn run_pairs<S: Simd>(
+        s: S,
+        net: &Net,
+        count: usize,
+        t: &[f32],
+        r: &[f32],
+        mut emit: impl FnMut(usize, &[f32], usize),
+    ) {
+        let lanes = S::LANES;
+        let mut scratch = vec![0.0; net.scratch_len()];
+        let mut k0 = 0;
+        while k0 < count {
+            let used = (count - k0).min(lanes);
+            let idx: [usize; MAX_LANES] =
+                std::array::from_fn(|l| k0 + if l < used { l } else { 0 });
+            fill_pairs(
+                &mut scratch[..net.width * lanes],
+                lanes,
+                net.width,
+                &idx,
+                t,
+                &idx,
+                r,
+            );
+            let y = net.eval_filled(s, &mut scratch);
+            for l in 0..used {
+                emit(k0 + l, y, l);
+            }
+            k0 += used;
+        }
+    }
+
+    #[inline(always)]
+    pub fn presence_pairs<S: Simd>(
+        s: S,
+        e: &Engine,
+        targets: &[BoxXywh],
+        references: &[BoxXywh],
+        out: &mut [[f32; COUNT]],
+    ) {
+        let count = targets.len().min(references.len()).min(out.len());
+        let (t, r) = pair_parts(s, &e.rpn, &targets[..count], &references[..count], |_| 0);
+        let lanes = S::LANES;
+        run_pairs(s, &e.rpn, count, &t, &r, |k, y, l| {
+            for (o, v) in out[k].iter_mut().enumerate() {
+                *v = y[o * lanes + l];
+            }
+        });
+    }
+
+    #[inline(always)]
+    pub fn informativeness_pairs<S: Simd>(
+        s: S,
+        e: &Engine,
+        targets: &[BoxXywh],
+        references: &[BoxXywh],
+        rels: &[Relation],
+        out: &mut [f32],
+    ) {
+        let count = targets
+            .len()
+            .min(references.len())
+            .min(rels.len())
+            .min(out.len());
+        let (t, r) = pair_parts(s, &e.rin, &targets[..count], &references[..count], |k| {
+            rels[k].index()
+        });
+        run_pairs(s, &e.rin, count, &t, &r, |k, y, l| out[k] = y[l]);
+    }
+}
+
+/// One module of entry points per path: each takes the path's token and is compiled with its
+/// target features, so the generic bodies inline into code that may use them.
+macro_rules! path {
+    ($name:ident, $token:ty $(, $feature:literal)?) => {
+        mod $name {
+            use super::*;
+
+            $(#[target_feature(enable = $feature)])?
+            pub fn references(s: $token, e: &Engine, boxes: &[BoxXywh], w: &mut Work) {
+                body::references(s, e, boxes, w)
+            }
+
+            $(#[target_feature(enable = $feature)])?
+            #[allow(clippy::too_many_arguments)]
+            pub fn candidates(
+                s: $token,
+                e: &Engine,
+                boxes: &[BoxXywh],
+                w: &mut Work,
+                i: usize,
+                threshold: f32,
+                mask: u8,
+                out: &mut Vec<Candidate>,
+            ) {
+                body::candidates(s, e, boxes, w, i, threshold, mask, out)
+            }
+
+            $(#[target_feature(enable = $feature)])?
+            pub fn presence_of(
+                s: $token,
+                e: &Engine,
+                boxes: &[BoxXywh],
+                w: &mut Work,
+                pairs: &[(usize, usize)],
+                out: &mut Vec<[f32; COUNT]>,
+            ) {
+                body::presence_of(s, e, boxes, w, pairs, out)
+            }
+
+            $(#[target_feature(enable = $feature)])?
+            pub fn presence_pairs(
+                s: $token,
+                e: &Engine,
+                targets: &[BoxXywh],
+                references: &[BoxXywh],
+                out: &mut [[f32; COUNT]],
+            ) {
+                body::presence_pairs(s, e, targets, references, out)
+            }
+
+            $(#[target_feature(enable = $feature)])?
+            pub fn informativeness_pairs(
+                s: $token,
+                e: &Engine,
+                targets: &[BoxXywh],
+                references: &[BoxXywh],
+                rels: &[Relation],
+                out: &mut [f32],
+            ) {
+                body::informativeness_pairs(s, e, targets, references, rels, out)
+            }
+        }
+    };
+}
+
+path!(portable, Portable);
+#[cfg(target_arch = "x86_64")]
+path!(avx2, x86::Avx2, "avx2,fma");
+#[cfg(target_arch = "x86_64")]
+path!(avx512, x86::Avx512, "avx512f,avx2,fma");
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn exp_of<S: Simd>(s: S, x: f32) -> f32 {
+        let mut buf = [0.0f32; MAX_LANES];
+        s.store(exp(s, s.splat(x)), &mut buf);
+        buf[0]
+    }
+
+    fn check_exp<S: Simd>(s: S) {
+        let mut x = -87.0f32;
+        while x < 88.0 {
+            let want = (x as f64).exp();
+            let got = exp_of(s, x) as f64;
+            let rel = ((got - want) / want).abs();
+            assert!(rel < 3e-7, "exp({x}) = {got}, want {want} (rel {rel})");
+            x += 0.0137;
+        }
+        assert!((0.0..1e-37).contains(&exp_of(s, -1000.0)));
+        assert!(exp_of(s, 1000.0).is_finite());
+        assert!(exp_of(s, f32::NAN).is_finite());
+    }
+
+    #[test]
+    fn exp_is_accurate_on_every_path() {
+        check_exp(Portable);
+        #[cfg(target_arch = "x86_64")]
+        {
+            if let Some(t) = x86::Avx2::new() {
+                check_exp(t);
+            }
+            if let Some(t) = x86::Avx512::new() {
+                check_exp(t);
+            }
+        }
+    }
+
+    #[test]
+    fn isa_names_round_trip() {
+        for i in Isa::ALL {
+            assert_eq!(Isa::parse(i.name()), Some(i));
+        }
+        assert!(Isa::available().contains(&Isa::Portable));
+        assert!(Isa::current().supported());
+    }
+}
