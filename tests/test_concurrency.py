@@ -130,3 +130,16 @@ print(json.dumps([refexp.simd_path(), out]))
             assert abs(pa - pb) <= 1e-6
         if ca is not None:
             assert abs(ca - cb) <= 1e-6
+
+
+@pytest.mark.skipif(not Path("/proc/self/status").exists(), reason="needs Linux /proc")
+def test_short_soak_keeps_memory_and_file_handles_flat() -> None:
+    # 100,000 calls here; `python benches/soak.py` runs the 10^6 of the documented figures.
+    done = subprocess.run(
+        [sys.executable, str(ROOT / "benches" / "soak.py"), "--calls", "100000"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert "open file handles" in done.stdout

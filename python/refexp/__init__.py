@@ -25,6 +25,7 @@ from ._refexp import (
     Expression,
     num_threads,
     parallel_enabled,
+    rule_relations,
     set_parallel,
     simd_path,
 )
@@ -59,6 +60,7 @@ __all__ = [
     "describe_batch",
     "num_threads",
     "parallel_enabled",
+    "rule_relations",
     "set_parallel",
     "simd_path",
 ]

@@ -18,6 +18,7 @@ __all__ = [
     "describe_batch",
     "num_threads",
     "parallel_enabled",
+    "rule_relations",
     "set_parallel",
     "simd_path",
 ]
@@ -125,6 +126,12 @@ def describe_batch(
     threshold: float = 0.5,
 ) -> list[Expression]: ...
 def simd_path() -> str: ...
+def rule_relations(
+    target_boxes: Any,
+    reference_boxes: Any,
+    image_size: Any = None,
+    box_format: str = "xyxy",
+) -> npt.NDArray[np.bool_]: ...
 def num_threads() -> int: ...
 def set_parallel(enabled: bool) -> None: ...
 def parallel_enabled() -> bool: ...

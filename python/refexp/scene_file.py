@@ -24,7 +24,7 @@ from typing import Any
 
 from .errors import SceneFileError
 
-__all__ = ["SceneFile", "load_scene", "parse_scene"]
+__all__ = ["SceneFile", "load_scene", "parse_scene", "parse_scene_text"]
 
 _TOP = {"image_size", "box_format", "objects"}
 _OBJ = {"label", "box"}
@@ -44,7 +44,14 @@ class SceneFile:
 
 
 def _num(v: Any) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool)
+    """A JSON number that fits a float (huge integers such as 1e400 written out do not)."""
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        return False
+    try:
+        float(v)
+    except OverflowError:
+        return False
+    return True
 
 
 def parse_scene(doc: Any, source: str = "<scene>") -> SceneFile:
@@ -95,8 +102,13 @@ def load_scene(path: str | Path) -> SceneFile:
         text = p.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as e:
         raise SceneFileError(f"cannot read scene file {str(p)!r}: {e}") from e
+    return parse_scene_text(text, str(p))
+
+
+def parse_scene_text(text: str, source: str = "<scene>") -> SceneFile:
+    """Decodes and validates the text of a scene file."""
     try:
         doc = json.loads(text)
-    except (json.JSONDecodeError, RecursionError) as e:
-        raise SceneFileError(f"{p}: not valid JSON: {e}") from e
-    return parse_scene(doc, str(p))
+    except (json.JSONDecodeError, RecursionError, ValueError) as e:
+        raise SceneFileError(f"{source}: not valid JSON: {e}") from e
+    return parse_scene(doc, source)

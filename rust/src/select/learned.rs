@@ -40,6 +40,26 @@ pub fn kept(cands: &[Candidate]) -> [Option<Candidate>; COUNT] {
     best
 }
 
+/// The candidates `choose` can pick: per (relation, reference class), the first of the most
+/// informative, kept in their original order. Blocking is decided per (relation, class), and
+/// `choose` takes the first maximum in order, so it picks the same candidate from this list as
+/// from the whole one. Keeps `describe_all`'s memory at O(n x classes) instead of O(n^2).
+fn reduced(scene: &Scene, cands: Vec<Candidate>) -> Vec<Candidate> {
+    let mut best: std::collections::HashMap<(usize, u32), usize> = Default::default();
+    for (k, c) in cands.iter().enumerate() {
+        let key = (c.relation.index(), scene.class(c.reference));
+        match best.get(&key) {
+            Some(&b) if cands[b].informativeness >= c.informativeness => {}
+            _ => {
+                best.insert(key, k);
+            }
+        }
+    }
+    let mut keep: Vec<usize> = best.into_values().collect();
+    keep.sort_unstable();
+    keep.into_iter().map(|k| cands[k]).collect()
+}
+
 /// Marks in `blocked[class]` (bit r) each kept relation of a distractor that does not
 /// involve the target `t`.
 fn block(scene: &Scene, t: usize, kept: &[Option<Candidate>; COUNT], blocked: &mut [u8]) {
@@ -130,7 +150,7 @@ pub fn describe_all<N: Networks>(net: &N, scene: &Scene, opts: &Options) -> Vec<
         let mut c = Vec::new();
         net.candidates(w, scene, i, opts.threshold, ALL_RELATIONS, &mut c);
         let k = kept(&c);
-        (c, k)
+        (reduced(scene, c), k)
     };
     let rows: Vec<(Vec<Candidate>, [Option<Candidate>; COUNT])> =
         if crate::parallel::enabled() && n >= 32 {

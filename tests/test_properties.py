@@ -1,0 +1,188 @@
+"""Property tests (hypothesis) over the public API.
+
+Any input either gives a well-formed result or raises a `RefexpError` whose message is not
+empty; never another exception, a panic or a crash. Same input, same output. The answers are
+invariant where they should be: reordering the other objects, and mirroring for the rules.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import strategies as st
+from hypothesis.extra import numpy as hnp
+
+import refexp
+from refexp import RefexpError
+from refexp.scene_file import parse_scene_text
+
+SETTINGS = settings(
+    max_examples=300, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
+
+floats = st.floats(allow_nan=True, allow_infinity=True, width=32) | st.sampled_from(
+    [0.0, -0.0, 1e-45, 1e38, -1e38, 0.5, 1.0, 1e-8]
+)
+labels_text = st.text(min_size=0, max_size=6)
+box_arrays = (
+    hnp.arrays(
+        dtype=st.sampled_from([np.float32, np.float64, np.int64, np.int8, np.uint8, np.float16]),
+        shape=hnp.array_shapes(min_dims=0, max_dims=3, min_side=0, max_side=6),
+        elements=None,
+    )
+    | st.lists(st.lists(floats, min_size=0, max_size=5), max_size=6)
+    | st.sampled_from([None, "boxes", 3, {"a": 1}, [[None] * 4], [["1", "2", "3", "4"]]])
+)
+label_lists = (
+    st.lists(labels_text, max_size=7)
+    | st.lists(st.integers(-3, 10), max_size=7)
+    | st.sampled_from([None, "cup", 5, [None], [b"cup"]])
+)
+targets = st.integers(-2, 8) | st.sampled_from([True, 1.5, "0", None])
+formats = st.sampled_from(["xyxy", "xywh", "cxcywh", "XYWH", "", "yolo"])
+sizes = st.none() | st.tuples(floats, floats) | st.sampled_from([(640,), (1, 2, 3), "640x480"])
+
+
+def well_formed(e: Any, n: int) -> None:
+    assert isinstance(e, refexp.Expression)
+    assert 0 <= e.target < n
+    assert e.text == "" or e.text.startswith("the ")
+    assert e.relation is None or e.relation in refexp.RELATIONS
+    assert all(r in refexp.RELATIONS for r in e.relations)
+    assert e.reference is None or (0 <= e.reference < n and e.reference != e.target)
+    for score in (e.presence, e.informativeness):
+        assert score is None or 0.0 <= score <= 1.0
+    assert isinstance(e.to_dict(), dict) and isinstance(repr(e), str)
+
+
+def call(fn: Any, *args: Any, **kwargs: Any) -> tuple[bool, Any]:
+    """(True, result) or (False, message); anything but a RefexpError fails the test."""
+    try:
+        return True, fn(*args, **kwargs)
+    except RefexpError as e:
+        assert str(e), f"{type(e).__name__} without a message"
+        return False, str(e)
+
+
+@SETTINGS
+@given(box_arrays, label_lists, targets, formats, sizes, st.sampled_from(["learned", "krreg"]))
+def test_describe_any_input(
+    toy_model: refexp.Model, boxes: Any, labels: Any, t: Any, fmt: str, size: Any, method: str
+) -> None:
+    kw = dict(box_format=fmt, image_size=size, method=method, model=toy_model)
+    ok, out = call(refexp.describe, boxes, labels, t, **kw)
+    again = call(refexp.describe, boxes, labels, t, **kw)
+    assert (ok, out) == again, "same input, same output"
+    if ok:
+        well_formed(out, len(labels))
+
+
+@SETTINGS
+@given(box_arrays, label_lists, formats, sizes, st.floats(-1, 2) | st.just(math.nan))
+def test_describe_all_any_input(
+    toy_model: refexp.Model, boxes: Any, labels: Any, fmt: str, size: Any, th: float
+) -> None:
+    kw = dict(box_format=fmt, image_size=size, model=toy_model, threshold=th)
+    ok, out = call(refexp.describe_all, boxes, labels, **kw)
+    if ok:
+        assert len(out) == len(labels)
+        for t, e in enumerate(out):
+            well_formed(e, len(labels))
+            assert e.target == t
+
+
+@SETTINGS
+@given(box_arrays, box_arrays, st.lists(st.integers(-1, 7), max_size=6), formats)
+def test_networks_any_input(
+    toy_model: refexp.Model, t: Any, r: Any, rels: list[int], fmt: str
+) -> None:
+    ok, p = call(toy_model.presence, t, r, box_format=fmt)
+    if ok:
+        assert p.ndim == 2 and p.shape[1] == 6 and np.all((p >= 0) & (p <= 1))
+        assert np.allclose(p.sum(axis=1), 1.0, atol=1e-5) if len(p) else True
+    ok, c = call(toy_model.informativeness, t, r, rels, box_format=fmt)
+    if ok:
+        assert c.ndim == 1 and np.all((c >= 0) & (c <= 1))
+    ok, m = call(refexp.rule_relations, t, r, box_format=fmt)
+    if ok:
+        assert m.dtype == bool and m.shape[1:] == (6,)
+
+
+@SETTINGS
+@given(st.text(max_size=300) | st.from_regex(r'\{"objects": \[.{0,80}\]\}', fullmatch=True))
+def test_scene_file_reader_any_text(text: str) -> None:
+    ok, scene = call(parse_scene_text, text)
+    if ok:
+        call(refexp.describe, scene.boxes, scene.labels, 0, **scene.kwargs())
+
+
+# ---- invariants on valid scenes ----------------------------------------------------------
+
+
+def random_scene(seed: int, n: int) -> tuple[np.ndarray, list[str]]:
+    rng = np.random.default_rng(seed)
+    xy = rng.uniform(0, 0.8, (n, 2))
+    boxes = np.concatenate([xy, xy + rng.uniform(0.02, 0.2, (n, 2))], 1)
+    labels = [["cup", "book", "plate"][int(k)] for k in rng.integers(0, 3, n)]
+    return boxes, labels
+
+
+def has_score_ties(model: refexp.Model, boxes: np.ndarray) -> bool:
+    """Whether two (subject, reference, relation) triples of the scene share an exact score."""
+    n = len(boxes)
+    ii, jj = np.nonzero(~np.eye(n, dtype=bool))
+    t, r = np.repeat(boxes[ii], 6, 0), np.repeat(boxes[jj], 6, 0)
+    c = model.informativeness(t, r, np.tile(np.arange(6), len(ii)))
+    p = model.presence(boxes[ii], boxes[jj]).reshape(-1)
+    return len(np.unique(c)) < len(c) or len(np.unique(p)) < len(p)
+
+
+@SETTINGS
+@given(st.integers(0, 2**32 - 1), st.integers(2, 14), st.data())
+def test_reordering_the_other_objects_keeps_the_answer(
+    seed: int, n: int, data: st.DataObject
+) -> None:
+    model = refexp.Model.default()
+    boxes, labels = random_scene(seed, n)
+    # Exact score ties are the documented exception (the lower index wins; a saturated
+    # sigmoid gives them): excluded here.
+    assume(not has_score_ties(model, boxes))
+    t = data.draw(st.integers(0, n - 1))
+    perm = np.array(data.draw(st.permutations(range(n))))
+    before = refexp.describe(boxes, labels, t, model=model)
+    moved = int(np.argmax(perm == t))
+    after = refexp.describe(boxes[perm], [labels[k] for k in perm], moved, model=model)
+    assert after.text == before.text
+    assert after.relation == before.relation and after.unique == before.unique
+    if before.reference is not None:
+        assert after.reference is not None and perm[after.reference] == before.reference
+
+
+@SETTINGS
+@given(hnp.arrays(np.int64, (5, 4), elements=st.integers(0, 64)))
+def test_mirroring_swaps_left_and_right_in_the_rules(raw: np.ndarray) -> None:
+    # Coordinates on a 1/64 grid, so x -> 1 - x - w is exact.
+    boxes = np.concatenate([raw[:, :2], np.minimum(raw[:, :2] + raw[:, 2:], 64)], 1) / 64.0
+    assume(bool(np.all(boxes[:, 2:] >= boxes[:, :2])))
+    mirrored = boxes.copy()
+    mirrored[:, [0, 2]] = 1.0 - boxes[:, [2, 0]]
+    t, r = np.repeat(boxes, 5, 0), np.tile(boxes, (5, 1))
+    mt, mr = np.repeat(mirrored, 5, 0), np.tile(mirrored, (5, 1))
+    a, b = refexp.rule_relations(t, r), refexp.rule_relations(mt, mr)
+    swap = [
+        refexp.RELATIONS.index(k)
+        for k in ("left_of", "right_of", "on_top_of", "at_bottom_of", "in_front_of", "behind")
+    ]
+    assert np.array_equal(a[:, swap], b)
+
+
+def test_labels_unicode_and_whitespace(toy_model: refexp.Model) -> None:
+    boxes = [[0.1, 0.1, 0.2, 0.2], [0.5, 0.5, 0.7, 0.7]]
+    e = refexp.describe(boxes, ["tasse à café", "本"], 0, model=toy_model)
+    assert e.target_label == "tasse à café"
+    with pytest.raises(refexp.InputError, match="label"):
+        refexp.describe(boxes, ["  ", "本"], 0, model=toy_model)
