@@ -22,8 +22,8 @@ RUNS = 60_000
 def need_atheris() -> None:
     if importlib.util.find_spec("atheris") is None:
         reason = "atheris is not installed (pip install '.[test]' on Linux x86-64)"
-        if os.environ.get("REFEXP_REQUIRE_FUZZ") == "1":
-            pytest.fail(reason + "; REFEXP_REQUIRE_FUZZ=1 requires it")
+        if os.environ.get("REFEXP_REQUIRE_EXTRAS") == "1":
+            pytest.fail(reason + "; REFEXP_REQUIRE_EXTRAS=1 requires it")
         pytest.skip(reason)
 
 

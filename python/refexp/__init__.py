@@ -30,6 +30,7 @@ from ._refexp import (
     simd_path,
 )
 from .errors import (
+    DetectorError,
     InputError,
     ModelError,
     ModelNotFoundError,
@@ -42,6 +43,7 @@ __version__ = "0.1.0"
 
 __all__ = [
     "COORD_TOLERANCE",
+    "DetectorError",
     "FORMAT_VERSION",
     "MAX_OBJECTS",
     "PHRASES",
@@ -68,14 +70,27 @@ __all__ = [
 Names = Union[Mapping[int, str], Sequence[str], None]
 
 
+def _unpack(boxes: Any, labels: Any, t: Any, image_size: Any) -> tuple[Any, Any, Any, Any]:
+    """Detections in the boxes' place: ``describe(dets, t)`` or ``describe(dets, t=t)``."""
+    if type(boxes).__name__ == "Detections" and hasattr(boxes, "image_size"):
+        if t is None and labels is not None and not isinstance(labels, (list, tuple)):
+            t, labels = labels, None
+        if labels is not None:
+            raise InputError("with Detections, pass describe(dets, t): labels come from them")
+        return boxes.boxes, boxes.labels, t, image_size or boxes.image_size
+    if labels is None:
+        raise InputError("labels are missing: describe(boxes, labels, t)")
+    return boxes, labels, t, image_size
+
+
 def _core(model: Model | None) -> _refexp.Model:
     return (model if model is not None else Model.default())._core
 
 
 def describe(
     boxes: Any,
-    labels: Any,
-    t: int,
+    labels: Any = None,
+    t: int | None = None,
     *,
     image_size: tuple[float, float] | None = None,
     box_format: str = "xyxy",
@@ -87,7 +102,9 @@ def describe(
     """Describe object ``t`` of a scene.
 
     Args:
-        boxes: (N, 4) array-like: numpy, nested lists or a torch tensor.
+        boxes: (N, 4) array-like: numpy, nested lists or a torch tensor; or a
+            ``refexp.detect.Detections`` (then ``describe(dets, t)``: labels and image size
+            come from it).
         labels: N class names, or N integer ids together with ``names``.
         t: index of the object to describe.
         image_size: ``(width, height)`` when boxes are in pixels; without it boxes must be
@@ -103,6 +120,9 @@ def describe(
     Raises:
         InputError: malformed input; the message names what was wrong.
     """
+    boxes, labels, t, image_size = _unpack(boxes, labels, t, image_size)
+    if t is None:
+        raise InputError("describe needs the target index t")
     return _refexp.describe(
         _core(model),
         as_array(boxes),
@@ -118,7 +138,7 @@ def describe(
 
 def describe_all(
     boxes: Any,
-    labels: Any,
+    labels: Any = None,
     *,
     image_size: tuple[float, float] | None = None,
     box_format: str = "xyxy",
@@ -129,6 +149,7 @@ def describe_all(
 ) -> list[Expression]:
     """Describe every object of a scene (the all-pairs work is shared). Same arguments as
     :func:`describe`; ``result[t] == describe(..., t)``."""
+    boxes, labels, _, image_size = _unpack(boxes, labels, None, image_size)
     return _refexp.describe_all(
         _core(model),
         as_array(boxes),

@@ -7,9 +7,10 @@ import argparse
 import json
 import sys
 from collections.abc import Sequence
+from typing import Any
 
 from . import describe, describe_all
-from .errors import RefexpError
+from .errors import InputError, RefexpError
 from .model import Model
 from .scene_file import load_scene
 
@@ -18,10 +19,37 @@ examples:
   refexp describe examples/ambiguous_scene.json --target 2
   refexp describe scene.json --target 0 --method krreg --json
   refexp describe scene.json --all --model dogan2019.safetensors
+  refexp describe photo.jpg --detector centernet.onnx --label banana --point 540,350
+  refexp describe photo.jpg --detector maskrcnn --box 430,100,530,210
+
+INPUT is a scene file (.json) or an image; an image goes through the detector first
+(--detector PATH.onnx or 'maskrcnn', or the environment variable REFEXP_DETECTOR).
+The target: --target N, --label L (with --point X,Y when there are several), --point X,Y
+(the smallest box containing it), --box X1,Y1,X2,Y2 (the highest IoU), or --all.
+Points and boxes are in the scene's own coordinates (pixels for images).
 
 JSON output (--json): one object per expression with the keys text, target, target_label,
 relation, relations, reference, reference_label, presence, informativeness, unique, found,
 method; with --all a list of them.
+"""
+
+EPILOG_DRAW = """\
+examples:
+  refexp draw photo.jpg --detector centernet.onnx --label banana --point 540,350 --out out.png
+  refexp draw examples/ambiguous_scene.json --target 2 --out out.png
+
+Draws every box with its index and label, the target (green) and the reference (orange),
+and the expression as a caption. A scene file without a photo is drawn on a white canvas.
+Prints the expression; the picture goes to --out.
+"""
+
+EPILOG_DETECT = """\
+example:
+  refexp detect photo.jpg --detector centernet.onnx > scene.json
+  refexp describe scene.json --label cup
+
+Prints the detections as a scene file (image_size, box_format "xyxy", objects with label,
+box and _score), which `refexp describe` reads.
 """
 
 EPILOG_TRAIN = """\
@@ -51,18 +79,31 @@ def _parser() -> argparse.ArgumentParser:
 
     d = sub.add_parser(
         "describe",
-        help="describe an object of a scene file",
+        help="describe an object of a scene file or a photo",
         epilog=EPILOG_DESCRIBE,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    d.add_argument("scene", help="scene JSON file (schema: refexp.scene_file)")
-    who = d.add_mutually_exclusive_group(required=True)
-    who.add_argument("--target", "-t", type=int, help="index of the object to describe")
-    who.add_argument("--all", action="store_true", help="describe every object")
-    d.add_argument("--method", choices=["learned", "krreg"], default="learned")
-    d.add_argument("--model", help="weights file (default: the bundled model)")
-    d.add_argument("--threshold", type=float, default=0.5, help="RPN presence threshold T")
+    _scene_args(d, allow_all=True)
     d.add_argument("--json", action="store_true", help="print JSON instead of the sentence")
+
+    w = sub.add_parser(
+        "draw",
+        help="draw the expression over the photo (needs Pillow: the viz extra)",
+        epilog=EPILOG_DRAW,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    _scene_args(w, allow_all=False)
+    w.add_argument("--out", "-o", required=True, help="output image (.png, .jpg)")
+
+    x = sub.add_parser(
+        "detect",
+        help="detect objects in a photo and print them as a scene file",
+        epilog=EPILOG_DETECT,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    x.add_argument("image")
+    x.add_argument("--detector", help="PATH.onnx or 'maskrcnn' (default: $REFEXP_DETECTOR)")
+    x.add_argument("--score", type=float, default=None, help="score threshold (default 0.3)")
 
     c = sub.add_parser(
         "convert-keras",
@@ -155,19 +196,91 @@ def _evaluate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _scene_args(p: argparse.ArgumentParser, allow_all: bool) -> None:
+    p.add_argument("input", help="scene file (.json, schema: refexp.scene_file) or an image")
+    who = p.add_mutually_exclusive_group(required=True)
+    who.add_argument("--target", "-t", type=int, help="index of the object to describe")
+    who.add_argument("--label", "-l", help="class name of the object (with --point if several)")
+    who.add_argument("--box", type=_numbers(4), help="X1,Y1,X2,Y2: the object overlapping it most")
+    if allow_all:
+        who.add_argument("--all", action="store_true", help="describe every object")
+    p.add_argument("--point", type=_numbers(2), help="X,Y: the smallest object containing it")
+    p.add_argument("--detector", help="for images: PATH.onnx or 'maskrcnn' ($REFEXP_DETECTOR)")
+    p.add_argument("--score", type=float, default=None, help="detector score threshold (0.3)")
+    p.add_argument("--method", choices=["learned", "krreg"], default="learned")
+    p.add_argument("--model", help="weights file (default: the bundled model)")
+    p.add_argument("--threshold", type=float, default=0.5, help="RPN presence threshold T")
+
+
+def _numbers(count: int) -> Any:
+    def parse(text: str) -> tuple[float, ...]:
+        try:
+            values = tuple(float(v) for v in text.split(","))
+        except ValueError:
+            values = ()
+        if len(values) != count:
+            raise argparse.ArgumentTypeError(f"expected {count} comma-separated numbers")
+        return values
+
+    return parse
+
+
+def _load(args: argparse.Namespace) -> tuple[Any, list[list[float]], list[str], dict[str, Any]]:
+    """(image or None, xyxy boxes in the input's frame, labels, describe keyword arguments)."""
+    if str(args.input).lower().endswith(".json"):
+        scene = load_scene(args.input)
+        boxes = _as_xyxy(scene.boxes, scene.box_format)
+        return None, boxes, scene.labels, {"image_size": scene.image_size, "box_format": "xyxy"}
+    from .detect import detect, load_image
+
+    image = load_image(args.input)
+    dets = detect(image, args.detector, args.score)
+    if len(dets) == 0:
+        raise InputError(f"the detector found no object in {args.input}")
+    print(
+        f"{len(dets)} objects: "
+        + ", ".join(
+            f"{i}:{lab}({s:.2f})" for i, (lab, s) in enumerate(zip(dets.labels, dets.scores))
+        ),
+        file=sys.stderr,
+    )
+    kw = {"image_size": dets.image_size, "box_format": "xyxy"}
+    return image, dets.boxes.tolist(), dets.labels, kw
+
+
+def _as_xyxy(boxes: list[list[float]], fmt: str) -> list[list[float]]:
+    out = []
+    for x, y, a, b in boxes:
+        if fmt == "xywh":
+            out.append([x, y, x + a, y + b])
+        elif fmt == "cxcywh":
+            out.append([x - a / 2, y - b / 2, x + a / 2, y + b / 2])
+        else:
+            out.append([x, y, a, b])
+    return out
+
+
+def _target(args: argparse.Namespace, boxes: list[list[float]], labels: list[str]) -> int:
+    from .targets import select_target
+
+    return select_target(
+        boxes, labels, index=args.target, label=args.label, point=args.point, box=args.box
+    )
+
+
 def _describe(args: argparse.Namespace) -> int:
-    scene = load_scene(args.scene)
+    _, boxes, labels, kw = _load(args)
     model = Model(args.model) if args.model else None
-    common = dict(method=args.method, model=model, threshold=args.threshold, **scene.kwargs())
+    common = dict(method=args.method, model=model, threshold=args.threshold, **kw)
     if args.all:
-        exprs = describe_all(scene.boxes, scene.labels, **common)
+        exprs = describe_all(boxes, labels, **common)
         if args.json:
             print(json.dumps([e.to_dict() for e in exprs], indent=2))
         else:
             for e in exprs:
                 print(f"{e.target}\t{e.text or '(no expression)'}")
         return 0
-    e = describe(scene.boxes, scene.labels, args.target, **common)
+    e = describe(boxes, labels, _target(args, boxes, labels), **common)
     if args.json:
         print(json.dumps(e.to_dict(), indent=2))
     elif e.found:
@@ -175,6 +288,42 @@ def _describe(args: argparse.Namespace) -> int:
     else:
         print(f"{args.method} found no expression for object {e.target}", file=sys.stderr)
         return 1
+    return 0
+
+
+def _draw(args: argparse.Namespace) -> int:
+    from .draw import draw_expression
+
+    image, boxes, labels, kw = _load(args)
+    model = Model(args.model) if args.model else None
+    e = describe(
+        boxes,
+        labels,
+        _target(args, boxes, labels),
+        method=args.method,
+        model=model,
+        threshold=args.threshold,
+        **kw,
+    )
+    size = kw["image_size"]
+    if image is None and size is None:
+        # A normalised scene: draw it on a 640 x 480 canvas.
+        size = (640.0, 480.0)
+        boxes = [[v * s for v, s in zip(b, size * 2)] for b in boxes]
+    draw_expression(image, boxes, labels, e, args.out, image_size=size)
+    print(e.text or "(no expression)")
+    print(f"wrote {args.out}", file=sys.stderr)
+    return 0
+
+
+def _detect(args: argparse.Namespace) -> int:
+    from .detect import detect
+
+    dets = detect(args.image, args.detector, args.score)
+    doc = dets.to_dict()
+    for o in doc["objects"]:
+        o["_score"] = o.pop("score")
+    print(json.dumps(doc, indent=2))
     return 0
 
 
@@ -191,6 +340,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         commands = {
             "describe": _describe,
+            "draw": _draw,
+            "detect": _detect,
             "convert-keras": _convert,
             "train": _train,
             "evaluate-model": _evaluate,

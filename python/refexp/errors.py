@@ -6,7 +6,14 @@ purpose. Value problems also subclass ``ValueError``.
 
 from __future__ import annotations
 
-__all__ = ["InputError", "ModelError", "ModelNotFoundError", "RefexpError", "SceneFileError"]
+__all__ = [
+    "DetectorError",
+    "InputError",
+    "ModelError",
+    "ModelNotFoundError",
+    "RefexpError",
+    "SceneFileError",
+]
 
 
 class RefexpError(Exception):
@@ -28,3 +35,8 @@ class ModelError(RefexpError, ValueError):
 
 class ModelNotFoundError(RefexpError, FileNotFoundError):
     """A weights file does not exist (or the package has no bundled default model)."""
+
+
+class DetectorError(RefexpError, RuntimeError):
+    """A detector cannot run: its optional extra is missing, or its output has an unexpected
+    layout."""
