@@ -43,11 +43,11 @@ __version__ = "0.1.0"
 
 __all__ = [
     "COORD_TOLERANCE",
-    "DetectorError",
     "FORMAT_VERSION",
     "MAX_OBJECTS",
     "PHRASES",
     "RELATIONS",
+    "DetectorError",
     "Expression",
     "InputError",
     "Model",
