@@ -186,3 +186,25 @@ def test_labels_unicode_and_whitespace(toy_model: refexp.Model) -> None:
     assert e.target_label == "tasse à café"
     with pytest.raises(refexp.InputError, match="label"):
         refexp.describe(boxes, ["  ", "本"], 0, model=toy_model)
+
+
+@SETTINGS
+@given(
+    st.text(max_size=60) | st.sampled_from(["the cup to the left of the book", "the cup"]),
+    box_arrays,
+    label_lists,
+    st.floats(-1, 5) | st.just(math.nan),
+    st.floats(-0.5, 1.5),
+)
+def test_resolve_any_input(
+    toy_model: refexp.Model, text: str, boxes: Any, labels: Any, sigma: float, margin: float
+) -> None:
+    for fn, kw in (
+        (refexp.resolve, {"model": toy_model, "sigma": sigma, "margin": margin}),
+        (refexp.resolve_strict, {}),
+    ):
+        ok, res = call(fn, text, boxes, labels, box_format="xywh", **kw)
+        if ok:
+            assert isinstance(res, refexp.Resolution)
+            assert res.unclear == (res.referent is None)
+            assert res.referent is None or res.referent in res.scores

@@ -37,6 +37,7 @@ from .errors import (
     RefexpError,
     SceneFileError,
 )
+from .listen import Resolution, resolve, resolve_strict
 from .model import Model
 
 __version__ = "0.1.0"
@@ -54,6 +55,7 @@ __all__ = [
     "ModelError",
     "ModelNotFoundError",
     "RefexpError",
+    "Resolution",
     "SceneFileError",
     "__version__",
     "convert_keras",
@@ -62,6 +64,8 @@ __all__ = [
     "describe_batch",
     "num_threads",
     "parallel_enabled",
+    "resolve",
+    "resolve_strict",
     "rule_relations",
     "set_parallel",
     "simd_path",

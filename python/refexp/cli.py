@@ -64,6 +64,19 @@ example:
   refexp evaluate-model --data ../shared/data/vrd --model a.safetensors --model b.safetensors
 """
 
+EPILOG_EVALUATE = """\
+examples:
+  refexp eval --data ../shared/data/vrd --authors ../shared/models/dogan2019 --plot eval.png
+  refexp eval --data ../shared/data/vrd --methods learned,krreg --judge other.safetensors
+  refexp eval --data vg/ --format vg --json eval.json --dump targets.jsonl
+
+Methods: learned (the bundled or --model model), learned-authors (the paper authors' networks,
+--authors: a folder with RPN.hdf5 and RIN.hdf5, or a converted .safetensors), krreg, nearest,
+random. The soft listener judges with a model other than the one that produced the
+expression: the authors' networks judge the bundled model's methods and the bundled model
+judges the authors'. --judge replaces the authors' networks as the judge.
+"""
+
 EPILOG_CONVERT = """\
 example:
   refexp convert-keras RPN.hdf5 RIN.hdf5 -o dogan2019.safetensors
@@ -135,6 +148,29 @@ def _parser() -> argparse.ArgumentParser:
         default=0.0,
         help="dropout on RPN's inputs (the paper: 0.2; see README)",
     )
+
+    v = sub.add_parser(
+        "eval",
+        help="benchmark the methods with simulated listeners on annotated scenes",
+        epilog=EPILOG_EVALUATE,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    v.add_argument("--data", required=True, help="dataset folder (VRD or Visual Genome)")
+    v.add_argument("--format", choices=["vrd", "vg"], default="vrd")
+    v.add_argument("--split", default="test", help="VRD split (default: test)")
+    v.add_argument("--mapping", help="predicate mapping (default: the format's)")
+    v.add_argument("--methods", default=",".join(METHODS_ALL), help="comma-separated")
+    v.add_argument("--model", help="the learned method's model (default: bundled)")
+    v.add_argument(
+        "--authors", help="the authors' networks: folder with RPN/RIN.hdf5 or a .safetensors"
+    )
+    v.add_argument("--judge", help="the soft judge's model for the bundled model's methods")
+    v.add_argument("--sigma", type=float, default=0.3, help="soft listener distance scale")
+    v.add_argument("--margin", type=float, default=0.1, help="soft listener tie margin")
+    v.add_argument("--limit", type=int, help="only the first N scenes")
+    v.add_argument("--json", help="write the full report here")
+    v.add_argument("--plot", help="write the bar chart here (PNG; needs matplotlib)")
+    v.add_argument("--dump", help="write one JSON line per target here")
 
     e = sub.add_parser(
         "evaluate-model",
@@ -327,6 +363,73 @@ def _detect(args: argparse.Namespace) -> int:
     return 0
 
 
+METHODS_ALL = ("learned", "learned-authors", "krreg", "nearest", "random")
+
+
+def _authors_model(path: str) -> Model:
+    from pathlib import Path
+
+    p = Path(path)
+    if p.is_dir():
+        from .keras import convert_keras
+
+        return convert_keras(p / "RPN.hdf5", p / "RIN.hdf5")
+    return Model(p)
+
+
+def _eval(args: argparse.Namespace) -> int:
+    from . import evaluate as ev
+    from .train.data import load_images
+
+    wanted = [m.strip() for m in args.methods.split(",") if m.strip()]
+    unknown = sorted(set(wanted) - set(METHODS_ALL))
+    if unknown:
+        raise InputError(f"unknown methods {unknown}; choose from {', '.join(METHODS_ALL)}")
+    ours = Model(args.model) if args.model else Model.default()
+    authors = _authors_model(args.authors) if args.authors else None
+    judge = Model(args.judge) if args.judge else authors
+    if "learned-authors" in wanted and authors is None:
+        print("refexp: learned-authors needs --authors: skipped", file=sys.stderr)
+        wanted.remove("learned-authors")
+    if judge is None:
+        print(
+            "refexp: no judge model (--authors or --judge): the soft listener only judges "
+            "the authors' method",
+            file=sys.stderr,
+        )
+    methods: dict[str, tuple[ev.Method, Model | None]] = {}
+    for m in wanted:
+        if m == "learned":
+            methods[m] = (ev.learned(ours), judge)
+        elif m == "learned-authors" and authors is not None:
+            methods[m] = (ev.learned(authors), ours)
+        elif m == "krreg":
+            methods[m] = (ev.krreg(ours), judge)
+        elif m == "nearest":
+            methods[m] = (ev.nearest(ours), judge)
+        elif m == "random":
+            methods[m] = (ev.random_relation(ours), judge)
+    images = load_images(args.data, args.format, args.split, args.mapping)
+    scenes = ev.benchmark_scenes(images[: args.limit] if args.limit else images)
+    dump, handle = ev.write_dump(args.dump) if args.dump else (None, None)
+    try:
+        report = ev.evaluate(
+            scenes, methods, args.sigma, args.margin, dump=dump, progress=sys.stderr.isatty()
+        )
+    finally:
+        if handle is not None:
+            handle.close()
+    report["data"] = {"path": str(args.data), "format": args.format, "split": args.split}
+    print(ev.format_report(report))
+    if args.json:
+        with open(args.json, "w", encoding="utf-8") as f:
+            json.dump(report, f, indent=2)
+    if args.plot:
+        ev.plot_report(report, args.plot)
+        print(f"wrote {args.plot}", file=sys.stderr)
+    return 0
+
+
 def _convert(args: argparse.Namespace) -> int:
     from .keras import convert_keras
 
@@ -345,6 +448,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             "convert-keras": _convert,
             "train": _train,
             "evaluate-model": _evaluate,
+            "eval": _eval,
         }
         return commands[args.command](args)
     except RefexpError as e:

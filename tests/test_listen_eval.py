@@ -1,0 +1,186 @@
+"""The listeners (`refexp.resolve`, `resolve_strict`) and the evaluation benchmark, on
+hand-built scenes with known answers, and `refexp eval` on the real VRD test split."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import refexp
+from refexp import InputError
+from refexp.evaluate import BenchScene, Said, benchmark_scenes, evaluate
+from refexp.listen import parse
+
+from conftest import need_shared
+
+# Two cups left of a book, one near it and one far; a plate below everything.
+#            x     y     w     h      (normalised xywh)
+SCENE = np.array(
+    [
+        [0.05, 0.30, 0.08, 0.10],  # 0 cup, far left
+        [0.40, 0.30, 0.08, 0.10],  # 1 cup, just left of the book
+        [0.55, 0.28, 0.15, 0.15],  # 2 book
+        [0.00, 0.70, 1.00, 0.25],  # 3 plate (wide, below)
+    ],
+    dtype=np.float32,
+)
+LABELS = ["cup", "cup", "book", "plate"]
+
+
+def test_parse_strings_and_expressions() -> None:
+    assert parse("The cup to the left of the book.") == parse("the cup to the left of the book")
+    p = parse("the cup behind and to the left of the sports ball")
+    assert p.relations == ("behind", "left_of") and p.reference_label == "sports ball"
+    assert parse("the wine glass behind the cup", ["wine", "wine_glass", "cup"]).target_label == (
+        "wine glass"
+    )
+    assert parse("the cup").relations == ()
+    e = refexp.describe(SCENE, LABELS, 1, box_format="xywh")
+    assert parse(e).target_label == "cup" and parse(e).relations == e.relations
+    for bad in ("a cup", "the cup beside the book", "the cup to the left of"):
+        with pytest.raises(InputError):
+            parse(bad, LABELS)
+
+
+def test_soft_listener_prefers_the_nearer_fit_and_knows_ties() -> None:
+    kw = {"box_format": "xywh"}
+    # Both cups are left of the book; the near one fits better.
+    r = refexp.resolve("the cup to the left of the book", SCENE, LABELS, **kw)
+    assert r.referent == 1 and not r.unclear and r.scores[1] > r.scores[0] > 0
+    # Without the distance (huge sigma) the two are close: unclear at a wide margin.
+    r = refexp.resolve(
+        "the cup to the left of the book", SCENE, LABELS, sigma=1e6, margin=0.5, **kw
+    )
+    assert r.unclear and r.referent is None
+    # Two cups with one box: a tie, whatever is said.
+    dup = np.vstack([SCENE[[1, 1]], SCENE[2:]])
+    assert refexp.resolve("the cup to the left of the book", dup, LABELS, **kw).unclear
+    # A bare expression is clear only for a unique class.
+    assert refexp.resolve("the book", SCENE, LABELS, **kw).referent == 2
+    assert refexp.resolve("the cup", SCENE, LABELS, **kw).unclear
+    # An unknown reference class: nothing fits.
+    assert refexp.resolve("the cup behind the dog", SCENE, LABELS, **kw).unclear
+    with pytest.raises(InputError, match="sigma"):
+        refexp.resolve("the cup", SCENE, LABELS, sigma=0, **kw)
+
+
+def test_strict_listener_follows_the_rules() -> None:
+    kw = {"box_format": "xywh"}
+    # Both cups are left of the book by the rule: unclear.
+    assert refexp.resolve_strict("the cup to the left of the book", SCENE, LABELS, **kw).unclear
+    # Move cup 0 to the right of the book: now only cup 1 fits.
+    moved = SCENE.copy()
+    moved[0, 0] = 0.85
+    r = refexp.resolve_strict("the cup to the left of the book", moved, LABELS, **kw)
+    assert r.referent == 1 and not r.unclear
+    assert (
+        refexp.resolve_strict("the cup to the right of the book", moved, LABELS, **kw).referent == 0
+    )
+    # Both relations must hold: cup 1 is left of the book but not below it.
+    assert refexp.resolve_strict(
+        "the cup in front of and to the left of the book", moved, LABELS, **kw
+    ).unclear
+
+
+def fixed(answers: dict[int, Said | None]) -> object:
+    def run(scene: BenchScene, targets: Sequence[int]) -> dict[int, Said | None]:
+        return {t: answers.get(t) for t in targets}
+
+    return run
+
+
+def said(t: int, rel: str, ref: int) -> Said:
+    phrase = refexp.PHRASES[refexp.RELATIONS.index(rel)]
+    return Said(
+        t, LABELS[t], (rel,), ref, LABELS[ref], f"the {LABELS[t]} {phrase} the {LABELS[ref]}"
+    )
+
+
+def test_evaluate_counts_outcomes_naturalness_and_mirroring() -> None:
+    scene = BenchScene("s", SCENE, LABELS, frozenset({(1, 2, refexp.RELATIONS.index("left_of"))}))
+    assert scene.targets() == [0, 1]
+    methods = {
+        # cup 1 "left of the book": soft-correct; cup 0 said nothing.
+        "a": (fixed({1: said(1, "left_of", 2)}), refexp.Model.default()),
+        # Both cups described by the book on their left... which is wrong for both.
+        "b": (fixed({0: said(0, "right_of", 2), 1: said(1, "right_of", 2)}), None),
+    }
+    rows: list[dict[str, object]] = []
+    report = evaluate([scene], methods, dump=rows.append)  # type: ignore[arg-type]
+    assert report["scenes"] == 1 and report["targets"] == 2
+    a, b = report["methods"]["a"], report["methods"]["b"]
+    assert a["soft"]["correct"] == 50.0 and a["soft"]["none"] == 50.0
+    assert a["strict"]["unclear"] == 50.0  # both cups are left of the book by the rule
+    assert b["soft"] is None  # no judge model given
+    # Naturalness: target 1 is annotated "left of the book", which method a said.
+    assert a["naturalness"] == {
+        "targets_with_annotations": 1,
+        "exact_match": 100.0,
+        "class_match": 100.0,
+    }
+    assert b["naturalness"]["exact_match"] == 0.0
+    # A fixed answer does not follow the mirror: left stays left, so it counts as changed.
+    assert a["mirror_changed"] == 50.0  # the silent target stays silent in the mirror
+    assert {r["target"] for r in rows} == {0, 1} and rows[1]["a"]["soft"] == "correct"
+
+
+def test_benchmark_scenes_merge_near_duplicates() -> None:
+    from types import SimpleNamespace
+
+    image = SimpleNamespace(
+        name="x",
+        boxes=np.array(
+            [[0.1, 0.1, 0.2, 0.2], [0.1, 0.1, 0.2, 0.201], [0.5, 0.5, 0.1, 0.1]], np.float32
+        ),
+        labels=["cup", "cup", "book"],
+        relations={(1, 2, 0), (0, 2, 0)},
+    )
+    (scene,) = benchmark_scenes([image])
+    assert scene.labels == ["cup", "book"] and scene.relations == frozenset({(0, 1, 0)})
+    assert scene.targets() == []
+
+
+def test_eval_cli_on_the_vrd_test_split(tmp_path: Path) -> None:
+    data = need_shared("data", "vrd")
+    authors = need_shared("models", "dogan2019")
+    pytest.importorskip("h5py")
+    out, chart, dump = tmp_path / "r.json", tmp_path / "r.png", tmp_path / "d.jsonl"
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "refexp",
+            "eval",
+            "--data",
+            str(data),
+            "--authors",
+            str(authors),
+            "--limit",
+            "120",
+            "--json",
+            str(out),
+            "--plot",
+            str(chart),
+            "--dump",
+            str(dump),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert r.returncode == 0, r.stderr
+    assert "targets (objects sharing their class)" in r.stdout
+    report = json.loads(out.read_text())
+    assert set(report["methods"]) == {"learned", "learned-authors", "krreg", "nearest", "random"}
+    for m in report["methods"].values():
+        for judge in ("soft", "strict"):
+            assert sum(m[judge].values()) == pytest.approx(100.0)
+    assert report["methods"]["krreg"]["strict"]["none"] > 0  # KRREG is silent sometimes
+    assert chart.stat().st_size > 5000
+    assert len(dump.read_text().splitlines()) == report["targets"]
