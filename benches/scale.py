@@ -57,23 +57,24 @@ def main(argv: list[str] | None = None) -> int:
     except refexp.InputError as e:
         print(f"N={refexp.MAX_OBJECTS + 1:,}: InputError: {e}")
 
-    items = [(*scene(200, s), s % 200) for s in range(25 if args.quick else 100)]
+    items = [(*scene(200, s), s % 200) for s in range(25 if args.quick else 300)]
 
     def run(chunk: list[tuple[np.ndarray, list[str], int]]) -> None:
         for b, lab, t in chunk:
             refexp.describe(b, lab, t, model=model)
 
-    for _ in range(2):
+    sequential = parallel = float("inf")
+    for _ in range(3):  # best of 3 each
         t0 = time.perf_counter()
         run(items * 8)
-        sequential = time.perf_counter() - t0
+        sequential = min(sequential, time.perf_counter() - t0)
         threads = [threading.Thread(target=run, args=(items,)) for _ in range(8)]
         t0 = time.perf_counter()
         for th in threads:
             th.start()
         for th in threads:
             th.join()
-        parallel = time.perf_counter() - t0
+        parallel = min(parallel, time.perf_counter() - t0)
     print(
         f"8 threads x {len(items)} describe() (N=200): {parallel:.2f} s, one thread the same "
         f"{8 * len(items)} calls: {sequential:.2f} s, speed-up {sequential / parallel:.2f}x"

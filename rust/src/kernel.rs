@@ -182,7 +182,9 @@ impl Simd for Portable {
     }
     #[inline(always)]
     fn load(self, s: &[f32]) -> Arr {
-        std::array::from_fn(|l| s[l])
+        let mut a = [0.0; 8];
+        a.copy_from_slice(&s[..8]);
+        a
     }
     #[inline(always)]
     fn store(self, v: Arr, s: &mut [f32]) {
@@ -696,8 +698,9 @@ impl Engine {
     }
 
     /// Eq. 1 for subject `i` of the boxes `w` was prepared for: every (r, j) with r in `mask`
-    /// (bit per relation index) and presence above `threshold`, with its informativeness,
-    /// appended to `out` in order of j, then r.
+    /// (bit per relation index) and presence above `threshold`, appended to `out` in order of
+    /// j, then r; with their informativeness when `scored` (else NaN: see [`Engine::score`]).
+    #[allow(clippy::too_many_arguments)]
     pub fn candidates(
         &self,
         boxes: &[BoxXywh],
@@ -705,10 +708,21 @@ impl Engine {
         i: usize,
         threshold: f32,
         mask: u8,
+        scored: bool,
         out: &mut Vec<Candidate>,
     ) {
         let isa = w.isa.unwrap_or(Isa::Portable);
-        dispatch!(isa, candidates(self, boxes, w, i, threshold, mask, out));
+        dispatch!(
+            isa,
+            candidates(self, boxes, w, i, threshold, mask, scored, out)
+        );
+    }
+
+    /// Fills the informativeness of candidates of subject `i` (the same numbers `candidates`
+    /// gives with `scored`).
+    pub fn score(&self, boxes: &[BoxXywh], w: &mut Work, i: usize, cands: &mut [Candidate]) {
+        let isa = w.isa.unwrap_or(Isa::Portable);
+        dispatch!(isa, score(self, boxes, w, i, cands));
     }
 
     /// RPN on pairs `(a, b)` of the boxes `w` was prepared for: `out` gets one row per pair.
@@ -802,6 +816,7 @@ mod body {
         i: usize,
         threshold: f32,
         mask: u8,
+        scored: bool,
         out: &mut Vec<Candidate>,
     ) {
         let n = boxes.len();
@@ -847,7 +862,15 @@ mod body {
             }
             j0 += lanes;
         }
-        let cands = &mut out[start..];
+        if scored {
+            score_packed(s, e, w, &mut out[start..]);
+        }
+    }
+
+    /// RIN for `cands` of the subject whose `rin_target` rows `w` holds, in packed blocks.
+    #[inline(always)]
+    fn score_packed<S: Simd>(s: S, e: &Engine, w: &mut Work, cands: &mut [Candidate]) {
+        let (b, lanes) = (e.rin.width, S::LANES);
         for block in cands.chunks_mut(lanes) {
             let used = block.len();
             let mut rel = [0usize; MAX_LANES];
@@ -864,6 +887,31 @@ mod body {
                 cand.informativeness = *v;
             }
         }
+    }
+
+    /// RIN for candidates of subject `i` listed earlier without scores.
+    #[inline(always)]
+    pub fn score<S: Simd>(
+        s: S,
+        e: &Engine,
+        boxes: &[BoxXywh],
+        w: &mut Work,
+        i: usize,
+        cands: &mut [Candidate],
+    ) {
+        let n = boxes.len();
+        if i >= n || w.rin_ref.len() != n * e.rin.width || cands.iter().any(|c| c.reference >= n) {
+            return;
+        }
+        let b = e.rin.width;
+        let mask = cands.iter().fold(0u8, |m, c| m | (1 << c.relation.index()));
+        for r in Relation::ALL {
+            if mask & (1 << r.index()) != 0 {
+                let dst = &mut w.rin_target[r.index() * b..(r.index() + 1) * b];
+                e.rin.target_with(s, &boxes[i], r.index(), dst);
+            }
+        }
+        score_packed(s, e, w, cands);
     }
 
     #[inline(always)]
@@ -1014,9 +1062,22 @@ macro_rules! path {
                 i: usize,
                 threshold: f32,
                 mask: u8,
+                scored: bool,
                 out: &mut Vec<Candidate>,
             ) {
-                body::candidates(s, e, boxes, w, i, threshold, mask, out)
+                body::candidates(s, e, boxes, w, i, threshold, mask, scored, out)
+            }
+
+            $(#[target_feature(enable = $feature)])?
+            pub fn score(
+                s: $token,
+                e: &Engine,
+                boxes: &[BoxXywh],
+                w: &mut Work,
+                i: usize,
+                cands: &mut [Candidate],
+            ) {
+                body::score(s, e, boxes, w, i, cands)
             }
 
             $(#[target_feature(enable = $feature)])?

@@ -288,10 +288,15 @@ impl Networks for Model {
         i: usize,
         threshold: f32,
         mask: u8,
+        scored: bool,
         out: &mut Vec<Candidate>,
     ) {
         self.engine
-            .candidates(scene.boxes(), w, i, threshold, mask, out);
+            .candidates(scene.boxes(), w, i, threshold, mask, scored, out);
+    }
+
+    fn score(&self, w: &mut Work, scene: &Scene, i: usize, cands: &mut [Candidate]) {
+        self.engine.score(scene.boxes(), w, i, cands);
     }
 }
 

@@ -68,12 +68,32 @@ impl BoxFormat {
 /// Turns a user label into the words said: underscores become spaces, runs of white space
 /// fold into one, ends are trimmed (`"sports_ball"` reads "sports ball").
 pub fn display_label(label: &str) -> String {
-    label
-        .split(|c: char| c == '_' || c.is_whitespace())
-        .filter(|w| !w.is_empty())
-        .collect::<Vec<_>>()
-        .join(" ")
+    display_form(label).into_owned()
 }
+
+/// [`display_label`] without allocating when the label is already in display form.
+fn display_form(label: &str) -> std::borrow::Cow<'_, str> {
+    let clean = !label.starts_with(' ')
+        && !label.ends_with(' ')
+        && !label.contains("  ")
+        && !label
+            .chars()
+            .any(|c| c == '_' || (c.is_whitespace() && c != ' '));
+    if clean {
+        std::borrow::Cow::Borrowed(label)
+    } else {
+        std::borrow::Cow::Owned(
+            label
+                .split(|c: char| c == '_' || c.is_whitespace())
+                .filter(|w| !w.is_empty())
+                .collect::<Vec<_>>()
+                .join(" "),
+        )
+    }
+}
+
+/// Classes up to which labels are interned by a linear scan (faster than hashing).
+const LINEAR_CLASSES: usize = 32;
 
 /// Checks raw boxes (finite, non-negative size, inside the image up to [`COORD_TOLERANCE`]) and
 /// encodes them as the networks expect. `what` names the boxes in error messages.
@@ -172,15 +192,32 @@ impl Scene {
         let mut ids: HashMap<String, u32> = HashMap::new();
         let mut classes = Vec::with_capacity(n);
         for (i, l) in labels.iter().enumerate() {
-            let shown = display_label(l.as_ref());
+            let shown = display_form(l.as_ref());
             if shown.is_empty() {
                 return Err(input_err!("label {i} ({:?}) is empty", l.as_ref()));
             }
             let next = names.len() as u32;
-            let id = *ids.entry(shown).or_insert_with_key(|k| {
-                names.push(k.clone());
-                next
-            });
+            let id = if names.len() < LINEAR_CLASSES {
+                match names.iter().position(|v| *v == *shown) {
+                    Some(k) => k as u32,
+                    None => {
+                        names.push(shown.into_owned());
+                        if names.len() == LINEAR_CLASSES {
+                            ids.extend(names.iter().cloned().zip(0u32..));
+                        }
+                        next
+                    }
+                }
+            } else {
+                match ids.get(shown.as_ref()) {
+                    Some(&k) => k,
+                    None => {
+                        ids.insert(shown.to_string(), next);
+                        names.push(shown.into_owned());
+                        next
+                    }
+                }
+            };
             classes.push(id);
         }
         Ok(Scene {
@@ -361,5 +398,31 @@ mod tests {
         let boxes = vec![[0.1, 0.1, 0.1, 0.1]; MAX_OBJECTS + 1];
         let labels = vec!["a"; MAX_OBJECTS + 1];
         assert!(err(Scene::new(&boxes, BoxFormat::Xywh, None, &labels)).contains("at most"));
+    }
+
+    #[test]
+    fn labels_intern_the_same_beyond_the_linear_scan() {
+        let labels: Vec<String> = (0..200)
+            .map(|i| {
+                let k = (i * 7) % 50;
+                if i % 2 == 0 {
+                    format!("class_{k}")
+                } else {
+                    format!(" class  {k}")
+                }
+            })
+            .collect();
+        let boxes = vec![[0.1, 0.1, 0.1, 0.1]; 200];
+        let s = Scene::new(&boxes, BoxFormat::Xywh, None, &labels).unwrap();
+        assert_eq!(s.names().len(), 50);
+        for (i, a) in labels.iter().enumerate() {
+            assert_eq!(s.label(i), display_label(a));
+            for (j, b) in labels.iter().enumerate() {
+                assert_eq!(
+                    s.class(i) == s.class(j),
+                    display_label(a) == display_label(b)
+                );
+            }
+        }
     }
 }

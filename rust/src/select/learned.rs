@@ -89,18 +89,7 @@ fn choose(scene: &Scene, t: usize, cands: &[Candidate], blocked: &[u8]) -> Expre
         }
         best.copied()
     };
-    let said = |c: Candidate, unique: bool| {
-        Expression::relational(
-            scene,
-            t,
-            vec![c.relation],
-            c.reference,
-            c.presence,
-            Some(c.informativeness),
-            unique,
-            Method::Learned,
-        )
-    };
+    let said = |c: Candidate, unique: bool| said(scene, t, c, unique);
     if let Some(c) = best(true) {
         return said(c, true);
     }
@@ -112,8 +101,16 @@ fn choose(scene: &Scene, t: usize, cands: &[Candidate], blocked: &[u8]) -> Expre
 }
 
 /// Describes target `t`, evaluating RPN only on the pairs (t, j) and (u, v) for the objects u
-/// of the target's class, and RIN only on candidates. A distractor's relations matter only
-/// where the target has a candidate of the same relation, so RIN scores only those.
+/// of the target's class, and RIN only where it can change the answer:
+///
+/// * the target's candidates are tried best first (as step 5 orders them);
+/// * whether a candidate (t, r, j) is ambiguous depends only on the distractors' most
+///   informative candidates for relation r;
+/// * so RIN scores a distractor's candidates of relation r only when a candidate of the
+///   target with relation r is reached. Usually the first one survives, and one relation is
+///   scored.
+///
+/// The result equals steps 1-5 done in full, which [`describe_all`] does (tested).
 pub fn describe<N: Networks>(
     net: &N,
     scene: &Scene,
@@ -121,25 +118,77 @@ pub fn describe<N: Networks>(
     opts: &Options,
 ) -> Result<Expression> {
     scene.check_target(t)?;
-    let (cands, blocked) = net.with_work(scene, |w| {
+    let th = opts.threshold;
+    Ok(net.with_work(scene, |w| {
         let mut cands = Vec::new();
-        net.candidates(w, scene, t, opts.threshold, ALL_RELATIONS, &mut cands);
+        net.candidates(w, scene, t, th, ALL_RELATIONS, true, &mut cands);
         let mask = cands.iter().fold(0u8, |m, c| m | (1 << c.relation.index()));
-        let mut blocked = vec![0u8; scene.names().len()];
-        let mut tmp = Vec::new();
         let ct = scene.class(t);
+        let distractors: Vec<usize> = (0..scene.len())
+            .filter(|&u| u != t && scene.class(u) == ct)
+            .collect();
+        let mut theirs: Vec<Vec<Candidate>> = Vec::with_capacity(distractors.len());
         if mask != 0 {
-            for u in 0..scene.len() {
-                if u != t && scene.class(u) == ct {
-                    tmp.clear();
-                    net.candidates(w, scene, u, opts.threshold, mask, &mut tmp);
-                    block(scene, t, &kept(&tmp), &mut blocked);
-                }
+            for &u in &distractors {
+                let mut c = Vec::new();
+                net.candidates(w, scene, u, th, mask, false, &mut c);
+                theirs.push(c);
             }
         }
-        (cands, blocked)
-    });
-    Ok(choose(scene, t, &cands, &blocked))
+        let mut order: Vec<usize> = (0..cands.len()).collect();
+        order.sort_by(|&a, &b| {
+            cands[b]
+                .informativeness
+                .total_cmp(&cands[a].informativeness)
+                .then(a.cmp(&b))
+        });
+        let mut blocked = vec![0u8; scene.names().len()];
+        let mut decided = 0u8;
+        let mut tmp = Vec::new();
+        for &k in &order {
+            let c = cands[k];
+            let bit = 1u8 << c.relation.index();
+            if decided & bit == 0 {
+                for (&u, list) in distractors.iter().zip(&theirs) {
+                    tmp.clear();
+                    tmp.extend(list.iter().filter(|x| x.relation == c.relation).copied());
+                    if tmp.is_empty() {
+                        continue;
+                    }
+                    net.score(w, scene, u, &mut tmp);
+                    if let Some(best) = kept(&tmp)[c.relation.index()] {
+                        if best.reference != t {
+                            blocked[scene.class(best.reference) as usize] |= bit;
+                        }
+                    }
+                }
+                decided |= bit;
+            }
+            if blocked[scene.class(c.reference) as usize] & bit == 0 {
+                return said(scene, t, c, true);
+            }
+        }
+        match order.first() {
+            Some(&k) => said(scene, t, cands[k], false),
+            None => {
+                let unique = (0..scene.len()).all(|u| u == t || scene.class(u) != ct);
+                Expression::bare(scene, t, unique, Method::Learned)
+            }
+        }
+    }))
+}
+
+fn said(scene: &Scene, t: usize, c: Candidate, unique: bool) -> Expression {
+    Expression::relational(
+        scene,
+        t,
+        vec![c.relation],
+        c.reference,
+        c.presence,
+        Some(c.informativeness),
+        unique,
+        Method::Learned,
+    )
 }
 
 /// Describes every object, sharing the all-pairs work; equals `describe(t)` for each t.
@@ -148,7 +197,7 @@ pub fn describe_all<N: Networks>(net: &N, scene: &Scene, opts: &Options) -> Vec<
     let work = net.work(scene);
     let per_object = |w: &mut N::Work, i: usize| {
         let mut c = Vec::new();
-        net.candidates(w, scene, i, opts.threshold, ALL_RELATIONS, &mut c);
+        net.candidates(w, scene, i, opts.threshold, ALL_RELATIONS, true, &mut c);
         let k = kept(&c);
         (reduced(scene, c), k)
     };

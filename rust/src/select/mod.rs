@@ -41,7 +41,9 @@ pub trait Networks: Sync {
         out: &mut Vec<[f32; COUNT]>,
     );
     /// Eq. 1 for subject `i`: every (r, j) with r in `mask` (a bit per relation index) and
-    /// p(r) > `threshold`, scored by RIN, appended to `out` in order of j, then r.
+    /// p(r) > `threshold`, appended to `out` in order of j, then r. Scored by RIN when
+    /// `scored`; otherwise their informativeness is NaN until [`Networks::score`].
+    #[allow(clippy::too_many_arguments)]
     fn candidates(
         &self,
         w: &mut Self::Work,
@@ -49,8 +51,11 @@ pub trait Networks: Sync {
         i: usize,
         threshold: f32,
         mask: u8,
+        scored: bool,
         out: &mut Vec<Candidate>,
     );
+    /// RIN scores of candidates of subject `i` (the numbers `candidates` gives when scored).
+    fn score(&self, w: &mut Self::Work, scene: &Scene, i: usize, cands: &mut [Candidate]);
 }
 
 /// Settings shared by both methods.
@@ -126,6 +131,7 @@ pub(crate) mod testnet {
             i: usize,
             threshold: f32,
             mask: u8,
+            scored: bool,
             out: &mut Vec<Candidate>,
         ) {
             let b = scene.boxes();
@@ -136,9 +142,19 @@ pub(crate) mod testnet {
                         relation: r,
                         reference: j,
                         presence: p[r.index()],
-                        informativeness: informativeness_of(&b[i], &b[j]),
+                        informativeness: if scored {
+                            informativeness_of(&b[i], &b[j])
+                        } else {
+                            f32::NAN
+                        },
                     });
                 }
+            }
+        }
+        fn score(&self, _: &mut (), scene: &Scene, i: usize, cands: &mut [Candidate]) {
+            let b = scene.boxes();
+            for c in cands {
+                c.informativeness = informativeness_of(&b[i], &b[c.reference]);
             }
         }
     }
