@@ -26,3 +26,30 @@ def as_array(x: Any, keep_lists: bool = False) -> Any:
         except TypeError:
             return [x]
     return x
+
+
+def to_xyxy(boxes: Any, box_format: str) -> np.ndarray:
+    """(N, 4) float64 corner boxes from ``xyxy``, ``xywh`` or ``cxcywh`` boxes."""
+    b = np.asarray(boxes, dtype=np.float64).reshape(-1, 4).copy()
+    if box_format == "xywh":
+        b[:, 2:] += b[:, :2]
+    elif box_format == "cxcywh":
+        half = b[:, 2:] / 2
+        b = np.concatenate([b[:, :2] - half, b[:, :2] + half], 1)
+    elif box_format != "xyxy":
+        from .errors import InputError
+
+        raise InputError(f"box_format must be 'xyxy', 'xywh' or 'cxcywh', got {box_format!r}")
+    return b
+
+
+def ious(boxes: Any, box: Any) -> np.ndarray:
+    """Intersection over union of each xyxy box in ``boxes`` with the xyxy ``box`` (0 where
+    both are empty)."""
+    b = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
+    q = np.asarray(box, dtype=np.float64).reshape(4)
+    iw = np.clip(np.minimum(b[:, 2], q[2]) - np.maximum(b[:, 0], q[0]), 0, None)
+    ih = np.clip(np.minimum(b[:, 3], q[3]) - np.maximum(b[:, 1], q[1]), 0, None)
+    inter = iw * ih
+    union = (b[:, 2] - b[:, 0]) * (b[:, 3] - b[:, 1]) + (q[2] - q[0]) * (q[3] - q[1]) - inter
+    return np.where(union > 0, inter / np.where(union > 0, union, 1.0), 0.0)

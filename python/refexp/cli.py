@@ -10,6 +10,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from . import describe, describe_all
+from ._convert import to_xyxy
 from .errors import InputError, RefexpError
 from .model import Model
 from .scene_file import load_scene
@@ -265,7 +266,7 @@ def _load(args: argparse.Namespace) -> tuple[Any, list[list[float]], list[str], 
     """(image or None, xyxy boxes in the input's frame, labels, describe keyword arguments)."""
     if str(args.input).lower().endswith(".json"):
         scene = load_scene(args.input)
-        boxes = _as_xyxy(scene.boxes, scene.box_format)
+        boxes = to_xyxy(scene.boxes, scene.box_format).tolist()
         return None, boxes, scene.labels, {"image_size": scene.image_size, "box_format": "xyxy"}
     from .detect import detect, load_image
 
@@ -282,18 +283,6 @@ def _load(args: argparse.Namespace) -> tuple[Any, list[list[float]], list[str], 
     )
     kw = {"image_size": dets.image_size, "box_format": "xyxy"}
     return image, dets.boxes.tolist(), dets.labels, kw
-
-
-def _as_xyxy(boxes: list[list[float]], fmt: str) -> list[list[float]]:
-    out = []
-    for x, y, a, b in boxes:
-        if fmt == "xywh":
-            out.append([x, y, x + a, y + b])
-        elif fmt == "cxcywh":
-            out.append([x - a / 2, y - b / 2, x + a / 2, y + b / 2])
-        else:
-            out.append([x, y, a, b])
-    return out
 
 
 def _target(args: argparse.Namespace, boxes: list[list[float]], labels: list[str]) -> int:

@@ -30,6 +30,7 @@ from typing import Any
 
 import numpy as np
 
+from ._convert import ious
 from .errors import DetectorError, InputError, ModelError, ModelNotFoundError
 
 __all__ = [
@@ -107,11 +108,8 @@ class Detections:
         order = np.argsort(-self.scores, kind="stable")
         kept: list[int] = []
         for i in order:
-            if all(
-                box_iou(self.boxes[i], self.boxes[k]) <= iou
-                or (not class_agnostic and self.labels[i] != self.labels[k])
-                for k in kept
-            ):
+            rivals = [k for k in kept if class_agnostic or self.labels[k] == self.labels[i]]
+            if not rivals or ious(self.boxes[rivals], self.boxes[i]).max() <= iou:
                 kept.append(int(i))
         return self.select(kept)
 
@@ -137,15 +135,6 @@ class Detections:
                 for lab, b, s in zip(self.labels, self.boxes, self.scores)
             ],
         }
-
-
-def box_iou(a: np.ndarray, b: np.ndarray) -> float:
-    """Intersection over union of two xyxy boxes (0 when both are empty)."""
-    iw = max(0.0, float(min(a[2], b[2]) - max(a[0], b[0])))
-    ih = max(0.0, float(min(a[3], b[3]) - max(a[1], b[1])))
-    inter = iw * ih
-    union = float((a[2] - a[0]) * (a[3] - a[1]) + (b[2] - b[0]) * (b[3] - b[1])) - inter
-    return inter / union if union > 0 else 0.0
 
 
 # ---- adapters ---------------------------------------------------------------------------

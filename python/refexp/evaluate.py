@@ -28,6 +28,7 @@ from typing import Any
 
 import numpy as np
 
+from ._convert import ious, to_xyxy
 from ._refexp import PHRASES, RELATIONS
 from .errors import InputError
 from .listen import DEFAULT_MARGIN, DEFAULT_SIGMA, _decide, resolve, resolve_strict
@@ -85,27 +86,20 @@ class Said:
     found: bool = True
 
 
-def _iou_xywh(a: np.ndarray, b: np.ndarray) -> float:
-    iw = max(0.0, min(a[0] + a[2], b[0] + b[2]) - max(a[0], b[0]))
-    ih = max(0.0, min(a[1] + a[3], b[1] + b[3]) - max(a[1], b[1]))
-    inter = iw * ih
-    union = a[2] * a[3] + b[2] * b[3] - inter
-    return float(inter / union) if union > 0 else 0.0
-
-
 def benchmark_scenes(images: Sequence[Any], merge_iou: float = 0.9) -> list[BenchScene]:
     """Scenes from `refexp.train.load_images(...)` output, near-duplicate boxes merged."""
     scenes = []
     for im in images:
         keep: list[int] = []
         alias: dict[int, int] = {}
+        corners = to_xyxy(im.boxes, "xywh")
         for i in range(len(im.labels)):
             same = next(
                 (
                     k
                     for k in keep
                     if im.labels[k] == im.labels[i]
-                    and _iou_xywh(im.boxes[k], im.boxes[i]) >= merge_iou
+                    and ious(corners[[k]], corners[i])[0] >= merge_iou
                 ),
                 None,
             )

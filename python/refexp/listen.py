@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from ._convert import as_array
+from ._convert import as_array, to_xyxy
 from ._refexp import PHRASES, RELATIONS, rule_relations
 from .errors import InputError
 from .model import Model
@@ -136,7 +136,7 @@ def _scene(
     """Normalised xyxy boxes and display labels, validated as `describe` validates them."""
     raw = as_array(boxes)
     rule_relations(raw, raw, image_size, box_format)  # raises InputError naming a bad box
-    b = np.asarray(raw, dtype=np.float64).reshape(-1, 4).copy()
+    b = to_xyxy(raw, box_format)
     if len(b) == 0:
         raise InputError("the scene has no objects")
     labels = as_array(labels)
@@ -149,11 +149,6 @@ def _scene(
     labs = list(labels)
     if len(labs) != len(b):
         raise InputError(f"got {len(b)} boxes but {len(labs)} labels")
-    if box_format == "xywh":
-        b[:, 2:] += b[:, :2]
-    elif box_format == "cxcywh":
-        half = b[:, 2:] / 2
-        b = np.concatenate([b[:, :2] - half, b[:, :2] + half], 1)
     if image_size is not None:
         w, h = image_size
         b /= np.array([w, h, w, h], dtype=np.float64)

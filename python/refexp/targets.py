@@ -12,21 +12,10 @@ from typing import Any
 
 import numpy as np
 
+from ._convert import ious, to_xyxy
 from .errors import InputError
 
 __all__ = ["select_target"]
-
-
-def _xyxy(boxes: Any, box_format: str) -> np.ndarray:
-    b = np.asarray(boxes, dtype=np.float64).reshape(-1, 4).copy()
-    if box_format == "xywh":
-        b[:, 2:] += b[:, :2]
-    elif box_format == "cxcywh":
-        half = b[:, 2:] / 2
-        b = np.concatenate([b[:, :2] - half, b[:, :2] + half], 1)
-    elif box_format != "xyxy":
-        raise InputError(f"box_format must be 'xyxy', 'xywh' or 'cxcywh', got {box_format!r}")
-    return b
 
 
 def select_target(
@@ -50,7 +39,7 @@ def select_target(
     Raises:
         InputError: no rule given, no object matches, or the choice is ambiguous.
     """
-    b = _xyxy(boxes, box_format)
+    b = to_xyxy(boxes, box_format)
     n = len(b)
     if len(labels) != n:
         raise InputError(f"got {n} boxes but {len(labels)} labels")
@@ -87,12 +76,7 @@ def select_target(
         area = (b[:, 2] - b[:, 0]) * (b[:, 3] - b[:, 1])
         return min(inside, key=lambda i: (area[i], i))
     if box is not None:
-        q = _xyxy([box], box_format)[0]
-        iw = np.clip(np.minimum(b[:, 2], q[2]) - np.maximum(b[:, 0], q[0]), 0, None)
-        ih = np.clip(np.minimum(b[:, 3], q[3]) - np.maximum(b[:, 1], q[1]), 0, None)
-        inter = iw * ih
-        union = (b[:, 2] - b[:, 0]) * (b[:, 3] - b[:, 1]) + (q[2] - q[0]) * (q[3] - q[1]) - inter
-        iou = np.where(union > 0, inter / np.where(union > 0, union, 1), 0)
+        iou = ious(b, to_xyxy([box], box_format)[0])
         if n == 0 or iou.max() <= 0:
             raise InputError("no object overlaps the given box")
         return int(np.argmax(iou))
