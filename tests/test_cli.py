@@ -63,7 +63,7 @@ def test_errors_are_one_line_with_exit_2(model_file: Path, tmp_path: Path) -> No
 
 
 def test_help_has_examples() -> None:
-    for sub in ("describe", "convert-keras"):
+    for sub in ("describe", "draw", "detect", "eval", "train", "evaluate-model", "convert-keras"):
         r = run(sub, "--help")
         assert r.returncode == 0 and "example" in r.stdout
 

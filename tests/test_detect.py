@@ -108,6 +108,38 @@ def test_from_ultralytics_results_shape() -> None:
         from_ultralytics(object())
 
 
+def test_from_ultralytics_real_results() -> None:
+    need("ultralytics")
+    import torch
+    from ultralytics.engine.results import Results
+
+    rows = torch.tensor(
+        [[10, 10, 50, 50, 0.9, 0], [60, 10, 100, 50, 0.8, 0], [0, 0, 200, 100, 0.7, 1]]
+    )
+    r = Results(
+        np.zeros((100, 200, 3), np.uint8), path="x.jpg", names={0: "cup", 1: "table"}, boxes=rows
+    )
+    d = from_ultralytics(r)
+    assert d.labels == LABELS and d.image_size == (200.0, 100.0)
+    assert np.allclose(d.boxes, BOXES) and np.allclose(d.scores, [0.9, 0.8, 0.7])
+
+
+def test_from_supervision_real_detections() -> None:
+    need("supervision")
+    import supervision as sv
+
+    det = sv.Detections(
+        xyxy=BOXES.astype(np.float64),
+        confidence=np.array([0.9, 0.8, 0.7]),
+        class_id=np.array([0, 0, 1]),
+        data={"class_name": np.array(LABELS)},
+    )
+    d = from_supervision(det, (200, 100))
+    assert d.labels == LABELS and np.allclose(d.boxes, BOXES)
+    plain = sv.Detections(xyxy=BOXES.astype(np.float64), class_id=np.array([0, 0, 1]))
+    assert from_supervision(plain, (200, 100), names=["cup", "table"]).scores.tolist() == [1, 1, 1]
+
+
 def test_from_supervision_detections_shape() -> None:
     det = SimpleNamespace(
         xyxy=BOXES, confidence=np.array([0.9, 0.8, 0.7]), class_id=np.array([0, 0, 1]), data={}
