@@ -1,5 +1,6 @@
 from __future__ import annotations
 
+import os
 import sys
 from pathlib import Path
 
@@ -22,6 +23,18 @@ def need_shared(*parts: str) -> Path:
             pytest.fail(msg + " — REFEXP_REQUIRE_SHARED=1 makes this a failure")
         pytest.skip(msg)
     return p
+
+
+def need_module(module: str) -> None:
+    """Skip when an optional module is missing; fail instead under REFEXP_REQUIRE_EXTRAS=1
+    (set by ``.ci/run``, whose test extra installs them all)."""
+    import importlib.util
+
+    if importlib.util.find_spec(module) is None:
+        reason = f"{module} is not installed (pip install '.[test]')"
+        if os.environ.get("REFEXP_REQUIRE_EXTRAS") == "1":
+            pytest.fail(reason + " — REFEXP_REQUIRE_EXTRAS=1 makes this a failure")
+        pytest.skip(reason, allow_module_level=True)
 
 
 def random_layers(rng: np.random.Generator, sizes: list[int], last: str) -> list[tuple]:
@@ -56,7 +69,7 @@ def keras_paths() -> tuple[Path, Path]:
 @pytest.fixture(scope="session")
 def dogan_model(keras_paths: tuple[Path, Path]) -> refexp.Model:
     if not required():
-        pytest.importorskip("h5py")
+        need_module("h5py")
     return refexp.convert_keras(*keras_paths)
 
 

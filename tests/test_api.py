@@ -10,7 +10,7 @@ import pytest
 import refexp
 from refexp import InputError, RefexpError
 
-from conftest import AMBIGUOUS_SCENE
+from conftest import AMBIGUOUS_SCENE, need_module
 
 B, L, SIZE = AMBIGUOUS_SCENE["boxes"], AMBIGUOUS_SCENE["labels"], AMBIGUOUS_SCENE["image_size"]
 
@@ -52,7 +52,9 @@ def test_inputs_numpy_lists_tuples_float64_int_and_torch(toy_model: refexp.Model
     ):
         assert refexp.describe(boxes, L, 1, image_size=SIZE, model=toy_model) == base
     assert refexp.describe(B, np.array(L), np.int64(1), image_size=SIZE, model=toy_model) == base
-    torch = pytest.importorskip("torch")
+    need_module("torch")
+    import torch
+
     tb = torch.tensor(B, dtype=torch.float32, requires_grad=True)
     assert refexp.describe(tb, L, 1, image_size=SIZE, model=toy_model) == base
 

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import os
 import subprocess
@@ -26,19 +25,11 @@ from refexp.detect import (
 )
 from refexp.targets import select_target
 
-from conftest import need_shared
+from conftest import need_module, need_shared
 
 ROOT = Path(__file__).resolve().parents[1]
 BOXES = np.array([[10, 10, 50, 50], [60, 10, 100, 50], [0, 0, 200, 100]], np.float32)
 LABELS = ["cup", "cup", "table"]
-
-
-def need(module: str) -> None:
-    if importlib.util.find_spec(module) is None:
-        reason = f"{module} is not installed (pip install '.[test]')"
-        if os.environ.get("REFEXP_REQUIRE_EXTRAS") == "1":
-            pytest.fail(reason + "; REFEXP_REQUIRE_EXTRAS=1 requires it")
-        pytest.skip(reason)
 
 
 def onnx_model() -> Path:
@@ -109,7 +100,7 @@ def test_from_ultralytics_results_shape() -> None:
 
 
 def test_from_ultralytics_real_results() -> None:
-    need("ultralytics")
+    need_module("ultralytics")
     import torch
     from ultralytics.engine.results import Results
 
@@ -125,7 +116,7 @@ def test_from_ultralytics_real_results() -> None:
 
 
 def test_from_supervision_real_detections() -> None:
-    need("supervision")
+    need_module("supervision")
     import supervision as sv
 
     det = sv.Detections(
@@ -232,8 +223,8 @@ def test_select_target_by_each_rule() -> None:
 
 
 def test_onnx_detector_on_the_real_photos() -> None:
-    need("onnxruntime")
-    need("PIL")
+    need_module("onnxruntime")
+    need_module("PIL")
     from refexp.detect import OnnxDetector
 
     det = OnnxDetector(onnx_model())
@@ -251,8 +242,8 @@ def test_onnx_detector_on_the_real_photos() -> None:
 
 
 def test_torchvision_detector_plumbing_with_random_weights() -> None:
-    need("torchvision")
-    need("PIL")
+    need_module("torchvision")
+    need_module("PIL")
     import torch
 
     from refexp.detect import TorchvisionDetector
@@ -274,8 +265,8 @@ def run_cli(*args: str) -> subprocess.CompletedProcess[str]:
 
 
 def test_photo_to_sentence_and_picture(tmp_path: Path) -> None:
-    need("onnxruntime")
-    need("PIL")
+    need_module("onnxruntime")
+    need_module("PIL")
     from PIL import Image
 
     out = tmp_path / "out.png"
@@ -304,7 +295,7 @@ def test_photo_to_sentence_and_picture(tmp_path: Path) -> None:
 
 
 def test_draw_a_scene_file_without_photo(tmp_path: Path) -> None:
-    need("PIL")
+    need_module("PIL")
     out = tmp_path / "scene.png"
     r = run_cli("draw", str(ROOT / "examples" / "ambiguous_scene.json"), "-t", "2", "-o", str(out))
     assert r.returncode == 0, r.stderr
@@ -316,7 +307,7 @@ def test_image_cli_errors_are_one_line(tmp_path: Path) -> None:
     missing = run_cli("describe", str(tmp_path / "nope.jpg"), "-t", "0", "--detector", "x.onnx")
     assert missing.returncode == 2 and "does not exist" in missing.stderr
     assert len(missing.stderr.strip().splitlines()) == 1
-    need("PIL")
+    need_module("PIL")
     from PIL import Image
 
     img = tmp_path / "blank.png"

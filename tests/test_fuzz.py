@@ -7,7 +7,6 @@ panic message may appear. Longer runs: `python fuzz/fuzz_weights.py -atheris_run
 
 from __future__ import annotations
 
-import importlib.util
 import os
 import subprocess
 import sys
@@ -15,21 +14,15 @@ from pathlib import Path
 
 import pytest
 
+from conftest import need_module
+
 ROOT = Path(__file__).resolve().parents[1]
 RUNS = 60_000
 
 
-def need_atheris() -> None:
-    if importlib.util.find_spec("atheris") is None:
-        reason = "atheris is not installed (pip install '.[test]' on Linux x86-64)"
-        if os.environ.get("REFEXP_REQUIRE_EXTRAS") == "1":
-            pytest.fail(reason + "; REFEXP_REQUIRE_EXTRAS=1 requires it")
-        pytest.skip(reason)
-
-
 @pytest.mark.parametrize("harness", ["fuzz_weights.py", "fuzz_scene.py"])
 def test_fuzz_harness_finds_nothing(harness: str, tmp_path: Path) -> None:
-    need_atheris()
+    need_module("atheris")
     env = dict(os.environ, RUST_BACKTRACE="1")
     done = subprocess.run(
         [

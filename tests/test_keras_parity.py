@@ -7,11 +7,13 @@ import json
 from pathlib import Path
 
 import numpy as np
-import pytest
 
 import refexp
 
-h5py = pytest.importorskip("h5py")
+from conftest import need_module
+
+need_module("h5py")
+import h5py  # noqa: E402
 
 AUTHORS = ("left_of", "right_of", "at_bottom_of", "on_top_of", "behind", "in_front_of")
 

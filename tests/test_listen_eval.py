@@ -17,7 +17,7 @@ from refexp import InputError
 from refexp.evaluate import BenchScene, Said, benchmark_scenes, evaluate
 from refexp.listen import parse
 
-from conftest import need_shared
+from conftest import need_module, need_shared
 
 # Two cups left of a book, one near it and one far; a plate below everything.
 #            x     y     w     h      (normalised xywh)
@@ -149,7 +149,7 @@ def test_benchmark_scenes_merge_near_duplicates() -> None:
 def test_eval_cli_on_the_vrd_test_split(tmp_path: Path) -> None:
     data = need_shared("data", "vrd")
     authors = need_shared("models", "dogan2019")
-    pytest.importorskip("h5py")
+    need_module("h5py")
     out, chart, dump = tmp_path / "r.json", tmp_path / "r.png", tmp_path / "d.jsonl"
     r = subprocess.run(
         [

@@ -23,7 +23,7 @@ from refexp.train import (
 )
 from refexp.train.datasets import rule_holds
 
-from conftest import need_shared
+from conftest import need_module, need_shared
 
 R = {k: i for i, k in enumerate(refexp.RELATIONS)}
 
@@ -240,7 +240,7 @@ def test_vrd_loader_on_the_shared_data() -> None:
 
 
 def test_export_parity_and_determinism() -> None:
-    pytest.importorskip("torch")
+    need_module("torch")
     from refexp.train.fit import FitConfig, fit, predict, to_model
 
     rng = np.random.default_rng(0)

@@ -6,9 +6,9 @@ import subprocess
 import sys
 from pathlib import Path
 
-import pytest
+from conftest import need_module
 
-pytest.importorskip("mypy")
+need_module("mypy")
 REPO = Path(__file__).resolve().parents[1]
 
 
