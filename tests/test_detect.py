@@ -52,6 +52,9 @@ def test_detections_validate_and_convert() -> None:
         Detections(BOXES, ["cup"], image_size=(200, 100))
     with pytest.raises(InputError, match="image_size"):
         Detections(BOXES, LABELS, image_size=(0, 100))
+    with pytest.raises(InputError, match=r"shape \(N, 4\)"):
+        Detections([[1, 2, 3]], ["cup"], image_size=(9, 9))
+    assert len(d.select([])) == 0 and d.select([2, 0]).labels == ["table", "cup"]
     doc = d.to_dict()
     assert doc["box_format"] == "xyxy" and doc["objects"][2]["label"] == "table"
 

@@ -70,7 +70,13 @@ class Detections:
     image_size: tuple[float, float] = (1.0, 1.0)
 
     def __post_init__(self) -> None:
-        boxes = np.asarray(self.boxes, dtype=np.float32).reshape(-1, 4)
+        try:
+            boxes = np.asarray(self.boxes, dtype=np.float32)
+        except (TypeError, ValueError) as e:
+            raise InputError(f"Detections boxes must be numbers of shape (N, 4): {e}") from e
+        if boxes.size and (boxes.ndim != 2 or boxes.shape[1] != 4):
+            raise InputError(f"Detections boxes must have shape (N, 4), got {boxes.shape}")
+        boxes = boxes.reshape(-1, 4)
         labels = [str(v) for v in self.labels]
         scores = np.asarray(self.scores, dtype=np.float32).reshape(-1)
         if scores.size == 0 and len(labels):
@@ -93,7 +99,8 @@ class Detections:
 
     def select(self, keep: Any) -> Detections:
         """The detections at the indices (or boolean mask) `keep`, in that order."""
-        idx = np.arange(len(self))[np.asarray(keep)] if len(self) else np.zeros(0, int)
+        k = np.asarray(keep)
+        idx = np.arange(len(self))[k if k.dtype == bool else k.astype(int)]
         return Detections(
             self.boxes[idx], [self.labels[i] for i in idx], self.scores[idx], self.image_size
         )
@@ -384,7 +391,10 @@ class OnnxDetector:
         self.height, self.width = (shape[1], shape[2]) if self.channels_last else shape[2:]
         meta = self.session.get_modelmeta().custom_metadata_map
         if classes is None and "classes" in meta:
-            classes = json.loads(meta["classes"])
+            try:
+                classes = [str(c) for c in json.loads(meta["classes"])]
+            except (ValueError, TypeError) as e:
+                raise ModelError(f"the ONNX 'classes' metadata is not a JSON list: {e}") from e
         if classes is None:
             raise ModelError("the ONNX model has no 'classes' metadata: pass classes=[...]")
         self.classes = list(classes)
