@@ -29,6 +29,7 @@ from ._refexp import (
     set_parallel,
     simd_path,
 )
+from .detect import Detections
 from .errors import (
     DetectorError,
     InputError,
@@ -48,6 +49,7 @@ __all__ = [
     "MAX_OBJECTS",
     "PHRASES",
     "RELATIONS",
+    "Detections",
     "DetectorError",
     "Expression",
     "InputError",
@@ -76,7 +78,7 @@ Names = Union[Mapping[int, str], Sequence[str], None]
 
 def _unpack(boxes: Any, labels: Any, t: Any, image_size: Any) -> tuple[Any, Any, Any, Any]:
     """Detections in the boxes' place: ``describe(dets, t)`` or ``describe(dets, t=t)``."""
-    if type(boxes).__name__ == "Detections" and hasattr(boxes, "image_size"):
+    if isinstance(boxes, Detections):
         if t is None and labels is not None and not isinstance(labels, (list, tuple)):
             t, labels = labels, None
         if labels is not None:

@@ -4,8 +4,8 @@
 //! Both networks start with a dense layer over "target box, reference box (, one-hot
 //! relation)". That layer splits into a target part and a reference part, so its
 //! pre-activation for a pair (i, j) is `T[i] + R[j]`:
-//! * `R[j]` is computed once per object and scene ([`Net::reference_into`]);
-//! * `T[i]` is computed once per subject ([`Net::target_into`]). It holds the bias, and for
+//! * `R[j]` is computed once per object and scene (`Net::reference_with`);
+//! * `T[i]` is computed once per subject (`Net::target_with`). It holds the bias, and for
 //!   RIN the one-hot relation, which selects one of six bias vectors.
 //!
 //! The pair's first layer is then `width` additions instead of `8 x width` multiply-adds. The
@@ -506,11 +506,6 @@ impl Net {
             widest,
             outputs: mlp.outputs(),
         })
-    }
-
-    /// Width of the first layer.
-    pub fn width(&self) -> usize {
-        self.width
     }
 
     /// `out = bias[which] + sum_c target_cols[c] * b[c]`, in that order.

@@ -193,81 +193,29 @@ impl Mlp {
         vec![0.0; 2 * self.widest]
     }
 
-    /// Splits the first layer's inputs at `keep`: returns a network over the first `keep`
-    /// inputs and, for each remaining input `k`, the first layer's bias plus column `keep + k`.
-    /// A one-hot tail then costs nothing: pass bias table `k` to [`Mlp::forward_with_bias`].
-    pub fn split_input(&self, keep: usize) -> Result<(Mlp, Vec<Vec<f32>>)> {
-        let first = &self.layers[0];
-        if keep == 0 || keep >= first.inputs() {
-            return Err(model_err!(
-                "cannot split a {}-input layer at {keep}",
-                first.inputs()
-            ));
-        }
-        let o = first.outputs();
-        let head = DMatrix::from_fn(o, keep, |r, c| first.weight[(r, c)]);
-        let tables = (keep..first.inputs())
-            .map(|c| {
-                (0..o)
-                    .map(|r| first.bias[r] + first.weight[(r, c)])
-                    .collect()
-            })
-            .collect();
-        let mut layers = self.layers.clone();
-        layers[0] = Dense {
-            weight: head,
-            bias: first.bias.clone(),
-            activation: first.activation,
-        };
-        Ok((Mlp::new(layers)?, tables))
-    }
-
-    /// Evaluates one input vector; `out` receives [`Mlp::outputs`] values.
-    #[inline]
+    /// Evaluates one input vector; `out` receives [`Mlp::outputs`] values. The plain
+    /// definition of the networks: [`crate::kernel`] evaluates them in batches and is tested
+    /// against this.
     pub fn forward(&self, x: &[f32], scratch: &mut [f32], out: &mut [f32]) {
-        self.forward_with_bias(x, self.layers[0].bias(), scratch, out)
-    }
-
-    /// As [`Mlp::forward`] with the first layer's bias replaced by `first_bias`.
-    pub fn forward_with_bias(
-        &self,
-        x: &[f32],
-        first_bias: &[f32],
-        scratch: &mut [f32],
-        out: &mut [f32],
-    ) {
         let (a, b) = scratch.split_at_mut(self.widest);
         let last = self.layers.len() - 1;
         let mut cur: &mut [f32] = a;
         let mut next: &mut [f32] = b;
         for (k, layer) in self.layers.iter().enumerate() {
-            let bias = if k == 0 { first_bias } else { layer.bias() };
             let input: &[f32] = if k == 0 {
                 x
             } else {
                 &cur[..self.layers[k - 1].outputs()]
             };
             if k == last {
-                layer.eval(input, bias, out);
+                layer.eval(input, layer.bias(), out);
             } else {
-                layer.eval(input, bias, next);
+                layer.eval(input, layer.bias(), next);
                 std::mem::swap(&mut cur, &mut next);
             }
         }
     }
-
-    /// Evaluates `m` input rows (row-major, `m x inputs`) into `m x outputs` values.
-    pub fn forward_batch(&self, xs: &[f32], out: &mut [f32]) {
-        let mut scratch = self.scratch();
-        for (x, y) in xs
-            .chunks_exact(self.inputs())
-            .zip(out.chunks_exact_mut(self.outputs()))
-        {
-            self.forward(x, &mut scratch, y);
-        }
-    }
 }
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -298,24 +246,6 @@ mod tests {
     }
 
     #[test]
-    fn split_input_equals_one_hot_input() {
-        let w: Vec<f32> = (0..12).map(|v| v as f32 * 0.1 - 0.5).collect();
-        let l1 = layer(3, 4, &w, &[0.1, 0.2, 0.3], Activation::Relu);
-        let l2 = layer(1, 3, &[0.3, -0.2, 0.5], &[0.05], Activation::Sigmoid);
-        let net = Mlp::new(vec![l1, l2]).unwrap();
-        let (head, tables) = net.split_input(2).unwrap();
-        let mut s = net.scratch();
-        for k in 0..2 {
-            let mut x = vec![0.4, -0.7, 0.0, 0.0];
-            x[2 + k] = 1.0;
-            let (mut a, mut b) = ([0.0], [0.0]);
-            net.forward(&x, &mut s, &mut a);
-            head.forward_with_bias(&x[..2], &tables[k], &mut s, &mut b);
-            assert!((a[0] - b[0]).abs() < 1e-6);
-        }
-    }
-
-    #[test]
     fn bad_layers_are_rejected() {
         assert!(Dense::from_row_major(2, 2, &[1.0; 3], &[0.0; 2], Activation::Relu).is_err());
         assert!(
@@ -326,33 +256,5 @@ mod tests {
         let b = layer(1, 3, &[0.0; 3], &[0.0], Activation::Sigmoid);
         assert!(Mlp::new(vec![a, b]).is_err());
         assert!(Mlp::new(vec![]).is_err());
-    }
-
-    #[test]
-    fn batch_equals_single() {
-        let l1 = layer(
-            3,
-            2,
-            &[0.3, -0.1, 0.2, 0.7, -0.4, 0.9],
-            &[0.1, 0.0, -0.2],
-            Activation::Relu,
-        );
-        let l2 = layer(
-            2,
-            3,
-            &[0.5, 0.1, -0.3, 0.2, 0.8, -0.6],
-            &[0.0, 0.1],
-            Activation::Softmax,
-        );
-        let net = Mlp::new(vec![l1, l2]).unwrap();
-        let xs = [0.1, 0.2, 0.9, 0.4, 0.5, 0.5];
-        let mut batch = [0.0; 6];
-        net.forward_batch(&xs, &mut batch);
-        let mut s = net.scratch();
-        for i in 0..3 {
-            let mut one = [0.0; 2];
-            net.forward(&xs[2 * i..2 * i + 2], &mut s, &mut one);
-            assert_eq!(&batch[2 * i..2 * i + 2], &one);
-        }
     }
 }
