@@ -14,7 +14,7 @@ import pytest
 
 import refexp
 from refexp import InputError
-from refexp.evaluate import BenchScene, Said, benchmark_scenes, evaluate
+from refexp.evaluate import BenchScene, Said, Table, benchmark_scenes, bootstrap_interval, evaluate
 from refexp.listen import parse
 
 from conftest import need_module, need_shared
@@ -102,22 +102,44 @@ def said(t: int, rel: str, ref: int) -> Said:
     )
 
 
+def other_model() -> refexp.Model:
+    """The bundled model with RPN's last bias nudged: other weights, so an outside judge."""
+    m = refexp.Model.default()
+    rpn = m.layers("rpn")
+    w, b, act = rpn[-1]
+    rpn[-1] = (w, b + np.float32(0.01), act)
+    return refexp.Model.from_layers(rpn, m.layers("rin"), {"source": "nudged"})
+
+
 def test_evaluate_counts_outcomes_naturalness_and_mirroring() -> None:
     scene = BenchScene("s", SCENE, LABELS, frozenset({(1, 2, refexp.RELATIONS.index("left_of"))}))
     assert scene.targets() == [0, 1]
-    methods = {
-        # cup 1 "left of the book": soft-correct; cup 0 said nothing.
-        "a": (fixed({1: said(1, "left_of", 2)}), refexp.Model.default()),
-        # Both cups described by the book on their left... which is wrong for both.
-        "b": (fixed({0: said(0, "right_of", 2), 1: said(1, "right_of", 2)}), None),
-    }
+    speaker, judge = refexp.Model.default(), other_model()
+    tables = [
+        Table(
+            "t",
+            speaker,
+            judge,
+            {
+                # cup 1 "left of the book": soft-correct; cup 0 said nothing.
+                "a": fixed({1: said(1, "left_of", 2)}),
+                # Both cups described by the book on their left... which is wrong for both.
+                "b": fixed({0: said(0, "right_of", 2), 1: said(1, "right_of", 2)}),
+            },
+        )
+    ]
     rows: list[dict[str, object]] = []
-    report = evaluate([scene], methods, dump=rows.append)  # type: ignore[arg-type]
+    report = evaluate([scene], tables, dump=rows.append, resamples=200)  # type: ignore[arg-type]
     assert report["scenes"] == 1 and report["targets"] == 2
-    a, b = report["methods"]["a"], report["methods"]["b"]
+    t = report["tables"]["t"]
+    assert t["speaker"]["hash"] == speaker.content_hash != t["judge"]["hash"]
+    assert t["self_judged"] is False
+    a, b = t["methods"]["a"], t["methods"]["b"]
     assert a["soft"]["correct"] == 50.0 and a["soft"]["none"] == 50.0
     assert a["strict"]["unclear"] == 50.0  # both cups are left of the book by the rule
-    assert b["soft"] is None  # no judge model given
+    assert b["strict"]["correct"] == 0.0 and b["strict"]["unclear"] == 100.0  # no cup fits
+    # One scene: every resample is that scene, so the interval is the point.
+    assert a["soft_correct_ci95"] == pytest.approx((50.0, 50.0))
     # Naturalness: target 1 is annotated "left of the book", which method a said.
     assert a["naturalness"] == {
         "targets_with_annotations": 1,
@@ -127,7 +149,28 @@ def test_evaluate_counts_outcomes_naturalness_and_mirroring() -> None:
     assert b["naturalness"]["exact_match"] == 0.0
     # A fixed answer does not follow the mirror: left stays left, so it counts as changed.
     assert a["mirror_changed"] == 50.0  # the silent target stays silent in the mirror
-    assert {r["target"] for r in rows} == {0, 1} and rows[1]["a"]["soft"] == "correct"
+    assert {r["target"] for r in rows} == {0, 1} and rows[1]["t/a"]["soft"] == "correct"
+
+
+def test_a_table_refuses_a_judge_with_the_speakers_weights() -> None:
+    m = refexp.Model.default()
+    same = refexp.Model.from_bytes(m.to_bytes({"source": "a renamed copy"}))
+    assert same.content_hash == m.content_hash  # metadata does not enter the hash
+    assert other_model().content_hash != m.content_hash
+    with pytest.raises(InputError, match="its own words"):
+        Table("t", m, same, {})
+    t = Table("t", m, same, {}, allow_self_judge=True)
+    assert t.self_judged
+
+
+def test_bootstrap_interval_is_seeded_and_covers_the_estimate() -> None:
+    rng = np.random.default_rng(1)
+    totals = rng.integers(1, 8, size=300)
+    hits = rng.binomial(totals, 0.6)
+    lo, hi = bootstrap_interval(hits, totals, seed=3)
+    assert (lo, hi) == bootstrap_interval(hits, totals, seed=3)
+    point = 100 * hits.sum() / totals.sum()
+    assert lo < point < hi and 2 < hi - lo < 15
 
 
 def test_benchmark_scenes_merge_near_duplicates() -> None:
@@ -146,41 +189,97 @@ def test_benchmark_scenes_merge_near_duplicates() -> None:
     assert scene.targets() == []
 
 
+def run_eval(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-m", "refexp", "eval", *args],
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
+
+
 def test_eval_cli_on_the_vrd_test_split(tmp_path: Path) -> None:
     data = need_shared("data", "vrd")
     authors = need_shared("models", "dogan2019")
     need_module("h5py")
     out, chart, dump = tmp_path / "r.json", tmp_path / "r.png", tmp_path / "d.jsonl"
-    r = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "refexp",
-            "eval",
-            "--data",
-            str(data),
-            "--authors",
-            str(authors),
-            "--limit",
-            "120",
-            "--json",
-            str(out),
-            "--plot",
-            str(chart),
-            "--dump",
-            str(dump),
-        ],
-        capture_output=True,
-        text=True,
-        timeout=600,
-    )
+    r = run_eval(
+        "--data", str(data), "--authors", str(authors), "--limit", "120", "--bootstrap", "200",
+        "--json", str(out), "--plot", str(chart), "--dump", str(dump),
+    )  # fmt: skip
     assert r.returncode == 0, r.stderr
     assert "targets (objects sharing their class)" in r.stdout
+    assert "SELF-JUDGED" not in r.stdout
     report = json.loads(out.read_text())
-    assert set(report["methods"]) == {"learned", "learned-authors", "krreg", "nearest", "random"}
-    for m in report["methods"].values():
-        for judge in ("soft", "strict"):
-            assert sum(m[judge].values()) == pytest.approx(100.0)
-    assert report["methods"]["krreg"]["strict"]["none"] > 0  # KRREG is silent sometimes
+    assert set(report["tables"]) == {"bundled", "authors"}
+    bundled, theirs = report["tables"]["bundled"], report["tables"]["authors"]
+    # Each table: one speaker, an outside judge; the two models judge each other.
+    assert bundled["speaker"]["hash"] != bundled["judge"]["hash"]
+    assert bundled["judge"]["hash"] == theirs["speaker"]["hash"]
+    assert theirs["judge"]["hash"] == bundled["speaker"]["hash"]
+    for table in (bundled, theirs):
+        assert set(table["methods"]) == {"learned", "krreg", "nearest", "random"}
+        for m in table["methods"].values():
+            for listener in ("soft", "strict"):
+                assert sum(m[listener].values()) == pytest.approx(100.0)
+                lo, hi = m[f"{listener}_correct_ci95"]
+                assert lo <= m[listener]["correct"] <= hi
+    assert bundled["methods"]["krreg"]["strict"]["none"] > 0  # KRREG is silent sometimes
     assert chart.stat().st_size > 5000
     assert len(dump.read_text().splitlines()) == report["targets"]
+
+
+def test_eval_cli_refuses_self_judging_unless_asked(tmp_path: Path) -> None:
+    data = need_shared("data", "vrd")
+    copy = tmp_path / "copy.safetensors"
+    refexp.Model.default().save(copy, {"source": "renamed"})
+    r = run_eval("--data", str(data), "--judge", str(copy), "--limit", "5")
+    assert r.returncode == 2
+    assert "own words" in r.stderr and str(copy) in r.stderr and "default.safetensors" in r.stderr
+    out = tmp_path / "r.json"
+    r = run_eval(
+        "--data", str(data), "--judge", str(copy), "--limit", "20", "--allow-self-judge",
+        "--methods", "learned", "--json", str(out),
+    )  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    assert "SELF-JUDGED" in r.stdout
+    assert json.loads(out.read_text())["tables"]["bundled"]["self_judged"] is True
+    # Without any judge the bundled table cannot be judged.
+    r = run_eval("--data", str(data), "--limit", "5")
+    assert r.returncode == 2 and "outside judge" in r.stderr
+
+
+def readme_table(name: str) -> dict[str, tuple[float, float]]:
+    """(soft correct, strict correct) per method from the README's table for speaker `name`."""
+    lines = (Path(__file__).parents[1] / "README.md").read_text().splitlines()
+    at = lines.index(f"<!-- eval-table: {name} -->")
+    rows: dict[str, tuple[float, float]] = {}
+    for line in lines[at + 3 :]:
+        if not line.startswith("|"):
+            break
+        cells = [c.strip() for c in line.strip("|").split("|")]
+        rows[cells[0]] = (float(cells[1].split()[0]), float(cells[5].split()[0]))
+    return rows
+
+
+def test_the_benchmark_reproduces_the_readme_figures(tmp_path: Path) -> None:
+    data = need_shared("data", "vrd")
+    authors = need_shared("models", "dogan2019")
+    need_module("h5py")
+    out = tmp_path / "r.json"
+    r = run_eval("--data", str(data), "--authors", str(authors), "--json", str(out))
+    assert r.returncode == 0, r.stderr
+    report = json.loads(out.read_text())
+    assert report["scenes"] == 594 and report["targets"] == 2432
+    for name, table in report["tables"].items():
+        readme = readme_table(name)
+        assert set(readme) == set(table["methods"]), name
+        for method, (soft, strict) in readme.items():
+            got = table["methods"][method]
+            for listener, figure in (("soft", soft), ("strict", strict)):
+                lo, hi = got[f"{listener}_correct_ci95"]
+                assert lo <= figure <= hi, (name, method, listener, figure, (lo, hi))
+    # The paper's ordering on the authors' networks: learned beats KRREG and random, clearly.
+    theirs = report["tables"]["authors"]["methods"]
+    for other in ("krreg", "random"):
+        assert theirs["learned"]["soft_correct_ci95"][0] > theirs[other]["soft_correct_ci95"][1]

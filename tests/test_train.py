@@ -5,12 +5,15 @@ seeded determinism."""
 from __future__ import annotations
 
 import json
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 import refexp
+from refexp import InputError
 from refexp.train import (
     AnnotatedImage,
     load_mapping,
@@ -210,6 +213,58 @@ def test_vg_loader_on_a_fixture(tmp_path: Path) -> None:
     assert np.allclose(im.boxes[0], [0.1, 0.5, 0.2, 0.2])
     assert im.relations == {(0, 1, R["left_of"]), (2, 0, R["behind"])}  # plain "on" unmapped
     assert im.annotated_pairs == {(0, 1), (2, 1), (2, 0)}
+
+
+def vg_fixture(root: Path, images: int) -> None:
+    """A Visual Genome folder: each image holds two cups left of a book."""
+    rels, meta = [], []
+    for iid in range(1, images + 1):
+        book = {"x": 60, "y": 40, "w": 30, "h": 30, "name": "book"}
+        cups = [{"x": 5 + 25 * k, "y": 45, "w": 10, "h": 10, "names": ["cup"]} for k in (0, 1)]
+        rels.append(
+            {
+                "image_id": iid,
+                "relationships": [
+                    {"predicate": "left of", "subject": c, "object": book} for c in cups
+                ],
+            }
+        )
+        meta.append({"image_id": iid, "width": 100, "height": 100})
+    (root / "relationships.json").write_text(json.dumps(rels))
+    (root / "image_data.json").write_text(json.dumps(meta))
+
+
+def test_vg_split_is_by_image_id_and_shared_by_eval(tmp_path: Path) -> None:
+    from refexp.train.data import load_images, split_of
+
+    vg_fixture(tmp_path, 60)
+    train = {im.name for im in load_images(tmp_path, "vg", "train")}
+    test = {im.name for im in load_images(tmp_path, "vg", "test")}
+    every = {im.name for im in load_images(tmp_path, "vg", "all")}
+    assert train.isdisjoint(test) and train | test == every and len(every) == 60
+    assert test == {str(i) for i in range(1, 61) if split_of(i) == "test"}
+    assert 1 <= len(test) <= 15
+    with pytest.raises(InputError, match="split"):
+        load_images(tmp_path, "vg", "validation")
+    # `refexp eval --split test` sees the test images only (every image here is one scene).
+    other = tmp_path / "other.safetensors"
+    m = refexp.Model.default()
+    rpn = m.layers("rpn")
+    rpn[0] = (rpn[0][0] * np.float32(1.01), rpn[0][1], rpn[0][2])
+    refexp.Model.from_layers(rpn, m.layers("rin")).save(other)
+    out = tmp_path / "r.json"
+    r = subprocess.run(
+        [
+            sys.executable, "-m", "refexp", "eval", "--data", str(tmp_path), "--format", "vg",
+            "--split", "test", "--judge", str(other), "--bootstrap", "10", "--json", str(out),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    report = json.loads(out.read_text())
+    assert report["scenes"] == len(test) and report["targets"] == 2 * len(test)
 
 
 def test_mappings_are_declared_data() -> None:

@@ -12,6 +12,7 @@ from typing import Any
 from . import describe, describe_all
 from ._convert import to_xyxy
 from .errors import InputError, RefexpError
+from .evaluate import METHODS as EVAL_METHODS
 from .model import Model
 from .scene_file import load_scene
 
@@ -69,13 +70,15 @@ EPILOG_EVALUATE = """\
 examples:
   refexp eval --data ../shared/data/vrd --authors ../shared/models/dogan2019 --plot eval.png
   refexp eval --data ../shared/data/vrd --methods learned,krreg --judge other.safetensors
-  refexp eval --data vg/ --format vg --json eval.json --dump targets.jsonl
+  refexp eval --data vg/ --format vg --split test --authors dogan2019 --json eval.json
 
-Methods: learned (the bundled or --model model), learned-authors (the paper authors' networks,
---authors: a folder with RPN.hdf5 and RIN.hdf5, or a converted .safetensors), krreg, nearest,
-random. The soft listener judges with a model other than the one that produced the
-expression: the authors' networks judge the bundled model's methods and the bundled model
-judges the authors'. --judge replaces the authors' networks as the judge.
+One table per speaker model: "bundled" (the bundled or --model model) and, with --authors
+(a folder with RPN.hdf5 and RIN.hdf5, or a converted .safetensors), "authors". Within a
+table every method (learned, krreg, nearest, random) takes its relations from that model,
+and one judge scores all of it: the authors' networks (or --judge) judge the bundled table,
+the bundled model judges the authors' table. A judge whose weights equal the speaker's
+(same content hash) is an error, unless --allow-self-judge, which marks the table
+self-judged. Both listeners score every row; "correct" carries a 95% bootstrap interval.
 """
 
 EPILOG_CONVERT = """\
@@ -158,19 +161,29 @@ def _parser() -> argparse.ArgumentParser:
     )
     v.add_argument("--data", required=True, help="dataset folder (VRD or Visual Genome)")
     v.add_argument("--format", choices=["vrd", "vg"], default="vrd")
-    v.add_argument("--split", default="test", help="VRD split (default: test)")
+    v.add_argument(
+        "--split", default="test", help="train, test (default) or all (VG: by image-id hash)"
+    )
     v.add_argument("--mapping", help="predicate mapping (default: the format's)")
-    v.add_argument("--methods", default=",".join(METHODS_ALL), help="comma-separated")
-    v.add_argument("--model", help="the learned method's model (default: bundled)")
+    v.add_argument("--methods", default=",".join(EVAL_METHODS), help="comma-separated")
+    v.add_argument("--model", help="the bundled table's speaker model (default: bundled)")
     v.add_argument(
         "--authors", help="the authors' networks: folder with RPN/RIN.hdf5 or a .safetensors"
     )
-    v.add_argument("--judge", help="the soft judge's model for the bundled model's methods")
+    v.add_argument("--judge", help="the bundled table's judge (default: the authors' networks)")
+    v.add_argument(
+        "--allow-self-judge",
+        action="store_true",
+        help="let a model judge its own words (the table is marked self-judged)",
+    )
+    v.add_argument("--threshold", type=float, default=0.5, help="RPN presence threshold T")
     v.add_argument("--sigma", type=float, default=0.3, help="soft listener distance scale")
     v.add_argument("--margin", type=float, default=0.1, help="soft listener tie margin")
+    v.add_argument("--bootstrap", type=int, default=1000, help="bootstrap resamples (CIs)")
     v.add_argument("--limit", type=int, help="only the first N scenes")
     v.add_argument("--json", help="write the full report here")
     v.add_argument("--plot", help="write the bar chart here (PNG; needs matplotlib)")
+    v.add_argument("--markdown", help="write the tables as Markdown here (as in the README)")
     v.add_argument("--dump", help="write one JSON line per target here")
 
     e = sub.add_parser(
@@ -352,9 +365,6 @@ def _detect(args: argparse.Namespace) -> int:
     return 0
 
 
-METHODS_ALL = ("learned", "learned-authors", "krreg", "nearest", "random")
-
-
 def _authors_model(path: str) -> Model:
     from pathlib import Path
 
@@ -371,48 +381,46 @@ def _eval(args: argparse.Namespace) -> int:
     from .train.data import load_images
 
     wanted = [m.strip() for m in args.methods.split(",") if m.strip()]
-    unknown = sorted(set(wanted) - set(METHODS_ALL))
-    if unknown:
-        raise InputError(f"unknown methods {unknown}; choose from {', '.join(METHODS_ALL)}")
     ours = Model(args.model) if args.model else Model.default()
     authors = _authors_model(args.authors) if args.authors else None
     judge = Model(args.judge) if args.judge else authors
-    if "learned-authors" in wanted and authors is None:
-        print("refexp: learned-authors needs --authors: skipped", file=sys.stderr)
-        wanted.remove("learned-authors")
     if judge is None:
-        print(
-            "refexp: no judge model (--authors or --judge): the soft listener only judges "
-            "the authors' method",
-            file=sys.stderr,
+        raise InputError(
+            "the bundled model's table needs an outside judge: --authors DIR or --judge MODEL"
         )
-    methods: dict[str, tuple[ev.Method, Model | None]] = {}
-    for m in wanted:
-        if m == "learned":
-            methods[m] = (ev.learned(ours), judge)
-        elif m == "learned-authors" and authors is not None:
-            methods[m] = (ev.learned(authors), ours)
-        elif m == "krreg":
-            methods[m] = (ev.krreg(ours), judge)
-        elif m == "nearest":
-            methods[m] = (ev.nearest(ours), judge)
-        elif m == "random":
-            methods[m] = (ev.random_relation(ours), judge)
+    allow = args.allow_self_judge
+    tables = [ev.Table("bundled", ours, judge, ev.methods_for(ours, args.threshold, wanted), allow)]
+    if authors is not None:
+        tables.append(
+            ev.Table(
+                "authors", authors, ours, ev.methods_for(authors, args.threshold, wanted), allow
+            )
+        )
     images = load_images(args.data, args.format, args.split, args.mapping)
     scenes = ev.benchmark_scenes(images[: args.limit] if args.limit else images)
     dump, handle = ev.write_dump(args.dump) if args.dump else (None, None)
     try:
         report = ev.evaluate(
-            scenes, methods, args.sigma, args.margin, dump=dump, progress=sys.stderr.isatty()
+            scenes,
+            tables,
+            args.sigma,
+            args.margin,
+            dump=dump,
+            progress=sys.stderr.isatty(),
+            resamples=args.bootstrap,
         )
     finally:
         if handle is not None:
             handle.close()
     report["data"] = {"path": str(args.data), "format": args.format, "split": args.split}
+    report["threshold"] = args.threshold
     print(ev.format_report(report))
     if args.json:
         with open(args.json, "w", encoding="utf-8") as f:
             json.dump(report, f, indent=2)
+    if args.markdown:
+        with open(args.markdown, "w", encoding="utf-8") as f:
+            f.write(ev.markdown_report(report))
     if args.plot:
         ev.plot_report(report, args.plot)
         print(f"wrote {args.plot}", file=sys.stderr)

@@ -4,12 +4,15 @@ expression let a listener find the object, and does it say what people said?
 * **Scenes**: each image's annotated objects (VRD or Visual Genome format). Boxes of one label
   overlapping with IoU >= 0.9 are merged into one object. The targets are the objects that
   share their class with another object: the ambiguous cases the paper studies.
-* **Methods**: the learned method with the bundled model and with the authors' networks,
-  KRREG, and two baselines. `nearest` takes the closest object as the reference (the paper's
-  Figure 2); `random` picks a random candidate relation with p > T (seeded).
-* **Judges** (`refexp.listen`): the soft listener (P from a model other than the one that
-  produced the expression) and the strict one (the paper's rules). Each expression is
-  correct, unclear or wrong, or there is none (KRREG can be silent).
+* **Tables by speaker model**: a `Table` holds one speaker model, one judge model and the
+  methods, every one of which takes its relations from the speaker model: the learned method,
+  KRREG, `nearest` (the closest object as the reference, RPN's most likely relation: the
+  paper's Figure 2) and `random` (a random candidate relation with p > T, seeded).
+* **An outside judge**: the soft listener (`refexp.resolve`) uses the table's judge model,
+  whose weights must differ from the speaker's (`Model.content_hash`); a self-judged table is
+  refused unless asked for, and then marked. The strict listener (the paper's rules) needs no
+  model. Each expression is correct, unclear or wrong, or there is none (KRREG can be silent).
+* **Intervals**: a seeded 95 % bootstrap over scenes on every "correct" figure.
 * **Naturalness proxy**: how often the (relation, reference) said is one a person annotated
   for that target, exactly or up to the reference's class. Also the relations said, and how
   often an answer changes beyond left/right when the scene is mirrored.
@@ -39,13 +42,17 @@ __all__ = [
     "OUTCOMES",
     "BenchScene",
     "Said",
+    "Table",
     "benchmark_scenes",
+    "bootstrap_interval",
     "evaluate",
     "format_report",
+    "markdown_report",
+    "methods_for",
     "plot_report",
 ]
 
-METHODS = ("learned", "learned-authors", "krreg", "nearest", "random")
+METHODS = ("learned", "krreg", "nearest", "random")
 OUTCOMES = ("correct", "unclear", "wrong", "none")
 MIRROR = {"right_of": "left_of", "left_of": "right_of"}
 SIGMAS = (0.1, 0.3, 1.0)
@@ -213,17 +220,53 @@ def random_relation(model: Model, seed: int = 0, threshold: float = 0.5) -> Meth
     return run
 
 
-@dataclass
-class _Tally:
-    counts: dict[str, Counter[str]] = field(default_factory=dict)
+def methods_for(
+    model: Model, threshold: float = 0.5, names: Sequence[str] = METHODS
+) -> dict[str, Method]:
+    """The benchmark's methods, every one taking its relations from ``model``."""
+    makers: dict[str, Callable[[], Method]] = {
+        "learned": lambda: learned(model, threshold),
+        "krreg": lambda: krreg(model, threshold),
+        "nearest": lambda: nearest(model),
+        "random": lambda: random_relation(model, threshold=threshold),
+    }
+    unknown = sorted(set(names) - set(makers))
+    if unknown:
+        raise InputError(f"unknown methods {unknown}; choose from {', '.join(METHODS)}")
+    return {n: makers[n]() for n in names}
 
-    def add(self, key: str, outcome: str) -> None:
-        self.counts.setdefault(key, Counter())[outcome] += 1
 
-    def percent(self, key: str) -> dict[str, float]:
-        c = self.counts.get(key, Counter())
-        total = sum(c.values()) or 1
-        return {o: 100.0 * c[o] / total for o in OUTCOMES}
+@dataclass(frozen=True)
+class Table:
+    """One speaker model, the judge of its expressions, and the methods built on the speaker.
+
+    Raises:
+        InputError: the judge's weights equal the speaker's (by content hash), unless
+            ``allow_self_judge``; the table is then marked ``self_judged``.
+    """
+
+    name: str
+    speaker: Model
+    judge: Model
+    methods: dict[str, Method]
+    allow_self_judge: bool = False
+
+    def __post_init__(self) -> None:
+        if self.self_judged and not self.allow_self_judge:
+            raise InputError(
+                f"table {self.name!r}: the judge ({self.judge.provenance}) has the same weights "
+                f"as the speaker ({self.speaker.provenance}), so it would judge its own words; "
+                "pass a different judge model (or allow_self_judge / --allow-self-judge to "
+                "label the table self-judged)"
+            )
+
+    @property
+    def self_judged(self) -> bool:
+        return self.speaker.content_hash == self.judge.content_hash
+
+
+def _describe_model(m: Model) -> dict[str, str]:
+    return {"hash": m.content_hash, "provenance": m.provenance}
 
 
 def _outcome(res: Any, t: int) -> str:
@@ -232,26 +275,144 @@ def _outcome(res: Any, t: int) -> str:
     return "correct" if res.referent == t else "wrong"
 
 
+def bootstrap_interval(
+    hits: np.ndarray, totals: np.ndarray, resamples: int = 1000, seed: int = 0
+) -> tuple[float, float]:
+    """95 % percentile bootstrap interval, in percent, of ``sum(hits) / sum(totals)`` when the
+    scenes (the entries) are resampled with replacement; seeded, so it is reproducible."""
+    if len(totals) == 0 or totals.sum() == 0:
+        return (math.nan, math.nan)
+    rng = np.random.default_rng(seed)
+    idx = rng.integers(0, len(totals), size=(resamples, len(totals)))
+    ratios = hits[idx].sum(axis=1) / np.maximum(totals[idx].sum(axis=1), 1)
+    lo, hi = np.percentile(ratios, [2.5, 97.5])
+    return (100.0 * float(lo), 100.0 * float(hi))
+
+
+@dataclass
+class _MethodTally:
+    """Everything counted for one method of one table."""
+
+    soft: Counter[str] = field(default_factory=Counter)
+    strict: Counter[str] = field(default_factory=Counter)
+    grid: Counter[tuple[float, float]] = field(default_factory=Counter)
+    natural: Counter[str] = field(default_factory=Counter)
+    said: Counter[str] = field(default_factory=Counter)
+    said_match: Counter[str] = field(default_factory=Counter)
+    mirror: Counter[str] = field(default_factory=Counter)
+    # Per scene: targets, soft-correct, strict-correct (for the bootstrap).
+    per_scene: list[tuple[int, int, int]] = field(default_factory=list)
+
+    def report(self, resamples: int, seed: int) -> dict[str, Any]:
+        total = sum(self.strict.values()) or 1
+        scenes = np.asarray(self.per_scene, dtype=np.int64).reshape(-1, 3)
+        nat = self.natural
+        n_said = sum(self.said.values()) or 1
+        pct = {
+            "soft": {o: 100.0 * self.soft[o] / total for o in OUTCOMES},
+            "strict": {o: 100.0 * self.strict[o] / total for o in OUTCOMES},
+        }
+        return {
+            **pct,
+            "soft_correct_ci95": bootstrap_interval(scenes[:, 1], scenes[:, 0], resamples, seed),
+            "strict_correct_ci95": bootstrap_interval(scenes[:, 2], scenes[:, 0], resamples, seed),
+            "soft_correct_by_sigma_margin": {
+                f"sigma={s},margin={m}": 100.0 * self.grid[(s, m)] / total
+                for s in SIGMAS
+                for m in MARGINS
+            },
+            "naturalness": {
+                "targets_with_annotations": nat["annotated"],
+                "exact_match": 100.0 * nat["exact"] / (nat["annotated"] or 1),
+                "class_match": 100.0 * nat["class"] / (nat["annotated"] or 1),
+            },
+            "relations_said": {r: 100.0 * self.said[r] / n_said for r in RELATIONS},
+            "relation_sets": 100.0 * self.said["#sets"] / (total - self.soft["none"] or 1),
+            "exact_match_by_relation": {
+                r: (100.0 * self.said_match[r] / self.said[r]) if self.said[r] else None
+                for r in RELATIONS
+            },
+            "mirror_changed": 100.0 * self.mirror["changed"] / (sum(self.mirror.values()) or 1),
+        }
+
+
+def _judge_one(
+    tally: _MethodTally,
+    scene: BenchScene,
+    t: int,
+    said: Said | None,
+    flipped: Said | None,
+    annotated: set[tuple[int, int]],
+    judge: Model,
+    sigma: float,
+    margin: float,
+) -> dict[str, Any]:
+    """Judges one expression with both listeners and counts it; returns its dump row."""
+    row: dict[str, Any] = {"text": said.text if said else ""}
+    if said is None:
+        tally.soft["none"] += 1
+        tally.strict["none"] += 1
+        tally.mirror["same" if flipped is None else "changed"] += 1
+        row["soft"] = row["strict"] = "none"
+        return row
+    st = _outcome(resolve_strict(said, scene.boxes, scene.labels, box_format="xywh"), t)
+    tally.strict[st] += 1
+    row["strict"] = st
+    for s in SIGMAS if sigma in SIGMAS else (*SIGMAS, sigma):
+        res = resolve(
+            said, scene.boxes, scene.labels, box_format="xywh", model=judge, sigma=s, margin=0.0
+        )
+        for m in MARGINS:
+            tally.grid[(s, m)] += _outcome(_decide(res.scores, m), t) == "correct"
+        if s == sigma:
+            row["soft"] = _outcome(_decide(res.scores, margin), t)
+            tally.soft[row["soft"]] += 1
+    # Naturalness against the people's annotations of this target.
+    rels = {RELATIONS.index(r) for r in said.relations}
+    if annotated:
+        tally.natural["annotated"] += 1
+        exact = any((said.reference, r) in annotated for r in rels)
+        ref_lab = scene.labels[said.reference] if said.reference is not None else None
+        tally.natural["exact"] += exact
+        tally.natural["class"] += any(
+            scene.labels[o] == ref_lab and r in rels for o, r in annotated
+        )
+        for r in said.relations:
+            tally.said_match[r] += exact
+    for r in said.relations:
+        tally.said[r] += 1
+    tally.said["#sets"] += len(said.relations) > 1
+    want = {MIRROR.get(r, r) for r in said.relations}
+    ok = (
+        flipped is not None
+        and set(flipped.relations) == want
+        and flipped.reference == said.reference
+    )
+    tally.mirror["same" if ok else "changed"] += 1
+    return row
+
+
 def evaluate(
     scenes: Sequence[BenchScene],
-    methods: dict[str, tuple[Method, Model | None]],
+    tables: Sequence[Table],
     sigma: float = DEFAULT_SIGMA,
     margin: float = DEFAULT_MARGIN,
     dump: Callable[[dict[str, Any]], None] | None = None,
     progress: bool = False,
+    resamples: int = 1000,
+    seed: int = 0,
 ) -> dict[str, Any]:
-    """Runs every method on every target and judges it.
+    """Runs every table's methods on every target and judges them with both listeners.
 
-    `methods` maps a name to (method, judge model for the soft listener, or None to skip the
-    soft judge for it). Returns the report: counts, outcome percentages per judge, soft-judge
-    sensitivity to sigma and margin, naturalness and mirror consistency.
+    Returns the report: per table, the speaker's and the judge's hash and provenance, and per
+    method the outcome percentages of each listener with 95 % bootstrap intervals on
+    "correct", the soft listener's sensitivity to sigma and margin, naturalness, the
+    relations said and mirror consistency.
     """
-    soft, strict = _Tally(), _Tally()
-    grid: dict[str, Counter[tuple[float, float]]] = {m: Counter() for m in methods}
-    natural: dict[str, Counter[str]] = {m: Counter() for m in methods}
-    said_rel: dict[str, Counter[str]] = {m: Counter() for m in methods}
-    said_rel_match: dict[str, Counter[str]] = {m: Counter() for m in methods}
-    mirror: dict[str, Counter[str]] = {m: Counter() for m in methods}
+    names = [t.name for t in tables]
+    if len(set(names)) != len(names):
+        raise InputError(f"table names must differ, got {names}")
+    tallies = {t.name: {m: _MethodTally() for m in t.methods} for t in tables}
     n_targets = n_scenes = 0
     iterator: Any = scenes
     if progress:
@@ -267,130 +428,94 @@ def evaluate(
         mirrored = scene.mirrored()
         annotated = {t: {(o, r) for s, o, r in scene.relations if s == t} for t in targets}
         rows: dict[int, dict[str, Any]] = {t: {} for t in targets}
-        for name, (method, judge) in methods.items():
-            answers = method(scene, targets)
-            flipped = method(mirrored, targets)
-            for t in targets:
-                said = answers[t]
-                row: dict[str, Any] = {"text": said.text if said else ""}
-                if said is None:
-                    soft.add(name, "none")
-                    strict.add(name, "none")
-                    mirror[name]["same" if flipped[t] is None else "changed"] += 1
-                    rows[t][name] = row
-                    continue
-                st = resolve_strict(said, scene.boxes, scene.labels, box_format="xywh")
-                strict.add(name, _outcome(st, t))
-                row["strict"] = _outcome(st, t)
-                if judge is not None:
-                    for s in SIGMAS if sigma in SIGMAS else (*SIGMAS, sigma):
-                        res = resolve(
-                            said,
-                            scene.boxes,
-                            scene.labels,
-                            box_format="xywh",
-                            model=judge,
-                            sigma=s,
-                            margin=0.0,
-                        )
-                        for m in MARGINS if margin in MARGINS else (*MARGINS, margin):
-                            grid[name][(s, m)] += _outcome(_decide(res.scores, m), t) == "correct"
-                        if s == sigma:
-                            out = _outcome(_decide(res.scores, margin), t)
-                            soft.add(name, out)
-                            row["soft"] = out
-                # Naturalness against the people's annotations of this target.
-                if annotated[t]:
-                    natural[name]["annotated"] += 1
-                    rels = {RELATIONS.index(r) for r in said.relations}
-                    exact = any((said.reference, r) in annotated[t] for r in rels)
-                    ref_lab = scene.labels[said.reference] if said.reference is not None else None
-                    by_class = any(
-                        scene.labels[o] == ref_lab and r in rels for o, r in annotated[t]
+        for table in tables:
+            for name, method in table.methods.items():
+                tally = tallies[table.name][name]
+                answers, flipped = method(scene, targets), method(mirrored, targets)
+                before = (tally.soft["correct"], tally.strict["correct"])
+                for t in targets:
+                    rows[t][f"{table.name}/{name}"] = _judge_one(
+                        tally,
+                        scene,
+                        t,
+                        answers[t],
+                        flipped[t],
+                        annotated[t],
+                        table.judge,
+                        sigma,
+                        margin,
                     )
-                    natural[name]["exact"] += exact
-                    natural[name]["class"] += by_class
-                    for r in said.relations:
-                        said_rel_match[name][r] += exact
-                for r in said.relations:
-                    said_rel[name][r] += 1
-                other = flipped[t]
-                want = tuple(MIRROR.get(r, r) for r in said.relations)
-                ok = (
-                    other is not None
-                    and set(other.relations) == set(want)
-                    and (other.reference == said.reference)
+                tally.per_scene.append(
+                    (
+                        len(targets),
+                        tally.soft["correct"] - before[0],
+                        tally.strict["correct"] - before[1],
+                    )
                 )
-                mirror[name]["same" if ok else "changed"] += 1
-                rows[t][name] = row
         if dump is not None:
             for t in targets:
                 dump({"scene": scene.name, "target": t, "label": scene.labels[t], **rows[t]})
-    report: dict[str, Any] = {
+    return {
         "scenes": n_scenes,
         "targets": n_targets,
         "sigma": sigma,
         "margin": margin,
-        "methods": {},
-    }
-    for name, (_, judge) in methods.items():
-        total = sum(strict.counts.get(name, Counter()).values()) or 1
-        nat = natural[name]
-        n_said = sum(said_rel[name].values()) or 1
-        report["methods"][name] = {
-            "soft": soft.percent(name) if judge is not None else None,
-            "strict": strict.percent(name),
-            "soft_correct_by_sigma_margin": {
-                f"sigma={s},margin={m}": 100.0 * grid[name][(s, m)] / total
-                for s in SIGMAS
-                for m in MARGINS
+        "bootstrap": {"resamples": resamples, "seed": seed, "unit": "scene", "level": 0.95},
+        "tables": {
+            t.name: {
+                "speaker": _describe_model(t.speaker),
+                "judge": _describe_model(t.judge),
+                "self_judged": t.self_judged,
+                "methods": {m: tallies[t.name][m].report(resamples, seed) for m in t.methods},
             }
-            if judge is not None
-            else None,
-            "naturalness": {
-                "targets_with_annotations": nat["annotated"],
-                "exact_match": 100.0 * nat["exact"] / (nat["annotated"] or 1),
-                "class_match": 100.0 * nat["class"] / (nat["annotated"] or 1),
-            },
-            "relations_said": {r: 100.0 * said_rel[name][r] / n_said for r in RELATIONS},
-            "exact_match_by_relation": {
-                r: (100.0 * said_rel_match[name][r] / said_rel[name][r])
-                if said_rel[name][r]
-                else None
-                for r in RELATIONS
-            },
-            "mirror_changed": 100.0 * mirror[name]["changed"] / (sum(mirror[name].values()) or 1),
-        }
-    return report
+            for t in tables
+        },
+    }
+
+
+def table_title(name: str, table: dict[str, Any]) -> str:
+    """ "speaker <name> (<hash>), judged by <judge> (<hash>)", marked when self-judged."""
+    sp, jd = table["speaker"], table["judge"]
+    mark = "  [SELF-JUDGED]" if table["self_judged"] else ""
+    return (
+        f"speaker model: {name} ({sp['provenance']}, {sp['hash'][:12]}); "
+        f"soft judge: {jd['provenance']} ({jd['hash'][:12]}){mark}"
+    )
 
 
 def format_report(report: dict[str, Any]) -> str:
-    """The terminal table: outcomes per judge, naturalness, mirror consistency."""
+    """The terminal tables: one per speaker model, both listeners, intervals, naturalness and
+    mirror consistency."""
     lines = [
         f"{report['scenes']} scenes, {report['targets']} targets (objects sharing their class); "
-        f"soft judge sigma={report['sigma']}, margin={report['margin']}",
-        "",
-        f"{'method':17}{'judge':8}"
-        + "".join(f"{o:>9}" for o in OUTCOMES)
-        + f"{'natural':>9}{'by class':>9}{'mirror':>8}",
+        f"soft listener sigma={report['sigma']}, margin={report['margin']}; "
+        "[95% bootstrap interval over scenes]",
     ]
-    for name, r in report["methods"].items():
-        nat = r["naturalness"]
-        for judge in ("soft", "strict"):
-            pct = r[judge]
-            cells = (
-                "".join(f"{pct[o]:>8.1f}%" for o in OUTCOMES)
-                if pct
-                else f"{'(no judge model)':>36}"
-            )
-            extra = (
-                f"{nat['exact_match']:>8.1f}%{nat['class_match']:>8.1f}%{r['mirror_changed']:>7.1f}%"
-                if judge == "soft"
-                else ""
-            )
-            lines.append(f"{name if judge == 'soft' else '':17}{judge:8}{cells}{extra}")
+    head = (
+        f"{'method':10}{'listener':9}"
+        + "".join(f"{o:>9}" for o in OUTCOMES)
+        + f"{'  correct 95% CI':>18}{'natural':>9}{'by class':>9}{'mirror':>8}"
+    )
+    for name, table in report["tables"].items():
+        lines += ["", table_title(name, table), head]
+        for method, r in table["methods"].items():
+            nat = r["naturalness"]
+            for listener in ("soft", "strict"):
+                pct = r[listener]
+                lo, hi = r[f"{listener}_correct_ci95"]
+                cells = (
+                    "".join(f"{pct[o]:>8.1f}%" for o in OUTCOMES) + f"{f'[{lo:.1f}, {hi:.1f}]':>18}"
+                )
+                extra = (
+                    f"{nat['exact_match']:>8.1f}%{nat['class_match']:>8.1f}%"
+                    f"{r['mirror_changed']:>7.1f}%"
+                    if listener == "soft"
+                    else ""
+                )
+                lines.append(f"{method if listener == 'soft' else '':10}{listener:9}{cells}{extra}")
     lines += [
         "",
+        "soft: P(REL | o, v) x proximity from the judge model; strict: the paper's rules. "
         "natural: the (relation, reference) said matches a person's annotation of the "
         "target; by class: up to the reference's class; mirror: answers that changed "
         "beyond left/right in the mirrored scene.",
@@ -398,8 +523,63 @@ def format_report(report: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+GRID_COLUMNS = (
+    "sigma=0.1,margin=0.1",
+    "sigma=0.3,margin=0.05",
+    "sigma=0.3,margin=0.1",
+    "sigma=0.3,margin=0.2",
+    "sigma=1.0,margin=0.1",
+)
+
+
+def markdown_report(report: dict[str, Any]) -> str:
+    """The README's tables: per speaker model the outcomes under both listeners, with 95 %
+    intervals on "correct", then the soft listener's sigma/margin grid. Each outcome table
+    follows an ``<!-- eval-table: NAME -->`` marker, which the regression test reads."""
+
+    def ci(r: dict[str, Any], listener: str) -> str:
+        lo, hi = r[f"{listener}_correct_ci95"]
+        return f"{r[listener]['correct']:.1f} [{lo:.1f}, {hi:.1f}]"
+
+    out: list[str] = []
+    for name, table in report["tables"].items():
+        mark = " (self-judged)" if table["self_judged"] else ""
+        out += [
+            f"Speaker model **{name}** (`{table['speaker']['hash'][:12]}`), soft judge "
+            f"`{table['judge']['hash'][:12]}`{mark}:",
+            "",
+            f"<!-- eval-table: {name} -->",
+            "| method | soft: correct [95% CI] | unclear | wrong | none "
+            "| strict: correct [95% CI] | unclear | wrong | natural | mirror changed |",
+            "|---|---|---|---|---|---|---|---|---|---|",
+        ]
+        for method, r in table["methods"].items():
+            soft, strict = r["soft"], r["strict"]
+            out.append(
+                f"| {method} | {ci(r, 'soft')} | {soft['unclear']:.1f} | {soft['wrong']:.1f} "
+                f"| {soft['none']:.1f} | {ci(r, 'strict')} | {strict['unclear']:.1f} "
+                f"| {strict['wrong']:.1f} | {r['naturalness']['exact_match']:.1f} "
+                f"| {r['mirror_changed']:.1f} |"
+            )
+        out.append("")
+    out += [
+        "Soft-listener correct % by sigma and margin (the default is sigma=0.3, m=0.1):",
+        "",
+        "| table | method | " + " | ".join(c.replace(",", ", ") for c in GRID_COLUMNS) + " |",
+        "|---|---|" + "---|" * len(GRID_COLUMNS),
+    ]
+    for name, table in report["tables"].items():
+        for method, r in table["methods"].items():
+            g = r["soft_correct_by_sigma_margin"]
+            out.append(
+                f"| {name} | {method} | " + " | ".join(f"{g[c]:.1f}" for c in GRID_COLUMNS) + " |"
+            )
+    return "\n".join(out) + "\n"
+
+
 def plot_report(report: dict[str, Any], path: str | Path) -> Path:
-    """A bar chart: for each judge, each method's correct / unclear / wrong / none shares."""
+    """A bar chart: one row per speaker model, one column per listener, each method's
+    correct / unclear / wrong / none shares."""
     try:
         import matplotlib
 
@@ -407,20 +587,24 @@ def plot_report(report: dict[str, Any], path: str | Path) -> Path:
         import matplotlib.pyplot as plt
     except ImportError as e:
         raise InputError("--plot needs matplotlib: pip install 'refexp[viz]'") from e
-    names = list(report["methods"])
     colours = {"correct": "#2e7d32", "unclear": "#f9a825", "wrong": "#c62828", "none": "#9e9e9e"}
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2), sharey=True)
-    for ax, judge in zip(axes, ("soft", "strict")):
-        bottom = np.zeros(len(names))
-        for o in OUTCOMES:
-            vals = np.array([(report["methods"][n][judge] or {}).get(o, math.nan) for n in names])
-            ax.bar(names, np.nan_to_num(vals), bottom=bottom, color=colours[o], label=o)
-            bottom += np.nan_to_num(vals)
-        ax.set_title(f"{judge} listener")
-        ax.set_ylim(0, 100)
-        ax.tick_params(axis="x", rotation=20)
-    axes[0].set_ylabel("% of targets")
-    axes[1].legend(loc="upper right", fontsize=8)
+    tables = report["tables"]
+    fig, axes = plt.subplots(
+        len(tables), 2, figsize=(11, 3.8 * len(tables)), sharey=True, squeeze=False
+    )
+    for row, (tname, table) in zip(axes, tables.items()):
+        names = list(table["methods"])
+        for ax, listener in zip(row, ("soft", "strict")):
+            bottom = np.zeros(len(names))
+            for o in OUTCOMES:
+                vals = np.array([table["methods"][n][listener][o] for n in names])
+                ax.bar(names, vals, bottom=bottom, color=colours[o], label=o)
+                bottom += vals
+            mark = " (self-judged)" if table["self_judged"] and listener == "soft" else ""
+            ax.set_title(f"speaker: {tname} — {listener} listener{mark}", fontsize=10)
+            ax.set_ylim(0, 100)
+        row[0].set_ylabel("% of targets")
+    axes[0][1].legend(loc="upper right", fontsize=8)
     fig.suptitle(f"{report['targets']} ambiguous targets in {report['scenes']} scenes")
     fig.tight_layout()
     out = Path(path)

@@ -175,8 +175,10 @@ def resolve(
     Args:
         expression: a `refexp.Expression` or a string such as "the cup behind the book".
         boxes, labels, image_size, box_format: the scene, as for `refexp.describe`.
-        model: whose RPN judges P(REL | o, v); default the bundled model. To judge another
-            model's expressions fairly, use a different one.
+        model: whose RPN judges P(REL | o, v). The default is the bundled model,
+            ``Model.default()``, which is also ``describe``'s default speaker: to judge a
+            model's own words fairly, pass a model with other weights (``refexp eval``
+            refuses a judge with the speaker's ``content_hash``).
         sigma: distance scale (normalised image units); larger trusts far references more.
         margin: relative margin below which the best two are a tie (unclear).
     """

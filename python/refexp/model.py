@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import os
 import threading
 from collections.abc import Sequence
@@ -33,19 +34,21 @@ class Model:
     weights file (see ``docs/weights-format.md``); ``Model.default()`` is the bundled one.
     """
 
-    __slots__ = ("_core", "path")
+    __slots__ = ("_core", "_hash", "path")
 
     def __init__(self, path: PathLike) -> None:
         p = Path(path)
         if not p.is_file():
             raise ModelNotFoundError(f"weights file {str(p)!r} does not exist")
         self._core = _refexp.Model.load(str(p))
+        self._hash: str | None = None
         self.path: Path | None = p
 
     @classmethod
     def _wrap(cls, core: _refexp.Model, path: Path | None = None) -> Model:
         m = cls.__new__(cls)
         m._core = core
+        m._hash = None
         m.path = path
         return m
 
@@ -99,6 +102,28 @@ class Model:
     def metadata(self) -> dict[str, str]:
         """Metadata stored in the weights file (format, provenance, metrics, ...)."""
         return self._core.metadata
+
+    @property
+    def content_hash(self) -> str:
+        """SHA-256 (hex) of what the networks compute: every layer's shape, weights, bias and
+        activation, in order. Metadata and file names do not enter it, so two files holding
+        the same networks have the same hash (the benchmark uses it to refuse self-judging)."""
+        if self._hash is None:
+            h = hashlib.sha256()
+            for net in ("rpn", "rin"):
+                for w, b, act in self.layers(net):
+                    h.update(f"{net}:{w.shape}:{act};".encode())
+                    h.update(np.ascontiguousarray(w, dtype="<f4").tobytes())
+                    h.update(np.ascontiguousarray(b, dtype="<f4").tobytes())
+            self._hash = h.hexdigest()
+        return self._hash
+
+    @property
+    def provenance(self) -> str:
+        """Where the model came from: its file, else its ``source`` metadata, else bytes."""
+        if self.path is not None:
+            return str(self.path)
+        return self.metadata.get("source", "<bytes>")
 
     @property
     def layer_sizes(self) -> dict[str, list[int]]:

@@ -194,7 +194,10 @@ pub struct PyExpression {
     /// RIN informativeness c of the relation (learned method only).
     #[pyo3(get)]
     informativeness: Option<f32>,
-    /// True when no other object of the target's class fits the expression.
+    /// What the method checked. learned (the paper): no other object of the target's class
+    /// has the relation said to the reference's class *as its own most informative
+    /// reference for that relation*; another object may still fit the words. krreg: no
+    /// other object of the target's class has every relation said to the landmark.
     #[pyo3(get)]
     unique: bool,
     /// False when the method produced no expression (KRREG can be silent).

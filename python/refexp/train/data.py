@@ -6,6 +6,7 @@ relations."""
 from __future__ import annotations
 
 import json
+import zlib
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -136,10 +137,31 @@ def load_vrd(
     return images
 
 
-def load_vg(root: Any, mapping: Mapping | None = None) -> list[AnnotatedImage]:
+#: Splits every loader accepts. "all" is every image of a dataset without official splits.
+SPLITS = ("train", "test", "all")
+#: Datasets without an official split hold out one image in this many for testing.
+HELD_OUT_EVERY = 10
+
+
+def split_of(image_id: Any) -> str:
+    """The split of an image of a dataset without an official one (Visual Genome): "test"
+    for one image in ``HELD_OUT_EVERY``, chosen by a stable hash (CRC-32) of its id, else
+    "train". Training, ``refexp evaluate-model`` and ``refexp eval`` all split through here,
+    so a model trained on "train" is never scored on its own images."""
+    return "test" if zlib.crc32(str(image_id).encode()) % HELD_OUT_EVERY == 0 else "train"
+
+
+def _check_split(split: str) -> None:
+    if split not in SPLITS:
+        raise InputError(f"unknown split {split!r} (one of {', '.join(SPLITS)})")
+
+
+def load_vg(root: Any, mapping: Mapping | None = None, split: str = "all") -> list[AnnotatedImage]:
     """Visual Genome: ``relationships.json`` (per image ``relationships`` with ``predicate``,
     ``subject`` / ``object`` holding ``x, y, w, h`` pixels and ``name`` or ``names``) and
-    ``image_data.json`` (``image_id`` or ``id``, ``width``, ``height``)."""
+    ``image_data.json`` (``image_id`` or ``id``, ``width``, ``height``). ``split`` keeps the
+    images :func:`split_of` assigns to it ("all": every image)."""
+    _check_split(split)
     root = Path(root)
     mapping = mapping or load_mapping("vg")
     rel_doc = json.loads((root / "relationships.json").read_text())
@@ -149,7 +171,7 @@ def load_vg(root: Any, mapping: Mapping | None = None) -> list[AnnotatedImage]:
     images = []
     for entry in rel_doc:
         iid = entry.get("image_id", entry.get("id"))
-        if iid not in meta:
+        if iid not in meta or (split != "all" and split_of(iid) != split):
             continue
         W, H = meta[iid]
         objs = _Objects(W, H)
@@ -178,10 +200,13 @@ def load_vg(root: Any, mapping: Mapping | None = None) -> list[AnnotatedImage]:
 def load_images(
     root: Any, fmt: str, split: str = "train", mapping: str | None = None
 ) -> list[AnnotatedImage]:
-    """Either loader by format name (``vrd`` or ``vg``)."""
+    """Either loader by format name (``vrd`` or ``vg``) and split: VRD's own files
+    (``train``, ``test``), or :func:`split_of` for VG."""
     m = load_mapping(mapping or fmt)
     if fmt == "vrd":
+        if split not in ("train", "test"):
+            raise InputError(f"VRD has the splits train and test, not {split!r}")
         return load_vrd(root, split, m)
     if fmt == "vg":
-        return load_vg(root, m)
+        return load_vg(root, m, split)
     raise InputError(f"unknown data format {fmt!r} (vrd or vg)")

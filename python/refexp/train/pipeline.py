@@ -75,11 +75,7 @@ def run_training(
     cfg = cfg or FitConfig(seed=seed)
     cfg.seed = seed
     train_images = load_images(data, fmt, "train", mapping)
-    test_images = load_images(data, fmt, "test", mapping) if fmt == "vrd" else []
-    if fmt == "vg":  # VG has no official split: hold out 10 % of images, by image
-        fold = split_by_image(np.arange(len(train_images)), 10, seed)
-        test_images = [im for im, f in zip(train_images, fold) if f == 0]
-        train_images = [im for im, f in zip(train_images, fold) if f != 0]
+    test_images = load_images(data, fmt, "test", mapping)
     rpn_data = rpn_set(train_images, seed=seed)
     rin_data = rin_set(train_images, seed=seed)
     report: dict[str, Any] = {

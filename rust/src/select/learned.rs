@@ -19,6 +19,14 @@
 //! * one object alone: "the <label>";
 //! * a reference of the target's own class is allowed ("the book to the left of the book"),
 //!   as in the paper's 2019 study outputs.
+//!
+//! What `unique = true` guarantees here, and no more: no other object of the target's class
+//! keeps, as its *single most informative* reference for the relation said, an object of the
+//! reference's class (step 4). Another object of the class may still fit the words through a
+//! less informative reference: two cups, B left of the book (c = 0.3) and left of the plate
+//! (c = 0.8); B keeps the plate, so A gets "the cup to the left of the book" with
+//! `unique = true` although B is left of a book too. KRREG's `unique` checks every
+//! distractor against every relation said (`krreg.rs`).
 
 use rayon::prelude::*;
 
