@@ -7,15 +7,20 @@ import numpy.typing as npt
 
 __all__ = [
     "COORD_TOLERANCE",
+    "DEFAULT_CHECK_MARGIN",
+    "DEFAULT_SIGMA",
     "FORMAT_VERSION",
     "MAX_OBJECTS",
     "PHRASES",
+    "POSITION_GAP",
     "RELATIONS",
     "Expression",
     "Model",
+    "decide",
     "describe",
     "describe_all",
     "describe_batch",
+    "listen",
     "num_threads",
     "parallel_enabled",
     "rule_relations",
@@ -28,6 +33,9 @@ PHRASES: tuple[str, ...]
 FORMAT_VERSION: str
 MAX_OBJECTS: int
 COORD_TOLERANCE: float
+DEFAULT_SIGMA: float
+DEFAULT_CHECK_MARGIN: float
+POSITION_GAP: float
 
 @final
 class Expression:
@@ -55,6 +63,14 @@ class Expression:
     def found(self) -> bool: ...
     @property
     def method(self) -> str: ...
+    @property
+    def form(self) -> str: ...
+    @property
+    def margin(self) -> float | None: ...
+    @property
+    def references(self) -> tuple[int, ...]: ...
+    @property
+    def position(self) -> tuple[str, int] | None: ...
     def to_dict(self) -> dict[str, Any]: ...
     def __eq__(self, value: object, /) -> bool: ...
     def __ne__(self, value: object, /) -> bool: ...
@@ -72,6 +88,10 @@ class Model:
     @staticmethod
     def from_bytes(data: bytes) -> Model: ...
     def to_bytes(self, metadata: dict[str, str] | None = None) -> bytes: ...
+    @property
+    def multi_label(self) -> bool: ...
+    @property
+    def mirror_equivariant(self) -> bool: ...
     @property
     def metadata(self) -> dict[str, str]: ...
     @property
@@ -102,9 +122,11 @@ def describe(
     target: Any,
     image_size: Any = None,
     box_format: str = "xyxy",
-    method: str = "learned",
+    method: str = "checked",
     names: Any = None,
     threshold: float = 0.5,
+    sigma: float = ...,
+    margin: float = ...,
 ) -> Expression: ...
 def describe_all(
     model: Model,
@@ -112,19 +134,38 @@ def describe_all(
     labels: Any,
     image_size: Any = None,
     box_format: str = "xyxy",
-    method: str = "learned",
+    method: str = "checked",
     names: Any = None,
     threshold: float = 0.5,
+    sigma: float = ...,
+    margin: float = ...,
 ) -> list[Expression]: ...
 def describe_batch(
     model: Model,
     scenes: Any,
     image_size: Any = None,
     box_format: str = "xyxy",
-    method: str = "learned",
+    method: str = "checked",
     names: Any = None,
     threshold: float = 0.5,
+    sigma: float = ...,
+    margin: float = ...,
 ) -> list[Expression]: ...
+def listen(
+    model: Model | None,
+    boxes: Any,
+    labels: Any,
+    candidates: list[int],
+    clauses: list[tuple[list[str], list[int]]],
+    position: tuple[str, int] | None,
+    sigma: float,
+    margin: float,
+    image_size: Any = None,
+    box_format: str = "xyxy",
+) -> tuple[int | None, float, float, list[tuple[int, float]]]: ...
+def decide(
+    scores: list[tuple[int, float]], margin: float
+) -> tuple[int | None, float, float, list[tuple[int, float]]]: ...
 def simd_path() -> str: ...
 def rule_relations(
     target_boxes: Any,

@@ -9,8 +9,8 @@ import sys
 from collections.abc import Sequence
 from typing import Any
 
-from . import describe, describe_all
 from ._convert import to_xyxy
+from .api import METHODS, describe, describe_all
 from .errors import InputError, RefexpError
 from .evaluate import METHODS as EVAL_METHODS
 from .model import Model
@@ -57,13 +57,16 @@ box and _score), which `refexp describe` reads.
 EPILOG_TRAIN = """\
 examples:
   refexp train --data ../shared/data/vrd --format vrd --out model.safetensors
+  refexp train --data ../shared/data/vrd --data ../shared/data/25vrd --rpn-output sigmoid \\
+      --mirror --cv 0 --out model.safetensors
   refexp train --data ../shared/data/vrd --cv 10 --peer dogan2019.safetensors --report r.json
   refexp train --data visual_genome/ --format vg --out vg.safetensors
 """
 
 EPILOG_EVAL = """\
-example:
+examples:
   refexp evaluate-model --data ../shared/data/vrd --model a.safetensors --model b.safetensors
+  refexp evaluate-model --data ../shared/data/25vrd --model a.safetensors
 """
 
 EPILOG_EVALUATE = """\
@@ -137,9 +140,31 @@ def _parser() -> argparse.ArgumentParser:
         epilog=EPILOG_TRAIN,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    t.add_argument("--data", required=True, help="dataset folder")
-    t.add_argument("--format", choices=["vrd", "vg"], default="vrd")
-    t.add_argument("--mapping", help="predicate mapping: vrd, vrd-with-on, vg or a JSON file")
+    t.add_argument(
+        "--data",
+        required=True,
+        action="append",
+        help="dataset folder (VRD, Visual Genome or 2.5VRD; repeatable to mix them)",
+    )
+    t.add_argument(
+        "--format",
+        choices=["vrd", "vg", "25vrd"],
+        help="the dataset's format (default: detected from its files; one --data only)",
+    )
+    t.add_argument(
+        "--mapping", help="predicate mapping: vrd, vrd-with-on, vg, 25vrd or a JSON file"
+    )
+    t.add_argument(
+        "--rpn-output",
+        choices=["softmax", "sigmoid"],
+        default="softmax",
+        help="RPN output: softmax (the paper) or sigmoid (multi-label)",
+    )
+    t.add_argument(
+        "--mirror",
+        action="store_true",
+        help="tie the weights so the model is mirror-equivariant by construction",
+    )
     t.add_argument("--out", help="output .safetensors file")
     t.add_argument("--cv", type=int, default=10, help="cross-validation folds (0: none)")
     t.add_argument("--seed", type=int, default=0)
@@ -193,7 +218,7 @@ def _parser() -> argparse.ArgumentParser:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     e.add_argument("--data", required=True)
-    e.add_argument("--format", choices=["vrd", "vg"], default="vrd")
+    e.add_argument("--format", choices=["vrd", "vg", "25vrd"], help="default: detected")
     e.add_argument("--mapping")
     e.add_argument("--model", required=True, action="append", help="repeatable")
     e.add_argument("--json", action="store_true")
@@ -207,10 +232,18 @@ def _train(args: argparse.Namespace) -> int:
     from .train.pipeline import format_table, run_training
 
     peer = Model(args.peer) if args.peer else None
-    cfg = FitConfig(seed=args.seed, max_epochs=args.max_epochs, input_dropout=args.input_dropout)
+    cfg = FitConfig(
+        seed=args.seed,
+        max_epochs=args.max_epochs,
+        input_dropout=args.input_dropout,
+        rpn_output=args.rpn_output,
+        mirror=args.mirror,
+    )
+    if args.format and len(args.data) > 1:
+        raise InputError("--format applies to one --data; several are detected from their files")
     report = run_training(
-        Path(args.data),
-        args.format,
+        [(Path(d), args.format) for d in args.data],
+        None,
         Path(args.out) if args.out else None,
         args.mapping,
         args.cv,
@@ -229,10 +262,26 @@ def _train(args: argparse.Namespace) -> int:
 def _evaluate(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from .train.data import RELATIONS, load_images
-    from .train.pipeline import evaluate_model, test_sets
+    from .train.data import RELATIONS, detect_format, load_images
+    from .train.pipeline import depth_metrics, evaluate_model, test_sets
 
     images = load_images(Path(args.data), args.format, "test", args.mapping)
+    if (args.format or detect_format(args.data)) == "25vrd":
+        rows = {m: depth_metrics(Model(m), images) for m in args.model}
+        if args.json:
+            print(json.dumps(rows, indent=2))
+            return 0
+        print(f"{len(images)} test images of 2.5VRD (front/behind said at T = 0.5)")
+        print(
+            f"{'model':40}{'pairs':>7}{'order':>8}{'bottom-edge':>13}{'recall':>8}{'precision':>11}"
+        )
+        for m, d in rows.items():
+            print(
+                f"{m[-40:]:40}{d['pairs']:>7}{100 * d['order_accuracy']:>8.1f}"
+                f"{100 * d['bottom_edge_rule']:>13.1f}{100 * d['recall']:>8.1f}"
+                f"{100 * d['precision']:>11.1f}"
+            )
+        return 0
     rpn_test, rin_test = test_sets(images, 0)
     rows = {m: evaluate_model(Model(m), rpn_test, rin_test) for m in args.model}
     if args.json:
@@ -257,7 +306,7 @@ def _scene_args(p: argparse.ArgumentParser, allow_all: bool) -> None:
     p.add_argument("--point", type=_numbers(2), help="X,Y: the smallest object containing it")
     p.add_argument("--detector", help="for images: PATH.onnx or 'maskrcnn' ($REFEXP_DETECTOR)")
     p.add_argument("--score", type=float, default=None, help="detector score threshold (0.3)")
-    p.add_argument("--method", choices=["learned", "krreg"], default="learned")
+    p.add_argument("--method", choices=list(METHODS), default=METHODS[0])
     p.add_argument("--model", help="weights file (default: the bundled model)")
     p.add_argument("--threshold", type=float, default=0.5, help="RPN presence threshold T")
 

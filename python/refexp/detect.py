@@ -122,13 +122,13 @@ class Detections:
 
     def describe(self, target: int, **kwargs: Any) -> Any:
         """`refexp.describe` on these detections."""
-        from . import describe
+        from .api import describe
 
         return describe(self.boxes, self.labels, target, image_size=self.image_size, **kwargs)
 
     def describe_all(self, **kwargs: Any) -> Any:
         """`refexp.describe_all` on these detections."""
-        from . import describe_all
+        from .api import describe_all
 
         return describe_all(self.boxes, self.labels, image_size=self.image_size, **kwargs)
 

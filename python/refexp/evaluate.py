@@ -34,7 +34,7 @@ import numpy as np
 from ._convert import ious, to_xyxy
 from ._refexp import PHRASES, RELATIONS
 from .errors import InputError
-from .listen import DEFAULT_MARGIN, DEFAULT_SIGMA, _decide, resolve, resolve_strict
+from .listen import DEFAULT_MARGIN, DEFAULT_SIGMA, decide, resolve, resolve_strict
 from .model import Model
 
 __all__ = [
@@ -52,8 +52,9 @@ __all__ = [
     "plot_report",
 ]
 
-METHODS = ("learned", "krreg", "nearest", "random")
+METHODS = ("checked", "learned", "krreg", "nearest", "random")
 OUTCOMES = ("correct", "unclear", "wrong", "none")
+FORMS = ("type", "relation", "relations", "position")
 MIRROR = {"right_of": "left_of", "left_of": "right_of"}
 SIGMAS = (0.1, 0.3, 1.0)
 MARGINS = (0.05, 0.1, 0.2)
@@ -75,9 +76,12 @@ class BenchScene:
         return [i for i, v in enumerate(self.labels) if count[v] > 1]
 
     def mirrored(self) -> BenchScene:
+        """The scene flipped left to right (x -> 1 - x - w), nothing clipped: a box that
+        reached past the right edge reaches past the left one (within the engine's
+        `COORD_TOLERANCE`)."""
         b = self.boxes.copy()
         b[:, 0] = 1.0 - b[:, 0] - b[:, 2]
-        return BenchScene(self.name + "~mirror", np.clip(b, 0.0, 1.0), self.labels, self.relations)
+        return BenchScene(self.name + "~mirror", b, self.labels, self.relations)
 
 
 @dataclass(frozen=True)
@@ -91,6 +95,25 @@ class Said:
     reference_label: str | None
     text: str
     found: bool = True
+    form: str = "relation"
+    references: tuple[int, ...] = ()
+    position: tuple[str, int] | None = None
+    unique: bool = False
+
+    def parts(
+        self, mirrored: bool = False
+    ) -> tuple[str, frozenset[tuple[str, int]], tuple[str, int] | None]:
+        """The form, the (relation, reference) pairs and the position said; with
+        ``mirrored``, what they become in the mirrored scene (left and right swapped)."""
+        flip = MIRROR if mirrored else {}
+        refs = self.references or ((self.reference,) if self.reference is not None else ())
+        if len(refs) != len(self.relations):  # KRREG: several relations, one reference
+            refs = refs[:1] * len(self.relations)
+        pairs = frozenset((flip.get(r, r), int(v)) for r, v in zip(self.relations, refs))
+        pos = self.position
+        if pos is not None and mirrored:
+            pos = ({"left": "right", "right": "left"}.get(pos[0], pos[0]), pos[1])
+        return self.form, pairs, pos
 
 
 def benchmark_scenes(images: Sequence[Any], merge_iou: float = 0.9) -> list[BenchScene]:
@@ -127,7 +150,17 @@ def _from_expression(e: Any) -> Said | None:
     if not e.found:
         return None
     return Said(
-        e.target, e.target_label, tuple(e.relations), e.reference, e.reference_label, e.text, True
+        e.target,
+        e.target_label,
+        tuple(e.relations),
+        e.reference,
+        e.reference_label,
+        e.text,
+        True,
+        e.form,
+        tuple(e.references),
+        e.position,
+        e.unique,
     )
 
 
@@ -140,12 +173,18 @@ def _said(scene: BenchScene, t: int, rel: int, ref: int) -> Said:
 Method = Callable[[BenchScene, Sequence[int]], dict[int, Said | None]]
 
 
-def learned(model: Model, threshold: float = 0.5) -> Method:
-    from . import describe_all
+def learned(model: Model, threshold: float = 0.5, method: str = "learned") -> Method:
+    """The paper's method (or, with ``method="checked"``, the checked speaker)."""
+    from .api import describe_all
 
     def run(scene: BenchScene, targets: Sequence[int]) -> dict[int, Said | None]:
         all_ = describe_all(
-            scene.boxes, scene.labels, box_format="xywh", model=model, threshold=threshold
+            scene.boxes,
+            scene.labels,
+            box_format="xywh",
+            model=model,
+            threshold=threshold,
+            method=method,
         )
         return {t: _from_expression(all_[t]) for t in targets}
 
@@ -153,7 +192,7 @@ def learned(model: Model, threshold: float = 0.5) -> Method:
 
 
 def krreg(model: Model, threshold: float = 0.5) -> Method:
-    from . import describe
+    from .api import describe
 
     def run(scene: BenchScene, targets: Sequence[int]) -> dict[int, Said | None]:
         return {
@@ -225,6 +264,7 @@ def methods_for(
 ) -> dict[str, Method]:
     """The benchmark's methods, every one taking its relations from ``model``."""
     makers: dict[str, Callable[[], Method]] = {
+        "checked": lambda: learned(model, threshold, "checked"),
         "learned": lambda: learned(model, threshold),
         "krreg": lambda: krreg(model, threshold),
         "nearest": lambda: nearest(model),
@@ -300,6 +340,9 @@ class _MethodTally:
     said: Counter[str] = field(default_factory=Counter)
     said_match: Counter[str] = field(default_factory=Counter)
     mirror: Counter[str] = field(default_factory=Counter)
+    forms: Counter[str] = field(default_factory=Counter)
+    # Soft outcomes of the expressions the method marked unique.
+    unique: Counter[str] = field(default_factory=Counter)
     # Per scene: targets, soft-correct, strict-correct (for the bootstrap).
     per_scene: list[tuple[int, int, int]] = field(default_factory=list)
 
@@ -333,6 +376,11 @@ class _MethodTally:
                 for r in RELATIONS
             },
             "mirror_changed": 100.0 * self.mirror["changed"] / (sum(self.mirror.values()) or 1),
+            "forms": {f: 100.0 * self.forms[f] / total for f in FORMS},
+            "unique": {
+                "share": 100.0 * sum(self.unique.values()) / total,
+                "soft_correct": 100.0 * self.unique["correct"] / (sum(self.unique.values()) or 1),
+            },
         }
 
 
@@ -363,9 +411,9 @@ def _judge_one(
             said, scene.boxes, scene.labels, box_format="xywh", model=judge, sigma=s, margin=0.0
         )
         for m in MARGINS:
-            tally.grid[(s, m)] += _outcome(_decide(res.scores, m), t) == "correct"
+            tally.grid[(s, m)] += _outcome(decide(res.scores, m), t) == "correct"
         if s == sigma:
-            row["soft"] = _outcome(_decide(res.scores, margin), t)
+            row["soft"] = _outcome(decide(res.scores, margin), t)
             tally.soft[row["soft"]] += 1
     # Naturalness against the people's annotations of this target.
     rels = {RELATIONS.index(r) for r in said.relations}
@@ -382,12 +430,10 @@ def _judge_one(
     for r in said.relations:
         tally.said[r] += 1
     tally.said["#sets"] += len(said.relations) > 1
-    want = {MIRROR.get(r, r) for r in said.relations}
-    ok = (
-        flipped is not None
-        and set(flipped.relations) == want
-        and flipped.reference == said.reference
-    )
+    tally.forms[said.form] += 1
+    if said.unique:
+        tally.unique[row["soft"]] += 1
+    ok = flipped is not None and flipped.parts() == said.parts(mirrored=True)
     tally.mirror["same" if ok else "changed"] += 1
     return row
 

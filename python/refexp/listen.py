@@ -1,62 +1,101 @@
-"""The listener's side: which object does "the A REL the B" mean?
+"""The listener's side: which object does "the cup to the left of the book" mean?
 
 A robot needs both directions. It describes its own choice with `describe`. When a person says
 "the cup behind the book", it needs to know which cup. `resolve` answers that, in the manner of
-a person reading the scene (the soft listener):
+a person reading the scene (the soft listener), and `resolve_strict` by the paper's rules.
+Both understand every form the speaker says:
 
-* every object o of class A is scored by the best reference v of class B:
-  `max_v prod_REL P(REL | o, v) * exp(-d(o, v) / sigma)`, where P is the RPN presence of a
-  model and d is the distance between the normalised box centres;
-* the best-scoring object is the referent;
-* the expression is unclear when the runner-up scores within a relative `margin` of the best,
-  or when nothing scores at all.
+* ``the cup`` (the class alone);
+* ``the cup to the left of the book`` and KRREG's ``the cup behind and to the left of the book``;
+* ``the cup to the left of the book and behind the plate`` (two relations);
+* ``the cup on the left`` / ``on the right`` / ``at the top`` / ``at the bottom``, and
+  ``the second cup from the left`` (``third``, ... ; ``from the right``, ``from the top``,
+  ``from the bottom``).
 
-`resolve_strict` is the paper's geometric rules instead. An object fits when every relation
-said holds to some object of class B, and the expression is clear only when exactly one
-object of class A fits.
+How they score every object o of the class said (the engine's ``listen`` module, shared with
+the checked speaker, so that what the speaker checks is what the listener does):
 
-Both accept an `Expression` or a string ("the cup to the left of the book"; KRREG's "behind and
-to the left of" too). Labels match their display form: case and underscores do not matter.
+* soft: a relation clause scores ``max_v prod_REL P(REL | o, v) * exp(-d(o, v) / sigma)`` over
+  the objects v of the reference's class, P from a model's RPN and d between normalised box
+  centres; clauses multiply. A position scores 1 for the object at that rank and
+  ``exp(-gap / extent)`` for the others (the distance to it along the axis, in mean box sizes);
+* strict: 1 when every clause has a reference for which the paper's rule of every relation
+  holds; a position only when the ranked object's neighbours are at least
+  ``refexp.listen.POSITION_GAP`` box sizes away;
+* the best object is the referent, unless the runner-up scores at least ``(1 - margin)`` of it
+  (then the words are unclear). ``lead`` is ``(best - second) / best``.
+
+Labels match their display form: case and underscores do not matter.
 """
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-import numpy as np
-
-from ._convert import as_array, to_xyxy
-from ._refexp import PHRASES, RELATIONS, rule_relations
+from . import _refexp
+from ._convert import as_array
+from ._refexp import PHRASES, RELATIONS
 from .errors import InputError
 from .model import Model
 
 __all__ = [
     "DEFAULT_MARGIN",
     "DEFAULT_SIGMA",
+    "POSITION_GAP",
+    "SIDES",
     "Parsed",
     "Resolution",
+    "decide",
     "parse",
     "resolve",
     "resolve_strict",
 ]
 
 #: Distance scale of the soft listener, in normalised image units.
-DEFAULT_SIGMA = 0.3
+DEFAULT_SIGMA: float = _refexp.DEFAULT_SIGMA
 #: The soft listener is unsure when the runner-up scores at least (1 - margin) x the best.
 DEFAULT_MARGIN = 0.1
+#: Smallest gap (in mean box sizes) the strict listener takes as a clear ordering.
+POSITION_GAP: float = _refexp.POSITION_GAP
+#: The sides a position is counted from, and their words.
+SIDES = {
+    "left": "on the left",
+    "right": "on the right",
+    "top": "at the top",
+    "bottom": "at the bottom",
+}
+ORDINALS = ("second", "third", "fourth", "fifth")
 
 
 @dataclass(frozen=True)
 class Parsed:
-    """An expression's parts: the target class, the relation keys said and the reference class
-    (empty and None for a bare "the cup")."""
+    """An expression's parts: the target class, then either clauses (each: the relation keys
+    said and the reference class), a position (side, rank), or neither ("the cup")."""
 
     target_label: str
-    relations: tuple[str, ...]
-    reference_label: str | None
+    clauses: tuple[tuple[tuple[str, ...], str], ...] = ()
+    position: tuple[str, int] | None = None
+
+    @property
+    def form(self) -> str:
+        """``type``, ``relation``, ``relations`` or ``position``, as `Expression.form`."""
+        if self.position is not None:
+            return "position"
+        if not self.clauses:
+            return "type"
+        return "relation" if len(self.relations) == 1 else "relations"
+
+    @property
+    def relations(self) -> tuple[str, ...]:
+        """Every relation said, in order."""
+        return tuple(r for rels, _ in self.clauses for r in rels)
+
+    @property
+    def reference_label(self) -> str | None:
+        """The first clause's reference class."""
+        return self.clauses[0][1] if self.clauses else None
 
 
 @dataclass(frozen=True)
@@ -65,98 +104,147 @@ class Resolution:
 
     Attributes:
         referent: index of the object meant, or None when unclear.
-        score: the referent's score (the best score when unclear).
+        score: the best score.
         unclear: True when the listener cannot tell.
         scores: the score of every object of the target's class, by index.
+        lead: ``(best - second) / best``: how clearly the best one wins (0 when nothing
+            scores).
     """
 
     referent: int | None
     score: float
     unclear: bool
     scores: dict[int, float] = field(default_factory=dict)
+    lead: float = 0.0
 
 
 def _norm(label: str) -> str:
     return " ".join(str(label).replace("_", " ").lower().split())
 
 
-def parse(expression: Any, labels: Sequence[str] | None = None) -> Parsed:
-    """The parts of an `Expression` (or anything with `target_label`, `relations` and
-    `reference_label`) or of a string "the A REL [and REL] the B".
+def _label_at(rest: str, names: list[str], stops: Sequence[str]) -> str:
+    """The class name that ``rest`` starts with: the longest known name followed by the end or
+    a stop word; without known names, everything up to the first stop."""
+    for n in names:
+        if rest == n or any(rest.startswith(n + s) for s in stops):
+            return n
+    cut = min((i for i in (rest.find(s) for s in stops) if i >= 0), default=-1)
+    return rest if cut < 0 else rest[:cut]
 
-    With `labels`, class names are matched against them; the longest match wins, so
+
+def parse(expression: Any, labels: Sequence[str] | None = None) -> Parsed:
+    """The parts of an expression: an `Expression` (or anything with ``text``) or a string.
+
+    With ``labels``, class names are matched against them; the longest match wins, so
     "the wine glass" is not read as "the wine".
 
     Raises:
-        InputError: the string does not have that form.
+        InputError: the words have none of the forms the listeners understand.
     """
     if not isinstance(expression, str):
-        try:
-            return Parsed(
-                _norm(expression.target_label),
-                tuple(expression.relations),
-                None if expression.reference_label is None else _norm(expression.reference_label),
-            )
-        except AttributeError as e:
-            raise InputError("expression must be a refexp.Expression or a string") from e
-    text = _norm(expression).rstrip(".!?")
+        text = getattr(expression, "text", None)
+        if not isinstance(text, str):
+            raise InputError("expression must be a refexp.Expression or a string")
+        if not text:
+            raise InputError("the expression is empty (the method said nothing)")
+        expression = text
+    text = _norm(expression).rstrip(".!?").strip()
     if not text.startswith("the "):
-        raise InputError(f"expected 'the <object> <relation> the <object>', got {expression!r}")
+        raise InputError(f"expected 'the <object> ...', got {expression!r}")
     rest = text[4:]
-    phrases = sorted(zip(PHRASES, RELATIONS), key=lambda p: -len(p[0]))
     names = sorted({_norm(v) for v in labels}, key=len, reverse=True) if labels else []
-    target = next((n for n in names if rest == n or rest.startswith(n + " ")), None)
-    if target is None:
-        # Without a known label: the target is everything before the first relation phrase.
-        cut = min((i for i in (rest.find(" " + p + " ") for p, _ in phrases) if i >= 0), default=-1)
-        target = rest if cut < 0 else rest[:cut]
+    phrases = sorted(zip(PHRASES, RELATIONS), key=lambda p: -len(p[0]))
+    # "the second cup from the left"
+    first = rest.split(" ", 1)
+    if first[0] in ORDINALS and len(first) == 2:
+        body = first[1]
+        for side in SIDES:
+            tail = f" from the {side}"
+            if body.endswith(tail) and body[: -len(tail)]:
+                return Parsed(body[: -len(tail)], (), (side, ORDINALS.index(first[0]) + 1))
+    # "the cup on the left"
+    for side, words in SIDES.items():
+        if rest.endswith(" " + words):
+            label = rest[: -len(words) - 1]
+            if label and (not names or label in names):
+                return Parsed(label, (), (side, 0))
+    target = _label_at(rest, names, [" " + p + " " for p, _ in phrases])
     rest = rest[len(target) :].strip()
-    rels: list[str] = []
-    while rest and not rest.startswith("the "):
-        for phrase, key in phrases:
-            if rest.startswith(phrase):
-                rels.append(key)
-                rest = rest[len(phrase) :].strip()
-                if rest.startswith("and "):
-                    rest = rest[4:]
-                break
-        else:
-            raise InputError(f"no relation phrase in {expression!r} (known: {', '.join(PHRASES)})")
-    if rels and not rest.startswith("the "):
-        raise InputError(f"expected 'the <object>' after the relation in {expression!r}")
-    reference = rest[4:].strip() if rels else None
-    if not target or (rels and not reference):
-        raise InputError(f"expected 'the <object> <relation> the <object>', got {expression!r}")
-    return Parsed(target, tuple(rels), reference)
+    if not target:
+        raise InputError(f"expected 'the <object> ...', got {expression!r}")
+    clauses: list[tuple[tuple[str, ...], str]] = []
+    while rest:
+        rels: list[str] = []
+        while not rest.startswith("the "):
+            phrase = next(((p, k) for p, k in phrases if rest.startswith(p + " ")), None)
+            if phrase is None:
+                raise InputError(
+                    f"no relation phrase in {expression!r} (known: {', '.join(PHRASES)})"
+                )
+            rels.append(phrase[1])
+            rest = rest[len(phrase[0]) :].strip()
+            if rest.startswith("and "):
+                rest = rest[4:]
+        if not rels:
+            raise InputError(f"expected a relation before 'the' in {expression!r}")
+        rest = rest[4:]
+        stops = [" and " + p + " " for p, _ in phrases]
+        ref = _label_at(rest, names, stops)
+        if not ref:
+            raise InputError(f"expected 'the <object>' after the relation in {expression!r}")
+        clauses.append((tuple(rels), ref))
+        rest = rest[len(ref) :].strip()
+        if rest:
+            if not rest.startswith("and "):
+                raise InputError(f"unexpected words {rest!r} in {expression!r}")
+            rest = rest[4:]
+            if not rest:
+                raise InputError(f"expected a relation after 'and' in {expression!r}")
+    return Parsed(target, tuple(clauses), None)
 
 
-def _scene(
-    boxes: Any, labels: Any, image_size: Any, box_format: str
-) -> tuple[np.ndarray, list[str]]:
-    """Normalised xyxy boxes and display labels, validated as `describe` validates them."""
-    raw = as_array(boxes)
-    rule_relations(raw, raw, image_size, box_format)  # raises InputError naming a bad box
-    b = to_xyxy(raw, box_format)
-    if len(b) == 0:
-        raise InputError("the scene has no objects")
+def _labels(labels: Any) -> tuple[list[Any], list[str]]:
+    """The labels as given (for the engine) and in display form (for matching)."""
     labels = as_array(labels)
-    if isinstance(labels, np.ndarray):
+    if hasattr(labels, "tolist"):
         labels = labels.tolist()
     if isinstance(labels, (str, bytes)) or not isinstance(labels, (list, tuple)):
         raise InputError("labels must be a sequence of N strings")
     if not all(isinstance(v, str) and v.strip() for v in labels):
         raise InputError("labels must be non-empty strings")
-    labs = list(labels)
-    if len(labs) != len(b):
-        raise InputError(f"got {len(b)} boxes but {len(labs)} labels")
-    if image_size is not None:
-        w, h = image_size
-        b /= np.array([w, h, w, h], dtype=np.float64)
-    return b, [_norm(v) for v in labs]
+    return list(labels), [_norm(v) for v in labels]
 
 
-def _members(labels: list[str], name: str | None) -> list[int]:
-    return [i for i, v in enumerate(labels) if v == name]
+def _hear(
+    expression: Any,
+    boxes: Any,
+    labels: Any,
+    model: Model | None,
+    sigma: float,
+    margin: float,
+    image_size: Any,
+    box_format: str,
+) -> Resolution:
+    raw, shown = _labels(labels)
+    said = parse(expression, shown)
+
+    def members(name: str) -> list[int]:
+        return [i for i, v in enumerate(shown) if v == name]
+
+    clauses = [(list(rels), members(ref)) for rels, ref in said.clauses]
+    referent, score, lead, scores = _refexp.listen(
+        None if model is None else model._core,
+        as_array(boxes),
+        raw,
+        members(said.target_label),
+        clauses,
+        said.position,
+        sigma,
+        margin,
+        image_size,
+        box_format,
+    )
+    return Resolution(referent, score, referent is None, dict(scores), lead)
 
 
 def resolve(
@@ -182,27 +270,8 @@ def resolve(
         sigma: distance scale (normalised image units); larger trusts far references more.
         margin: relative margin below which the best two are a tie (unclear).
     """
-    if not (sigma > 0 and math.isfinite(sigma)) or not (0 <= margin < 1):  # NaN fails too
-        raise InputError(f"sigma must be > 0 and margin in [0, 1), got {sigma}, {margin}")
-    b, labs = _scene(boxes, labels, image_size, box_format)
-    said = parse(expression, labs)
-    targets = _members(labs, said.target_label)
-    if not said.relations:
-        return _decide({i: 1.0 for i in targets}, margin)
-    refs = _members(labs, said.reference_label)
-    pairs = [(o, v) for o in targets for v in refs if v != o]
-    if not pairs:
-        return _decide({i: 0.0 for i in targets}, margin)
-    o_idx, v_idx = (np.array(x) for x in zip(*pairs))
-    p = (model or Model.default()).presence(b[o_idx], b[v_idx])
-    cols = [RELATIONS.index(r) for r in said.relations]
-    centre = (b[:, :2] + b[:, 2:]) / 2
-    dist = np.linalg.norm(centre[o_idx] - centre[v_idx], axis=1)
-    fit = np.prod(p[:, cols], axis=1) * np.exp(-dist / sigma)
-    scores = {i: 0.0 for i in targets}
-    for o, s in zip(o_idx.tolist(), fit.tolist()):
-        scores[o] = max(scores[o], s)
-    return _decide(scores, margin)
+    judge = model if model is not None else Model.default()
+    return _hear(expression, boxes, labels, judge, sigma, margin, image_size, box_format)
 
 
 def resolve_strict(
@@ -215,34 +284,12 @@ def resolve_strict(
 ) -> Resolution:
     """Which object `expression` means by the paper's geometric rules: clear only when exactly
     one object of the target's class has every relation said to some object of the reference's
-    class."""
-    b, labs = _scene(boxes, labels, image_size, box_format)
-    said = parse(expression, labs)
-    targets = _members(labs, said.target_label)
-    if not said.relations:
-        fits = {i: 1.0 for i in targets}
-    else:
-        refs = _members(labs, said.reference_label)
-        cols = [RELATIONS.index(r) for r in said.relations]
-        fits = {}
-        for o in targets:
-            others = [v for v in refs if v != o]
-            if not others:
-                fits[o] = 0.0
-                continue
-            held = rule_relations(b[[o] * len(others)], b[others], box_format="xyxy")
-            fits[o] = 1.0 if bool(np.any(np.all(held[:, cols], axis=1))) else 0.0
-    winners = [i for i, s in fits.items() if s > 0]
-    if len(winners) == 1:
-        return Resolution(winners[0], 1.0, False, fits)
-    return Resolution(None, 1.0 if winners else 0.0, True, fits)
+    class (for a position: when that rank's object stands clearly apart)."""
+    return _hear(expression, boxes, labels, None, DEFAULT_SIGMA, 0.0, image_size, box_format)
 
 
-def _decide(scores: dict[int, float], margin: float) -> Resolution:
-    ranked = sorted(scores.items(), key=lambda kv: (-kv[1], kv[0]))
-    if not ranked or ranked[0][1] <= 0:
-        return Resolution(None, 0.0, True, scores)
-    best, s1 = ranked[0]
-    if len(ranked) > 1 and ranked[1][1] >= (1 - margin) * s1:
-        return Resolution(None, s1, True, scores)
-    return Resolution(best, s1, False, scores)
+def decide(scores: dict[int, float], margin: float) -> Resolution:
+    """A listener's verdict on per-object scores: the best one, unless the runner-up scores
+    at least ``(1 - margin)`` of it (the rule both listeners and the checked speaker use)."""
+    referent, score, lead, _ = _refexp.decide(list(scores.items()), margin)
+    return Resolution(referent, score, referent is None, dict(scores), lead)

@@ -65,7 +65,9 @@ class Model:
         metadata: dict[str, str] | None = None,
     ) -> Model:
         """A model from ``(weight, bias, activation)`` layers; weights are ``(out, in)`` as in
-        torch. RPN maps 8 inputs to 6 (softmax last), RIN 14 to 1 (sigmoid last)."""
+        torch. RPN maps 8 inputs to 6 (softmax last, or sigmoid for a multi-label RPN), RIN 14
+        to 1 (sigmoid last). The metadata key ``rpn_output`` defaults to RPN's last activation;
+        ``mirror="equivariant"`` declares (and has the engine check) mirror symmetry."""
 
         def prep(layers: Sequence[tuple[Any, Any, str]]) -> list[tuple[Any, Any, str]]:
             return [
@@ -78,6 +80,8 @@ class Model:
             ]
 
         meta = {str(k): str(v) for k, v in (metadata or {}).items()}
+        if rpn:
+            meta.setdefault("rpn_output", str(rpn[-1][2]))
         return cls._wrap(_refexp.Model.from_layers(prep(rpn), prep(rin), meta))
 
     @classmethod
@@ -124,6 +128,18 @@ class Model:
         if self.path is not None:
             return str(self.path)
         return self.metadata.get("source", "<bytes>")
+
+    @property
+    def multi_label(self) -> bool:
+        """True for a multi-label RPN (one sigmoid per relation: several relations can pass
+        T for one pair); False for the paper's softmax."""
+        return self._core.multi_label
+
+    @property
+    def mirror_equivariant(self) -> bool:
+        """True when mirroring a scene swaps left and right in what the networks say and
+        changes nothing else (declared in the metadata, checked on load)."""
+        return self._core.mirror_equivariant
 
     @property
     def layer_sizes(self) -> dict[str, list[int]]:

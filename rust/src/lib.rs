@@ -8,13 +8,15 @@
 //! * [`relation`]: the six relations, their words and the paper's geometric rules;
 //! * [`mlp`] and [`model`]: the RPN and RIN networks, loaded from safetensors;
 //! * [`kernel`]: their batched evaluation, with the instruction set chosen at run time;
-//! * [`select`]: the learned method and KRREG;
+//! * [`select`]: the learned method, KRREG and the checked speaker;
+//! * [`listen`]: the listeners, shared by the checked speaker and `refexp.resolve`;
 //! * [`realise`]: the resulting [`realise::Expression`].
 //!
 //! Nothing here knows Python; the bindings live in `py.rs` behind the `python` feature.
 
 pub mod error;
 pub mod kernel;
+pub mod listen;
 pub mod mlp;
 pub mod model;
 pub mod parallel;
@@ -44,6 +46,7 @@ pub fn describe(
     match method {
         Method::Learned => select::learned::describe(model, scene, target, opts),
         Method::Krreg => select::krreg::describe(model, scene, target, opts),
+        Method::Checked => select::checked::describe(model, scene, target, opts),
     }
 }
 
@@ -73,6 +76,7 @@ pub fn describe_all(
 ) -> Vec<Expression> {
     match method {
         Method::Learned => select::learned::describe_all(model, scene, opts),
+        Method::Checked => select::checked::describe_all(model, scene, opts),
         Method::Krreg => (0..scene.len())
             .map(|t| {
                 select::krreg::describe(model, scene, t, opts)

@@ -9,7 +9,9 @@
 //! | `format_version` | `1` |
 //! | `relations` | `right_of,left_of,on_top_of,at_bottom_of,in_front_of,behind` (RPN output and RIN one-hot order) |
 //! | `input_encoding` | `xywh-normalised-topleft` (each box `(x, y, w, h)`, top-left corner, divided by the image size) |
-//! | `rpn.activations` | one per layer, comma-separated, e.g. `relu,relu,softmax` (last must be `softmax`) |
+//! | `rpn.activations` | one per layer, comma-separated, e.g. `relu,relu,softmax` (last: the `rpn_output`) |
+//! | `rpn_output` | `softmax` (one relation per pair, the paper; the default when absent) or `sigmoid` (multi-label: each relation judged on its own) |
+//! | `mirror` | optional: `equivariant` declares that mirroring a pair (x -> 1 - x - w) swaps the left/right outputs of RPN and the left/right one-hot of RIN and changes nothing else; checked on load |
 //! | `rin.activations` | e.g. `relu,relu,relu,sigmoid` (last must be `sigmoid`) |
 //! | `rin.inputs` | `target,reference,relation_onehot` |
 //!
@@ -43,6 +45,15 @@ pub const INPUT_ENCODING: &str = "xywh-normalised-topleft";
 pub const RIN_INPUTS: &str = "target,reference,relation_onehot";
 /// Largest weights file accepted (the paper's networks take about 20 KB).
 pub const MAX_FILE_BYTES: u64 = 64 << 20;
+/// Metadata key of RPN's output kind.
+pub const RPN_OUTPUT: &str = "rpn_output";
+/// Metadata key of the declared mirror symmetry.
+pub const MIRROR: &str = "mirror";
+/// Value of [`MIRROR`] for a mirror-equivariant model.
+pub const MIRROR_EQUIVARIANT: &str = "equivariant";
+/// Largest deviation from exact mirror equivariance a model declaring it may show on the
+/// probe pairs (float rounding stays far below it).
+pub const MIRROR_TOLERANCE: f32 = 1e-5;
 
 /// RPN input width: target box then reference box.
 pub const RPN_INPUTS: usize = 8;
@@ -79,15 +90,81 @@ impl Model {
                 Ok(())
             }
         };
-        check("RPN", &rpn, RPN_INPUTS, COUNT, Activation::Softmax)?;
+        let output = match metadata.get(RPN_OUTPUT).map(String::as_str) {
+            None | Some("softmax") => Activation::Softmax,
+            Some("sigmoid") => Activation::Sigmoid,
+            Some(other) => {
+                return Err(model_err!(
+                    "metadata {RPN_OUTPUT:?} is {other:?}; expected \"softmax\" or \"sigmoid\""
+                ))
+            }
+        };
+        check("RPN", &rpn, RPN_INPUTS, COUNT, output)?;
         check("RIN", &rin, RIN_INPUT_WIDTH, 1, Activation::Sigmoid)?;
         let engine = Engine::new(&rpn, &rin)?;
-        Ok(Model {
+        let model = Model {
             rpn,
             rin,
             engine,
             metadata,
-        })
+        };
+        match model.metadata.get(MIRROR).map(String::as_str) {
+            None => {}
+            Some(MIRROR_EQUIVARIANT) => model.check_mirror()?,
+            Some(other) => {
+                return Err(model_err!(
+                    "metadata {MIRROR:?} is {other:?}; expected {MIRROR_EQUIVARIANT:?} or nothing"
+                ))
+            }
+        }
+        Ok(model)
+    }
+
+    /// True when RPN is multi-label (one sigmoid per relation) rather than a softmax.
+    pub fn multi_label(&self) -> bool {
+        let layers = self.rpn.layers();
+        layers[layers.len() - 1].activation() == Activation::Sigmoid
+    }
+
+    /// True when the model declares (and passed the check of) mirror equivariance.
+    pub fn mirror_equivariant(&self) -> bool {
+        self.metadata.get(MIRROR).map(String::as_str) == Some(MIRROR_EQUIVARIANT)
+    }
+
+    /// Checks the declared mirror equivariance on seeded probe pairs: presence of the mirrored
+    /// pair equals the original with left/right swapped, and so does informativeness with the
+    /// relation mirrored, within [`MIRROR_TOLERANCE`].
+    fn check_mirror(&self) -> Result<()> {
+        let t = probe_boxes(257, 0x5eed);
+        let r = probe_boxes(257, 0xbeef);
+        let (mt, mr): (Vec<BoxXywh>, Vec<BoxXywh>) = (
+            t.iter().map(mirror_box).collect(),
+            r.iter().map(mirror_box).collect(),
+        );
+        let (p, pm) = (self.presence(&t, &r), self.presence(&mt, &mr));
+        let rels: Vec<Relation> = (0..t.len()).map(|k| Relation::ALL[k % COUNT]).collect();
+        let mrels: Vec<Relation> = rels.iter().map(|r| r.mirrored()).collect();
+        let (c, cm) = (
+            self.informativeness(&t, &r, &rels),
+            self.informativeness(&mt, &mr, &mrels),
+        );
+        let mut worst = 0.0f32;
+        for (a, b) in p.iter().zip(&pm) {
+            for rel in Relation::ALL {
+                worst = worst.max((a[rel.index()] - b[rel.mirrored().index()]).abs());
+            }
+        }
+        for (a, b) in c.iter().zip(&cm) {
+            worst = worst.max((a - b).abs());
+        }
+        if worst.is_nan() || worst > MIRROR_TOLERANCE {
+            return Err(model_err!(
+                "metadata declares {MIRROR:?} = {MIRROR_EQUIVARIANT:?}, but a mirrored pair's \
+                 outputs differ from the swapped originals by {worst:e} (at most \
+                 {MIRROR_TOLERANCE:e} allowed)"
+            ));
+        }
+        Ok(())
     }
 
     /// Reads a weights file (see the module docs for the format).
@@ -176,6 +253,12 @@ impl Model {
             meta.insert(k.into(), v.into());
         }
         meta.insert("relations".into(), relation::order_string());
+        let output = if self.multi_label() {
+            "sigmoid"
+        } else {
+            "softmax"
+        };
+        meta.insert(RPN_OUTPUT.into(), output.into());
         let mut owned: Vec<(String, Vec<usize>, Vec<u8>)> = Vec::new();
         for (name, net) in [("rpn", &self.rpn), ("rin", &self.rin)] {
             let acts: Vec<&str> = net.layers().iter().map(|l| l.activation().name()).collect();
@@ -298,6 +381,26 @@ impl Networks for Model {
     fn score(&self, w: &mut Work, scene: &Scene, i: usize, cands: &mut [Candidate]) {
         self.engine.score(scene.boxes(), w, i, cands);
     }
+}
+
+/// A box mirrored horizontally in normalised coordinates: x -> 1 - x - w.
+pub fn mirror_box(b: &BoxXywh) -> BoxXywh {
+    [1.0 - b[0] - b[2], b[1], b[2], b[3]]
+}
+
+/// Seeded boxes inside the unit square (a linear congruential sequence).
+fn probe_boxes(n: usize, seed: u32) -> Vec<BoxXywh> {
+    let mut state = seed;
+    let mut rnd = move || {
+        state = state.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+        (state >> 8) as f32 / (1u32 << 24) as f32
+    };
+    (0..n)
+        .map(|_| {
+            let (x, y) = (rnd() * 0.9, rnd() * 0.9);
+            [x, y, 0.01 + rnd() * (0.99 - x), 0.01 + rnd() * (0.99 - y)]
+        })
+        .collect()
 }
 
 fn is_layer_tensor(name: &str, net: &str, layers: usize) -> bool {
@@ -528,5 +631,80 @@ pub(crate) mod tests {
             model_err_of(&with_meta("rin.activations", Some("relu,relu,sigmoid")))
                 .contains("unexpected")
         );
+    }
+
+    fn constant_net(sizes: &[usize], last: Activation, bias: &[f32]) -> Mlp {
+        let layers = sizes
+            .windows(2)
+            .enumerate()
+            .map(|(k, w)| {
+                let last_layer = k + 2 == sizes.len();
+                let act = if last_layer { last } else { Activation::Relu };
+                let b: Vec<f32> = if last_layer {
+                    bias.to_vec()
+                } else {
+                    vec![0.0; w[1]]
+                };
+                Dense::from_row_major(w[1], w[0], &vec![0.0; w[0] * w[1]], &b, act).unwrap()
+            })
+            .collect();
+        Mlp::new(layers).unwrap()
+    }
+
+    fn meta(pairs: &[(&str, &str)]) -> BTreeMap<String, String> {
+        pairs
+            .iter()
+            .map(|(k, v)| (k.to_string(), v.to_string()))
+            .collect()
+    }
+
+    #[test]
+    fn a_sigmoid_rpn_must_be_declared_and_round_trips() {
+        let rpn = || {
+            constant_net(
+                &[8, 4, 6],
+                Activation::Sigmoid,
+                &[2.0, 2.0, 0.0, 0.0, 1.0, 1.0],
+            )
+        };
+        let rin = || constant_net(&[14, 4, 1], Activation::Sigmoid, &[0.0]);
+        let err = Model::new(rpn(), rin(), BTreeMap::new()).unwrap_err();
+        assert!(err.to_string().contains("softmax"), "{err}");
+        let err = Model::new(rpn(), rin(), meta(&[(RPN_OUTPUT, "tanh")])).unwrap_err();
+        assert!(err.to_string().contains("rpn_output"), "{err}");
+        let m = Model::new(rpn(), rin(), meta(&[(RPN_OUTPUT, "sigmoid")])).unwrap();
+        assert!(m.multi_label());
+        // Several relations pass T = 0.5 at once: sigmoid(2) for right and left, sigmoid(1)
+        // for front and behind.
+        let p = m.presence(&[[0.1, 0.1, 0.2, 0.2]], &[[0.5, 0.5, 0.2, 0.2]])[0];
+        assert_eq!(p.iter().filter(|v| **v > 0.5).count(), 4);
+        let back = Model::from_bytes(&m.to_bytes(&BTreeMap::new()).unwrap()).unwrap();
+        assert!(back.multi_label() && back.rpn() == m.rpn());
+        // A file that declares sigmoid over a softmax RPN is refused.
+        let bytes = with_meta(RPN_OUTPUT, Some("sigmoid"));
+        assert!(model_err_of(&bytes).contains("sigmoid"));
+    }
+
+    #[test]
+    fn declared_mirror_symmetry_is_checked() {
+        // Constant outputs with equal left and right are trivially mirror-equivariant.
+        let sym = constant_net(
+            &[8, 4, 6],
+            Activation::Softmax,
+            &[1.0, 1.0, 0.5, 0.0, 0.0, 0.2],
+        );
+        let rin = || constant_net(&[14, 4, 1], Activation::Sigmoid, &[0.3]);
+        let m = Model::new(sym, rin(), meta(&[(MIRROR, MIRROR_EQUIVARIANT)])).unwrap();
+        assert!(m.mirror_equivariant());
+        let lopsided = constant_net(
+            &[8, 4, 6],
+            Activation::Softmax,
+            &[1.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        );
+        let err = Model::new(lopsided, rin(), meta(&[(MIRROR, MIRROR_EQUIVARIANT)])).unwrap_err();
+        assert!(err.to_string().contains("mirror"), "{err}");
+        // The toy model is not symmetric: declaring it so is refused; an unknown value too.
+        assert!(model_err_of(&with_meta(MIRROR, Some(MIRROR_EQUIVARIANT))).contains("mirrored"));
+        assert!(model_err_of(&with_meta(MIRROR, Some("yes"))).contains("mirror"));
     }
 }

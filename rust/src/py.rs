@@ -12,12 +12,13 @@ use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyBytes, PyDict, PyString, PyTuple};
 
 use crate::error::Error;
+use crate::listen::{self as listeners, Axis, Clause, Heard, Position};
 use crate::mlp::{Activation, Dense, Mlp};
 use crate::model::Model;
 use crate::realise::{Expression, Method};
 use crate::relation::Relation;
 use crate::scene::{encode_boxes, BoxFormat, BoxXywh, Scene, MAX_OBJECTS};
-use crate::select::Options;
+use crate::select::{Options, DEFAULT_CHECK_MARGIN, DEFAULT_SIGMA};
 
 pyo3::import_exception!(refexp.errors, InputError);
 pyo3::import_exception!(refexp.errors, ModelError);
@@ -162,7 +163,35 @@ fn parse_format(s: &str) -> PyResult<BoxFormat> {
 }
 
 fn parse_method(s: &str) -> PyResult<Method> {
-    Method::parse(s).ok_or_else(|| input(format!("method must be 'learned' or 'krreg', got {s:?}")))
+    Method::parse(s).ok_or_else(|| {
+        input(format!(
+            "method must be 'checked', 'learned' or 'krreg', got {s:?}"
+        ))
+    })
+}
+
+/// The method and its options, as every describe function takes them.
+fn method_options(
+    method: &str,
+    threshold: f32,
+    sigma: f32,
+    margin: f32,
+) -> PyResult<(Method, Options)> {
+    let method = parse_method(method)?;
+    let opts = Options::new(threshold)
+        .and_then(|o| o.with_listener(sigma, margin))
+        .map_err(to_py)?;
+    Ok((method, opts))
+}
+
+/// The side a position is counted from, as the API names it.
+fn position_side(p: Position) -> &'static str {
+    match (p.axis, p.from_end) {
+        (Axis::X, false) => "left",
+        (Axis::X, true) => "right",
+        (Axis::Y, false) => "top",
+        (Axis::Y, true) => "bottom",
+    }
 }
 
 /// A referring expression. Compare with `==`; `str()` gives the words.
@@ -194,7 +223,19 @@ pub struct PyExpression {
     /// RIN informativeness c of the relation (learned method only).
     #[pyo3(get)]
     informativeness: Option<f32>,
-    /// What the method checked. learned (the paper): no other object of the target's class
+    /// The shape of the words: "type", "relation", "relations" or "position".
+    #[pyo3(get)]
+    form: &'static str,
+    /// The soft listener's lead of the words, (best - second) / best (checked method).
+    #[pyo3(get)]
+    margin: Option<f32>,
+    references: Vec<usize>,
+    /// For a position form: the side counted from ("left", "right", "top", "bottom") and the
+    /// rank (0 for "on the left", 1 for "the second ... from the left").
+    #[pyo3(get)]
+    position: Option<(&'static str, usize)>,
+    /// What the method checked. checked: both listeners, using the speaking model, pick the
+    /// target (the soft one with a lead above the margin). learned (the paper): no other object of the target's class
     /// has the relation said to the reference's class *as its own most informative
     /// reference for that relation*; another object may still fit the words. krreg: no
     /// other object of the target's class has every relation said to the landmark.
@@ -203,7 +244,7 @@ pub struct PyExpression {
     /// False when the method produced no expression (KRREG can be silent).
     #[pyo3(get)]
     found: bool,
-    /// "learned" or "krreg".
+    /// "checked", "learned" or "krreg".
     #[pyo3(get)]
     method: &'static str,
 }
@@ -223,6 +264,10 @@ impl PyExpression {
             unique: e.unique,
             found: e.found,
             method: e.method.name(),
+            form: e.form.name(),
+            margin: e.margin,
+            references: e.references,
+            position: e.position.map(|p| (position_side(p), p.rank)),
         }
     }
 }
@@ -233,6 +278,12 @@ impl PyExpression {
     #[getter]
     fn relations<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
         PyTuple::new(py, &self.relations)
+    }
+
+    /// Indices of every reference said, one per clause.
+    #[getter]
+    fn references<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
+        PyTuple::new(py, &self.references)
     }
 
     /// A plain dict of every field (JSON-ready).
@@ -250,6 +301,10 @@ impl PyExpression {
         d.set_item("unique", self.unique)?;
         d.set_item("found", self.found)?;
         d.set_item("method", self.method)?;
+        d.set_item("form", self.form)?;
+        d.set_item("margin", self.margin)?;
+        d.set_item("references", self.references(py)?)?;
+        d.set_item("position", self.position)?;
         Ok(d)
     }
 
@@ -261,12 +316,14 @@ impl PyExpression {
         let text = PyString::new(py, &self.text).repr()?;
         let score = |v: Option<f32>| v.map_or("None".to_string(), |v| format!("{v:.3}"));
         Ok(format!(
-            "Expression({text}, target={}, relation={}, reference={}, presence={}, informativeness={}, unique={}, method='{}')",
+            "Expression({text}, target={}, form='{}', relation={}, reference={}, presence={}, informativeness={}, margin={}, unique={}, method='{}')",
             self.target,
+            self.form,
             self.relation.map_or("None".to_string(), |r| format!("'{r}'")),
             self.reference.map_or("None".to_string(), |r| r.to_string()),
             score(self.presence),
             score(self.informativeness),
+            score(self.margin),
             if self.unique { "True" } else { "False" },
             self.method,
         ))
@@ -299,7 +356,8 @@ impl PyModel {
     }
 
     /// Builds a model from layers `(weight (out, in) float32, bias (out,) float32, activation)`
-    /// for RPN (8 -> ... -> 6, softmax last) and RIN (14 -> ... -> 1, sigmoid last).
+    /// for RPN (8 -> ... -> 6, softmax last, or sigmoid with metadata `rpn_output=sigmoid`)
+    /// and RIN (14 -> ... -> 1, sigmoid last).
     #[staticmethod]
     #[pyo3(signature = (rpn, rin, metadata=None))]
     fn from_layers(
@@ -358,6 +416,18 @@ impl PyModel {
     #[getter]
     fn metadata(&self) -> BTreeMap<String, String> {
         self.inner.metadata().clone()
+    }
+
+    /// True when RPN is multi-label (one sigmoid per relation), False for a softmax.
+    #[getter]
+    fn multi_label(&self) -> bool {
+        self.inner.multi_label()
+    }
+
+    /// True when the model declares mirror equivariance (checked when it was loaded).
+    #[getter]
+    fn mirror_equivariant(&self) -> bool {
+        self.inner.mirror_equivariant()
     }
 
     /// Layer widths of each network, e.g. {"rpn": [8, 32, 16, 6], ...}.
@@ -493,7 +563,7 @@ fn build_scene(
 
 /// Describes object `target`; see `refexp.describe`.
 #[pyfunction]
-#[pyo3(signature = (model, boxes, labels, target, image_size=None, box_format="xyxy", method="learned", names=None, threshold=0.5))]
+#[pyo3(signature = (model, boxes, labels, target, image_size=None, box_format="xyxy", method="checked", names=None, threshold=0.5, sigma=DEFAULT_SIGMA, margin=DEFAULT_CHECK_MARGIN))]
 #[allow(clippy::too_many_arguments)]
 fn describe(
     py: Python<'_>,
@@ -506,9 +576,10 @@ fn describe(
     method: &str,
     names: Option<&Bound<'_, PyAny>>,
     threshold: f32,
+    sigma: f32,
+    margin: f32,
 ) -> PyResult<PyExpression> {
-    let method = parse_method(method)?;
-    let opts = Options::new(threshold).map_err(to_py)?;
+    let (method, opts) = method_options(method, threshold, sigma, margin)?;
     let scene = build_scene(boxes, labels, names, image_size, box_format)?;
     let t = extract_index(target, "target")?;
     let m = &model.inner;
@@ -520,7 +591,7 @@ fn describe(
 
 /// Describes every object; see `refexp.describe_all`.
 #[pyfunction]
-#[pyo3(signature = (model, boxes, labels, image_size=None, box_format="xyxy", method="learned", names=None, threshold=0.5))]
+#[pyo3(signature = (model, boxes, labels, image_size=None, box_format="xyxy", method="checked", names=None, threshold=0.5, sigma=DEFAULT_SIGMA, margin=DEFAULT_CHECK_MARGIN))]
 #[allow(clippy::too_many_arguments)]
 fn describe_all(
     py: Python<'_>,
@@ -532,9 +603,10 @@ fn describe_all(
     method: &str,
     names: Option<&Bound<'_, PyAny>>,
     threshold: f32,
+    sigma: f32,
+    margin: f32,
 ) -> PyResult<Vec<PyExpression>> {
-    let method = parse_method(method)?;
-    let opts = Options::new(threshold).map_err(to_py)?;
+    let (method, opts) = method_options(method, threshold, sigma, margin)?;
     let scene = build_scene(boxes, labels, names, image_size, box_format)?;
     let m = &model.inner;
     let all = py.detach(|| crate::describe_all(m, &scene, method, &opts));
@@ -546,7 +618,7 @@ fn describe_all(
 
 /// Describes many scenes in one call, in parallel; see `refexp.describe_batch`.
 #[pyfunction]
-#[pyo3(signature = (model, scenes, image_size=None, box_format="xyxy", method="learned", names=None, threshold=0.5))]
+#[pyo3(signature = (model, scenes, image_size=None, box_format="xyxy", method="checked", names=None, threshold=0.5, sigma=DEFAULT_SIGMA, margin=DEFAULT_CHECK_MARGIN))]
 #[allow(clippy::too_many_arguments)]
 fn describe_batch(
     py: Python<'_>,
@@ -557,9 +629,10 @@ fn describe_batch(
     method: &str,
     names: Option<&Bound<'_, PyAny>>,
     threshold: f32,
+    sigma: f32,
+    margin: f32,
 ) -> PyResult<Vec<PyExpression>> {
-    let method = parse_method(method)?;
-    let opts = Options::new(threshold).map_err(to_py)?;
+    let (method, opts) = method_options(method, threshold, sigma, margin)?;
     if scenes.is_instance_of::<PyString>() || scenes.is_instance_of::<PyDict>() {
         return Err(input(
             "scenes must be a sequence of (boxes, labels, target) tuples".into(),
@@ -597,6 +670,105 @@ fn describe_batch(
         .map(|(r, (scene, _))| r.map(|e| PyExpression::new(e, scene)).map_err(to_py))
         .collect()
 }
+
+/// What a listener makes of an expression's parts: `candidates` (the objects of the class
+/// said), `clauses` (relation keys and the objects of the reference class, per clause) or a
+/// `position` (side, rank); with the soft listener (`model` given) or the strict one. Returns
+/// (referent or None, best score, lead, scores per candidate).
+#[pyfunction]
+#[pyo3(signature = (model, boxes, labels, candidates, clauses, position, sigma, margin, image_size=None, box_format="xyxy"))]
+#[allow(clippy::too_many_arguments)]
+fn listen(
+    py: Python<'_>,
+    model: Option<&PyModel>,
+    boxes: &Bound<'_, PyAny>,
+    labels: &Bound<'_, PyAny>,
+    candidates: Vec<usize>,
+    clauses: Vec<(Vec<String>, Vec<usize>)>,
+    position: Option<(String, usize)>,
+    sigma: f32,
+    margin: f32,
+    image_size: Option<&Bound<'_, PyAny>>,
+    box_format: &str,
+) -> PyResult<ListenResult> {
+    Options::default()
+        .with_listener(sigma, margin)
+        .map_err(to_py)?;
+    let scene = build_scene(boxes, labels, None, image_size, box_format)?;
+    let n = scene.len();
+    if let Some(&bad) = candidates
+        .iter()
+        .chain(clauses.iter().flat_map(|c| &c.1))
+        .find(|&&i| i >= n)
+    {
+        return Err(input(format!(
+            "object index {bad} is out of range for {n} objects"
+        )));
+    }
+    let heard = match position {
+        Some((side, rank)) => {
+            let (axis, from_end) = match side.as_str() {
+                "left" => (Axis::X, false),
+                "right" => (Axis::X, true),
+                "top" => (Axis::Y, false),
+                "bottom" => (Axis::Y, true),
+                other => {
+                    return Err(input(format!(
+                        "position side must be left, right, top or bottom, got {other:?}"
+                    )))
+                }
+            };
+            Heard::Position(Position {
+                axis,
+                from_end,
+                rank,
+            })
+        }
+        None if clauses.is_empty() => Heard::Type,
+        None => Heard::Clauses(
+            clauses
+                .into_iter()
+                .map(|(keys, references)| {
+                    let relations = keys
+                        .iter()
+                        .map(|k| {
+                            Relation::from_key(k)
+                                .ok_or_else(|| input(format!("unknown relation {k:?}")))
+                        })
+                        .collect::<PyResult<Vec<_>>>()?;
+                    Ok(Clause {
+                        relations,
+                        references,
+                    })
+                })
+                .collect::<PyResult<Vec<_>>>()?,
+        ),
+    };
+    let r = py.detach(|| {
+        let scores = match model {
+            Some(m) => listeners::soft_with(&m.inner, &scene, &candidates, &heard, sigma),
+            None => listeners::scores(&scene, &candidates, &heard, sigma, true, |_, _| {
+                [0.0; crate::relation::COUNT]
+            }),
+        };
+        listeners::decide(scores, margin)
+    });
+    Ok((r.referent, r.score, r.lead, r.scores))
+}
+
+/// A listener's verdict on scores: the best candidate unless the runner-up reaches
+/// (1 - margin) of its score; see `refexp.listen`.
+#[pyfunction]
+fn decide(scores: Vec<(usize, f32)>, margin: f32) -> PyResult<ListenResult> {
+    Options::default()
+        .with_listener(1.0, margin)
+        .map_err(to_py)?;
+    let r = listeners::decide(scores, margin);
+    Ok((r.referent, r.score, r.lead, r.scores))
+}
+
+/// What `listen` returns to Python: (referent, best score, lead, scores per candidate).
+type ListenResult = (Option<usize>, f32, f32, Vec<(usize, f32)>);
 
 /// The paper's geometric rules: (M, 6) booleans, whether each relation's rule holds for
 /// "target_boxes[k] REL reference_boxes[k]"; see `refexp.rule_relations`.
@@ -655,6 +827,8 @@ fn refexp_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(describe_batch, m)?)?;
     m.add_function(wrap_pyfunction!(simd_path, m)?)?;
     m.add_function(wrap_pyfunction!(rule_relations, m)?)?;
+    m.add_function(wrap_pyfunction!(listen, m)?)?;
+    m.add_function(wrap_pyfunction!(decide, m)?)?;
     m.add_function(wrap_pyfunction!(num_threads, m)?)?;
     m.add_function(wrap_pyfunction!(set_parallel, m)?)?;
     m.add_function(wrap_pyfunction!(parallel_enabled, m)?)?;
@@ -669,5 +843,8 @@ fn refexp_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("FORMAT_VERSION", crate::model::FORMAT_VERSION)?;
     m.add("MAX_OBJECTS", MAX_OBJECTS)?;
     m.add("COORD_TOLERANCE", crate::scene::COORD_TOLERANCE)?;
+    m.add("DEFAULT_SIGMA", DEFAULT_SIGMA)?;
+    m.add("DEFAULT_CHECK_MARGIN", DEFAULT_CHECK_MARGIN)?;
+    m.add("POSITION_GAP", listeners::POSITION_GAP)?;
     Ok(())
 }

@@ -1,5 +1,6 @@
 //! The result of a description and its words: "the <target> <phrase> the <reference>".
 
+use crate::listen::Position;
 use crate::relation::Relation;
 use crate::scene::Scene;
 
@@ -10,6 +11,8 @@ pub enum Method {
     Learned,
     /// Kunze et al.'s relative referring expression generation (the baseline).
     Krreg,
+    /// The speaker that checks its words with both listeners before saying them.
+    Checked,
 }
 
 impl Method {
@@ -18,6 +21,7 @@ impl Method {
         match self {
             Method::Learned => "learned",
             Method::Krreg => "krreg",
+            Method::Checked => "checked",
         }
     }
 
@@ -26,7 +30,34 @@ impl Method {
         match s {
             "learned" => Some(Method::Learned),
             "krreg" => Some(Method::Krreg),
+            "checked" => Some(Method::Checked),
             _ => None,
+        }
+    }
+}
+
+/// The shape of an expression.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Form {
+    /// "the cup"
+    Type,
+    /// "the cup to the left of the book"
+    Relation,
+    /// Two relations: "the cup to the left of the book and behind the plate" (KRREG:
+    /// "the cup behind and to the left of the book").
+    Relations,
+    /// "the cup on the left", "the second cup from the top"
+    Position,
+}
+
+impl Form {
+    /// The name used in the API.
+    pub fn name(self) -> &'static str {
+        match self {
+            Form::Type => "type",
+            Form::Relation => "relation",
+            Form::Relations => "relations",
+            Form::Position => "position",
         }
     }
 }
@@ -38,8 +69,16 @@ pub struct Expression {
     pub target: usize,
     /// The relations said, usually one (KRREG may combine several); empty for a bare "the cup".
     pub relations: Vec<Relation>,
-    /// The reference object, when a relation is said.
+    /// The reference object, when a relation is said (the first one).
     pub reference: Option<usize>,
+    /// Every reference said: one per clause ("... the book and behind the plate": two).
+    pub references: Vec<usize>,
+    /// The position said, for [`Form::Position`].
+    pub position: Option<Position>,
+    /// The shape of the words.
+    pub form: Form,
+    /// The soft listener's lead, `(best - second) / best`, of the words (checked method).
+    pub margin: Option<f32>,
     /// RPN presence p of the relation (KRREG with several relations: the smallest).
     pub presence: Option<f32>,
     /// RIN informativeness c of the relation (learned method only).
@@ -61,6 +100,10 @@ impl Expression {
             target,
             relations: Vec::new(),
             reference: None,
+            references: Vec::new(),
+            position: None,
+            form: Form::Type,
+            margin: None,
             presence: None,
             informativeness: None,
             unique,
@@ -76,6 +119,10 @@ impl Expression {
             target,
             relations: Vec::new(),
             reference: None,
+            references: Vec::new(),
+            position: None,
+            form: Form::Type,
+            margin: None,
             presence: None,
             informativeness: None,
             unique: false,
@@ -110,14 +157,76 @@ impl Expression {
         );
         Expression {
             target,
+            form: if relations.len() > 1 {
+                Form::Relations
+            } else {
+                Form::Relation
+            },
             relations,
             reference: Some(reference),
+            references: vec![reference],
+            position: None,
+            margin: None,
             presence: Some(presence),
             informativeness,
             unique,
             found: true,
             method,
             text,
+        }
+    }
+
+    /// "the <target> <phrase1> the <reference1> and <phrase2> the <reference2>".
+    pub fn clauses(
+        scene: &Scene,
+        target: usize,
+        clauses: &[(Relation, usize)],
+        presence: f32,
+        informativeness: Option<f32>,
+        method: Method,
+    ) -> Expression {
+        let words: Vec<String> = clauses
+            .iter()
+            .map(|&(r, v)| format!("{} the {}", r.phrase(), scene.label(v)))
+            .collect();
+        Expression {
+            target,
+            relations: clauses.iter().map(|c| c.0).collect(),
+            reference: clauses.first().map(|c| c.1),
+            references: clauses.iter().map(|c| c.1).collect(),
+            position: None,
+            form: if clauses.len() > 1 {
+                Form::Relations
+            } else {
+                Form::Relation
+            },
+            margin: None,
+            presence: Some(presence),
+            informativeness,
+            unique: false,
+            found: true,
+            method,
+            text: format!("the {} {}", scene.label(target), words.join(" and ")),
+        }
+    }
+
+    /// "the <target> on the left", "the second <target> from the top".
+    pub fn position(
+        scene: &Scene,
+        target: usize,
+        position: Position,
+        method: Method,
+    ) -> Expression {
+        let label = scene.label(target);
+        let text = match position.ordinal() {
+            Some(nth) => format!("the {nth} {label} {}", position.words()),
+            None => format!("the {label} {}", position.words()),
+        };
+        Expression {
+            position: Some(position),
+            form: Form::Position,
+            text,
+            ..Expression::bare(scene, target, false, method)
         }
     }
 

@@ -5,6 +5,7 @@ relations."""
 
 from __future__ import annotations
 
+import csv
 import json
 import zlib
 from dataclasses import dataclass, field
@@ -44,7 +45,9 @@ def load_mapping(name_or_path: str) -> Mapping:
     else:
         ref = resources.files("refexp.train") / "mappings" / f"{name_or_path}.json"
         if not ref.is_file():
-            raise InputError(f"unknown mapping {name_or_path!r} (bundled: vrd, vrd-with-on, vg)")
+            raise InputError(
+                f"unknown mapping {name_or_path!r} (bundled: vrd, vrd-with-on, vg, 25vrd)"
+            )
         doc = json.loads(ref.read_text())
     table: dict[str, int] = {}
     for key, preds in doc["relations"].items():
@@ -68,6 +71,11 @@ class AnnotatedImage:
     labels: list[str]
     relations: set[tuple[int, int, int]] = field(default_factory=set)  # (subject, object, rel)
     annotated_pairs: set[tuple[int, int]] = field(default_factory=set)  # any predicate
+    #: (subject, object, rel) that people judged false (2.5VRD's "about the same distance").
+    negatives: set[tuple[int, int, int]] = field(default_factory=set)
+    #: The relations this image's annotators were asked about (None: all six). A relation
+    #: outside it is unknown here, so it yields no "not annotated" negatives.
+    covers: frozenset[int] | None = None
 
 
 class _Objects:
@@ -143,12 +151,13 @@ SPLITS = ("train", "test", "all")
 HELD_OUT_EVERY = 10
 
 
-def split_of(image_id: Any) -> str:
-    """The split of an image of a dataset without an official one (Visual Genome): "test"
-    for one image in ``HELD_OUT_EVERY``, chosen by a stable hash (CRC-32) of its id, else
-    "train". Training, ``refexp evaluate-model`` and ``refexp eval`` all split through here,
-    so a model trained on "train" is never scored on its own images."""
-    return "test" if zlib.crc32(str(image_id).encode()) % HELD_OUT_EVERY == 0 else "train"
+def split_of(image_id: Any, every: int = HELD_OUT_EVERY) -> str:
+    """The split of an image of a dataset without an official test split: "test" for one
+    image in ``every``, chosen by a stable hash (CRC-32) of its id, else "train". Visual
+    Genome uses one in ten; 2.5VRD holds out half of its validation images. Training,
+    ``refexp evaluate-model`` and ``refexp eval`` all split through here, so a model trained
+    on "train" is never scored on its own images."""
+    return "test" if zlib.crc32(str(image_id).encode()) % every == 0 else "train"
 
 
 def _check_split(split: str) -> None:
@@ -197,11 +206,115 @@ def load_vg(root: Any, mapping: Mapping | None = None, split: str = "all") -> li
     return images
 
 
-def load_images(
-    root: Any, fmt: str, split: str = "train", mapping: str | None = None
+#: 2.5VRD's validation images held out for testing: one in this many (half).
+DEPTH_HELD_OUT_EVERY = 2
+
+
+def load_25vrd(
+    root: Any, split: str = "train", mapping: Mapping | None = None
 ) -> list[AnnotatedImage]:
-    """Either loader by format name (``vrd`` or ``vg``) and split: VRD's own files
-    (``train``, ``test``), or :func:`split_of` for VG."""
+    """2.5VRD human depth order (``{train,validation}_{objects,pairs}.csv``,
+    ``class_names.csv``), each image's annotated objects as one scene.
+
+    * distance 1 (object 1 is closer): (1 in front of 2) and (2 behind 1); distance 2 the
+      other way round (the ``25vrd`` mapping names the two readings);
+    * distance 3 (about the same): both relations false for both orders (``negatives``);
+    * 0 (not sure) and -1 (no majority) are dropped.
+
+    Splits: ``train`` is the train files plus the validation images that :func:`split_of`
+    (``every=DEPTH_HELD_OUT_EVERY``) keeps for training; ``test`` is the other validation
+    images (every pair of their annotated objects is labelled); ``all`` is everything.
+    """
+    _check_split(split)
+    root = Path(root)
+    mapping = mapping or load_mapping("25vrd")
+    closer, farther = mapping.relation_of("closer"), mapping.relation_of("farther")
+    if closer is None or farther is None:
+        raise InputError(f"mapping {mapping.name}: 2.5VRD needs 'closer' and 'farther'")
+    names = {}
+    with open(root / "class_names.csv", newline="", encoding="utf-8") as f:
+        for row in csv.reader(f):
+            if len(row) >= 2:
+                names[row[0]] = _norm(row[1])
+    parts = []
+    if split in ("train", "all"):
+        parts.append(("train", lambda _iid: True))
+    if split in ("train", "test", "all"):
+        keep = "all" if split == "all" else split
+        parts.append(
+            (
+                "validation",
+                lambda iid: keep == "all" or split_of(iid, DEPTH_HELD_OUT_EVERY) == keep,
+            )
+        )
+    images = []
+    for part, wanted in parts:
+        objects: dict[str, dict[str, tuple[str, float, float, float, float]]] = {}
+        with open(root / f"{part}_objects.csv", newline="", encoding="utf-8") as f:
+            for r in csv.DictReader(f):
+                if not wanted(r["image_id"]):
+                    continue
+                x0, x1 = float(r["xmin"]), float(r["xmax"])
+                y0, y1 = float(r["ymin"]), float(r["ymax"])
+                label = names.get(r["entity"], r["entity"])
+                objects.setdefault(r["image_id"], {})[r["object_id"]] = (
+                    label, x0, y0, x1 - x0, y1 - y0,
+                )  # fmt: skip
+        pairs: dict[str, list[tuple[str, str, int]]] = {}
+        with open(root / f"{part}_pairs.csv", newline="", encoding="utf-8") as f:
+            for r in csv.DictReader(f):
+                d = int(r["distance"])
+                if r["image_id_1"] in objects and r["image_id_1"] == r["image_id_2"] and d > 0:
+                    pairs.setdefault(r["image_id_1"], []).append(
+                        (r["object_id_1"], r["object_id_2"], d)
+                    )
+        for iid in sorted(pairs):
+            objs = _Objects(1.0, 1.0)
+            index = {}
+            for oid, (label, *box) in sorted(objects[iid].items()):
+                if _valid(*box, 1.0, 1.0):
+                    index[oid] = objs.add(label, *box)
+            rels: set[tuple[int, int, int]] = set()
+            negs: set[tuple[int, int, int]] = set()
+            for a, b, d in pairs[iid]:
+                if a not in index or b not in index or index[a] == index[b]:
+                    continue
+                i, j = index[a], index[b]
+                if d == 2:
+                    i, j = j, i
+                if d in (1, 2):  # i is closer than j
+                    rels |= {(i, j, closer), (j, i, farther)}
+                elif d == 3:
+                    negs |= {(i, j, closer), (i, j, farther), (j, i, closer), (j, i, farther)}
+            if rels or negs:
+                im = objs.image(f"{part}/{iid}", rels, {(s, o) for s, o, _ in rels | negs})
+                im.negatives = negs
+                im.covers = frozenset({closer, farther})
+                images.append(im)
+    return images
+
+
+#: Dataset formats and the file that tells each apart in a folder.
+FORMATS = {"vrd": "annotations_train.json", "vg": "relationships.json", "25vrd": "train_pairs.csv"}
+
+
+def detect_format(root: Any) -> str:
+    """The format of a dataset folder, from the files in it."""
+    for fmt, marker in FORMATS.items():
+        if (Path(root) / marker).is_file():
+            return fmt
+    raise InputError(
+        f"{root}: not a VRD, Visual Genome or 2.5VRD folder (none of "
+        f"{', '.join(FORMATS.values())} found)"
+    )
+
+
+def load_images(
+    root: Any, fmt: str | None, split: str = "train", mapping: str | None = None
+) -> list[AnnotatedImage]:
+    """Any loader by format name (``vrd``, ``vg``, ``25vrd``; None: detected from the folder)
+    and split: VRD's own files (``train``, ``test``), or :func:`split_of` for the others."""
+    fmt = fmt or detect_format(root)
     m = load_mapping(mapping or fmt)
     if fmt == "vrd":
         if split not in ("train", "test"):
@@ -209,4 +322,6 @@ def load_images(
         return load_vrd(root, split, m)
     if fmt == "vg":
         return load_vg(root, m, split)
-    raise InputError(f"unknown data format {fmt!r} (vrd or vg)")
+    if fmt == "25vrd":
+        return load_25vrd(root, split, m)
+    raise InputError(f"unknown data format {fmt!r} ({', '.join(FORMATS)})")

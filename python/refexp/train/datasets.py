@@ -23,6 +23,11 @@ MIRROR = [
     RELATIONS.index(k)
     for k in ("left_of", "right_of", "on_top_of", "at_bottom_of", "in_front_of", "behind")
 ]
+#: The converse of each relation: "A left of B" is "B right of A".
+CONVERSE = [
+    RELATIONS.index(k)
+    for k in ("left_of", "right_of", "at_bottom_of", "on_top_of", "behind", "in_front_of")
+]
 
 
 def rule_holds(r: int, t: np.ndarray, ref: np.ndarray) -> bool:
@@ -51,6 +56,8 @@ def mirror_images(images: list[AnnotatedImage]) -> list[AnnotatedImage]:
         b = im.boxes.copy()
         b[:, 0] = 1 - im.boxes[:, 0] - im.boxes[:, 2]
         rels = {(s, o, MIRROR[r]) for (s, o, r) in im.relations}
+        negs = {(s, o, MIRROR[r]) for (s, o, r) in im.negatives}
+        covers = None if im.covers is None else frozenset(MIRROR[r] for r in im.covers)
         out.append(
             AnnotatedImage(
                 im.name + "#mirror",
@@ -60,6 +67,8 @@ def mirror_images(images: list[AnnotatedImage]) -> list[AnnotatedImage]:
                 im.labels,
                 rels,
                 set(im.annotated_pairs),
+                negs,
+                covers,
             )
         )
     return out
@@ -147,13 +156,18 @@ def rin_set(
     for im, img in _sources(images, mirror):
         for s, o, r in sorted(im.relations):
             pos[r].append((np.concatenate([im.boxes[s], im.boxes[o], eye[r]]), 1, img))
+        for s, o, r in sorted(im.negatives):
+            neg[r].append((np.concatenate([im.boxes[s], im.boxes[o], eye[r]]), 0, img))
         k = len(im.boxes)
+        asked = range(6) if im.covers is None else sorted(im.covers)
         for i in range(k):
             for j in range(k):
                 if i == j:
                     continue
-                for r in range(6):
-                    if (i, j, r) not in im.relations and rule_holds(r, im.boxes[i], im.boxes[j]):
+                for r in asked:
+                    if (i, j, r) in im.relations or (i, j, r) in im.negatives:
+                        continue
+                    if rule_holds(r, im.boxes[i], im.boxes[j]):
                         neg[r].append((np.concatenate([im.boxes[i], im.boxes[j], eye[r]]), 0, img))
     rows: list[Any] = []
     if balance:
@@ -169,6 +183,68 @@ def rin_set(
         np.asarray([y for _, y, _, _ in rows], dtype=np.float32),
         np.asarray([r for _, _, r, _ in rows], dtype=np.int64),
         np.asarray([i for _, _, _, i in rows], dtype=np.int64),
+    )
+
+
+#: Relations whose absence the box centres alone prove: "left of" cannot hold when the
+#: target's centre is not left of the reference's, and so on. Front and behind are depth.
+GEOMETRIC_NEGATIVES = {
+    RELATIONS.index("right_of"): (0, -1),  # (axis, sign): false when sign * (c_t - c_r) >= 0
+    RELATIONS.index("left_of"): (0, 1),
+    RELATIONS.index("on_top_of"): (1, 1),
+    RELATIONS.index("at_bottom_of"): (1, -1),
+}
+
+
+def rpn_multilabel_set(
+    images: list[AnnotatedImage], mirror: bool = True, geometric: bool = True
+) -> PairSet:
+    """The set of a multi-label (sigmoid) RPN: one row per ordered pair that any annotation
+    touches, ``y`` (M, 6) with 1 (present), 0 (absent) or NaN (unknown, left out of the loss).
+
+    * an annotated (s, o, r): r present for (s, o); its converse present for (o, s); and the
+      converse absent for (s, o), r absent for (o, s) ("left of" excludes "right of");
+    * people's negatives (2.5VRD "about the same distance"): absent;
+    * with ``geometric``, the centre rules of ``GEOMETRIC_NEGATIVES`` mark more absences;
+    * a label that the annotations give both ways stays unknown.
+
+    ``relation`` holds each row's first present relation (or -1), for counts and folds.
+    """
+    rows_x: list[np.ndarray] = []
+    rows_y: list[np.ndarray] = []
+    rows_img: list[int] = []
+    for im, img in _sources(images, mirror):
+        pos: dict[tuple[int, int], set[int]] = {}
+        neg: dict[tuple[int, int], set[int]] = {}
+        for s, o, r in sorted(im.relations):
+            pos.setdefault((s, o), set()).add(r)
+            pos.setdefault((o, s), set()).add(CONVERSE[r])
+            neg.setdefault((s, o), set()).add(CONVERSE[r])
+            neg.setdefault((o, s), set()).add(r)
+        for s, o, r in sorted(im.negatives):
+            neg.setdefault((s, o), set()).add(r)
+        centre = im.boxes[:, :2] + im.boxes[:, 2:] / 2
+        for s, o in sorted(set(pos) | set(neg)):
+            y = np.full(6, np.nan, dtype=np.float32)
+            p, n = pos.get((s, o), set()), neg.get((s, o), set())
+            if geometric:
+                for r, (axis, sign) in GEOMETRIC_NEGATIVES.items():
+                    if sign * (centre[s, axis] - centre[o, axis]) >= 0:
+                        n = n | {r}
+            for r in p - n:
+                y[r] = 1.0
+            for r in n - p:
+                y[r] = 0.0
+            rows_x.append(np.concatenate([im.boxes[s], im.boxes[o]]))
+            rows_y.append(y)
+            rows_img.append(img)
+    y = np.asarray(rows_y, dtype=np.float32).reshape(-1, 6)
+    first = np.where((y == 1).any(axis=1), np.argmax(y == 1, axis=1), -1)
+    return PairSet(
+        np.asarray(rows_x, dtype=np.float32).reshape(-1, 8),
+        y,
+        first.astype(np.int64),
+        np.asarray(rows_img, dtype=np.int64),
     )
 
 

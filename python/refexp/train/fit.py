@@ -30,6 +30,19 @@ class FitConfig:
     input_dropout: float = 0.0
     batchnorm: bool = False
     progress: bool = True
+    #: RPN's output: "softmax" (the paper: one relation per pair) or "sigmoid" (multi-label,
+    #: trained with a masked binary cross-entropy on the labels a row has).
+    rpn_output: str = "softmax"
+    #: Tie the weights so that both networks are mirror-equivariant by construction (see
+    #: `MirrorNet`); exported with the metadata ``mirror=equivariant``.
+    mirror: bool = False
+    #: Sigmoid RPN: weight each relation's positives by its negatives / positives.
+    balance_labels: bool = True
+    #: Sigmoid RPN: mark the absences the box centres prove (`GEOMETRIC_NEGATIVES`).
+    geometric_negatives: bool = True
+    #: Widths of the hidden layers (the paper's by default).
+    rpn_hidden: tuple[int, ...] = (32, 16)
+    rin_hidden: tuple[int, ...] = (64, 16, 8)
 
 
 def _torch() -> Any:
@@ -40,64 +53,200 @@ def _torch() -> Any:
     return torch
 
 
+#: Positions of the x and w coordinates of the two boxes in a network's input, and of the
+#: right/left entries of the one-hot relation (RIN's inputs 8..13).
+_X, _W = (0, 4), (2, 6)
+_RIGHT, _LEFT = RELATIONS.index("right_of"), RELATIONS.index("left_of")
+
+
+class MirrorNet:
+    """An MLP whose weights are tied so that mirroring the input (x -> 1 - x - w for both
+    boxes, and the one-hot relation's left <-> right) swaps RPN's left/right outputs and
+    leaves everything else as it was, exactly (in exact arithmetic; in float32 to rounding).
+
+    * First layer: units in pairs (k, k'). Unit k' computes what unit k computes on the
+      mirrored input: its x weights are negated, its w weights become w - x, its bias gains
+      both x weights, and its one-hot left/right weights are swapped. Mirroring the input
+      therefore swaps the two halves.
+    * Hidden layers: weights ``[[A, B], [B, A]]`` and biases ``[c, c]``, which commute with
+      swapping the halves.
+    * Output: a left/right pair of rows ``[a, b]`` / ``[b, a]`` with one bias; every other
+      row ``[g, g]``.
+
+    The result is a plain MLP of the same widths (``dense()`` gives its layers), so the
+    engine runs it at no extra cost.
+    """
+
+    def __init__(self, sizes: list[int], one_hot: int, outputs: str, dropout: float) -> None:
+        torch = _torch()
+        nn = torch.nn
+        if any(n % 2 for n in sizes[1:-1]):
+            raise ValueError(f"a mirror-tied network needs even hidden widths, got {sizes}")
+        self.sizes, self.one_hot, self.outputs = sizes, one_hot, outputs
+        self.module = nn.Module()
+        self.module.first = nn.Linear(sizes[0], sizes[1] // 2)
+        self.module.hidden = nn.ModuleList(
+            [nn.Linear(a, b // 2) for a, b in zip(sizes[1:-2], sizes[2:-1])]
+        )
+        half = sizes[-2] // 2
+        self.pair = outputs == "rpn"
+        rows = len(RELATIONS) - 1 if self.pair else 1  # one row for right/left
+        self.module.out = nn.Linear(half, rows)
+        if self.pair:  # the right row's weights on the second half (the left row's on the first)
+            self.module.cross = nn.Parameter(torch.zeros(half, dtype=torch.float32))
+        self.dropout = nn.Dropout(dropout)
+
+    # torch.nn.Module-like surface used by `fit`.
+    def parameters(self) -> Any:
+        return self.module.parameters()
+
+    def state_dict(self) -> Any:
+        return self.module.state_dict()
+
+    def load_state_dict(self, state: Any) -> None:
+        self.module.load_state_dict(state)
+
+    def train(self) -> None:
+        self.module.train()
+        self.dropout.train()
+
+    def eval(self) -> None:
+        self.module.eval()
+        self.dropout.eval()
+
+    def dense(self) -> list[tuple[Any, Any]]:
+        """The full (weight (out, in), bias) of every layer, as torch tensors."""
+        torch = _torch()
+        m = self.module
+        w, b = m.first.weight, m.first.bias
+        wm = w.clone()
+        bm = b.clone()
+        for x, width in zip(_X, _W):
+            wm[:, x] = -w[:, x]
+            wm[:, width] = w[:, width] - w[:, x]
+            bm = bm + w[:, x]
+        if self.one_hot:
+            wm[:, 8 + _RIGHT], wm[:, 8 + _LEFT] = w[:, 8 + _LEFT], w[:, 8 + _RIGHT]
+        layers = [(torch.cat([w, wm]), torch.cat([b, bm]))]
+        for lin in m.hidden:
+            n_in = lin.weight.shape[1]
+            a, bb = lin.weight[:, : n_in // 2], lin.weight[:, n_in // 2 :]
+            full = torch.cat([torch.cat([a, bb], 1), torch.cat([bb, a], 1)], 0)
+            layers.append((full, torch.cat([lin.bias, lin.bias])))
+        g, c = m.out.weight, m.out.bias
+        if not self.pair:
+            return [*layers, (torch.cat([g, g], 1), c)]
+        # Row 0 of `out` with `cross` is the right/left pair; rows 1.. are the other four.
+        a, bb = g[0], m.cross
+        rows, bias = [], []
+        sym = iter(range(1, g.shape[0]))
+        for r in range(len(RELATIONS)):
+            if r == _RIGHT:
+                rows.append(torch.cat([a, bb]))
+                bias.append(c[0])
+            elif r == _LEFT:
+                rows.append(torch.cat([bb, a]))
+                bias.append(c[0])
+            else:
+                k = next(sym)
+                rows.append(torch.cat([g[k], g[k]]))
+                bias.append(c[k])
+        return [*layers, (torch.stack(rows), torch.stack(bias))]
+
+    def __call__(self, x: Any) -> Any:
+        torch = _torch()
+        layers = self.dense()
+        h = x
+        for k, (w, b) in enumerate(layers):
+            h = h @ w.T + b
+            if k + 1 < len(layers):
+                h = self.dropout(torch.relu(h))
+        return h
+
+
 def build_rpn(cfg: FitConfig) -> Any:
     """8→32→16→6 with dropout before every hidden and the output layer (the paper), on the
     input only with ``input_dropout`` (see FitConfig); optional BatchNorm after each hidden
     ReLU (the authors' release)."""
     nn = _torch().nn
     d = cfg.dropout
+    sizes = [8, *cfg.rpn_hidden, 6]
+    if cfg.mirror:
+        if cfg.batchnorm or cfg.input_dropout:
+            raise ValueError("a mirror-tied RPN has no BatchNorm and no input dropout")
+        return MirrorNet(sizes, 0, "rpn", d)
 
     def bn(n: int) -> list[Any]:
         return [nn.BatchNorm1d(n, eps=1e-3)] if cfg.batchnorm else []
 
-    return nn.Sequential(
-        nn.Dropout(cfg.input_dropout),
-        nn.Linear(8, 32),
-        nn.ReLU(),
-        *bn(32),
-        nn.Dropout(d),
-        nn.Linear(32, 16),
-        nn.ReLU(),
-        *bn(16),
-        nn.Dropout(d),
-        nn.Linear(16, 6),
-    )
+    mods: list[Any] = [nn.Dropout(cfg.input_dropout)]
+    for a, b in zip(sizes[:-2], sizes[1:-1]):
+        mods += [nn.Linear(a, b), nn.ReLU(), *bn(b), nn.Dropout(d)]
+    return nn.Sequential(*mods, nn.Linear(sizes[-2], sizes[-1]))
 
 
 def build_rin(cfg: FitConfig) -> Any:
     """14→64→16→8→1 with ReLU and dropout after each hidden layer; sigmoid in the loss."""
     nn = _torch().nn
     d = cfg.dropout
-    return nn.Sequential(
-        nn.Linear(14, 64),
-        nn.ReLU(),
-        nn.Dropout(d),
-        nn.Linear(64, 16),
-        nn.ReLU(),
-        nn.Dropout(d),
-        nn.Linear(16, 8),
-        nn.ReLU(),
-        nn.Dropout(d),
-        nn.Linear(8, 1),
-    )
+    sizes = [14, *cfg.rin_hidden, 1]
+    if cfg.mirror:
+        return MirrorNet(sizes, len(RELATIONS), "rin", d)
+    mods: list[Any] = []
+    for a, b in zip(sizes[:-2], sizes[1:-1]):
+        mods += [nn.Linear(a, b), nn.ReLU(), nn.Dropout(d)]
+    return nn.Sequential(*mods, nn.Linear(sizes[-2], sizes[-1]))
 
 
-def predict(net: Any, x: np.ndarray, kind: str) -> np.ndarray:
+def predict(net: Any, x: np.ndarray, kind: str, rpn_output: str = "softmax") -> np.ndarray:
     """Eval-mode outputs: RPN probabilities (M, 6) or RIN scores (M,)."""
     torch = _torch()
     net.eval()
     with torch.no_grad():
         z = net(torch.from_numpy(np.ascontiguousarray(x, dtype=np.float32)))
-        out = torch.softmax(z, 1) if kind == "rpn" else torch.sigmoid(z[:, 0])
+        if kind == "rpn":
+            out = torch.softmax(z, 1) if rpn_output == "softmax" else torch.sigmoid(z)
+        else:
+            out = torch.sigmoid(z[:, 0])
     result: np.ndarray = out.numpy()
     return result
 
 
 def accuracy(kind: str, scores: np.ndarray, y: np.ndarray) -> float:
+    """RPN: six-way argmax accuracy against relation indices, or, for multi-label targets
+    (M, 6) with NaN for unknown, the share of known labels that p > 0.5 gets right. RIN:
+    binary accuracy at 0.5."""
     if len(y) == 0:
         return float("nan")
+    if kind == "rpn" and y.ndim == 2:
+        known = ~np.isnan(y)
+        return float(((scores > 0.5) == (y == 1))[known].mean()) if known.any() else float("nan")
     pred = scores.argmax(1) if kind == "rpn" else (scores > 0.5).astype(np.float32)
     return float((pred == y).mean())
+
+
+def _loss(kind: str, cfg: FitConfig, train: PairSet) -> Any:
+    """The loss: cross-entropy for a softmax RPN, binary cross-entropy for RIN, and for a
+    sigmoid RPN a binary cross-entropy over the known labels, each relation's positives
+    weighted by its negatives / positives (so p = 0.5 is its balanced decision point)."""
+    torch = _torch()
+    if kind == "rin":
+        bce = torch.nn.BCEWithLogitsLoss()
+        return lambda z, y: bce(z[:, 0], y)
+    if cfg.rpn_output == "softmax":
+        return torch.nn.CrossEntropyLoss()
+    pos = np.nansum(train.y == 1, axis=0)
+    neg = np.nansum(train.y == 0, axis=0)
+    ratio = neg / np.maximum(pos, 1) if cfg.balance_labels else np.ones(6)
+    weight = torch.from_numpy(ratio.astype(np.float32))
+    bce = torch.nn.BCEWithLogitsLoss(pos_weight=weight, reduction="none")
+
+    def masked(z: Any, y: Any) -> Any:
+        known = ~torch.isnan(y)
+        loss = bce(z, torch.nan_to_num(y))
+        return (loss * known).sum() / known.sum().clamp(min=1)
+
+    return masked
 
 
 def fit(kind: str, train: PairSet, val: PairSet, cfg: FitConfig) -> tuple[Any, dict[str, Any]]:
@@ -108,7 +257,7 @@ def fit(kind: str, train: PairSet, val: PairSet, cfg: FitConfig) -> tuple[Any, d
     gen = torch.Generator().manual_seed(cfg.seed)
     net = build_rpn(cfg) if kind == "rpn" else build_rin(cfg)
     opt = torch.optim.Adam(net.parameters(), lr=cfg.lr, amsgrad=kind == "rpn")
-    loss_fn = torch.nn.CrossEntropyLoss() if kind == "rpn" else torch.nn.BCEWithLogitsLoss()
+    loss_fn = _loss(kind, cfg, train)
     x = torch.from_numpy(train.x)
     y = torch.from_numpy(train.y)
     best: tuple[float, int, dict[str, Any] | None] = (-1.0, 0, None)
@@ -120,11 +269,10 @@ def fit(kind: str, train: PairSet, val: PairSet, cfg: FitConfig) -> tuple[Any, d
             if len(idx) < 2:
                 continue
             opt.zero_grad()
-            z = net(x[idx])
-            loss = loss_fn(z, y[idx]) if kind == "rpn" else loss_fn(z[:, 0], y[idx])
+            loss = loss_fn(net(x[idx]), y[idx])
             loss.backward()
             opt.step()
-        acc = accuracy(kind, predict(net, val.x, kind), val.y)
+        acc = accuracy(kind, predict(net, val.x, kind, cfg.rpn_output), val.y)
         if acc > best[0]:
             best = (acc, epoch, {k: v.clone() for k, v in net.state_dict().items()})
         elif epoch - best[1] >= cfg.patience:
@@ -139,6 +287,13 @@ def layers_of(net: Any, final: str) -> list[tuple[np.ndarray, np.ndarray, str]]:
     into the next Linear (BN(x) = a x + c ⇒ W' = W diag(a), b' = b + W c)."""
     torch = _torch()
     nn = torch.nn
+    if isinstance(net, MirrorNet):
+        with torch.no_grad():
+            dense = [
+                (w.detach().numpy().astype(np.float32), b.detach().numpy().astype(np.float32))
+                for w, b in net.dense()
+            ]
+        return [(w, b, "relu") for w, b in dense[:-1]] + [(*dense[-1], final)]
     mods = [m for m in net if not isinstance(m, (nn.Dropout, nn.ReLU))]
     out: list[tuple[np.ndarray, np.ndarray, str]] = []
     pending = None
@@ -160,8 +315,14 @@ def layers_of(net: Any, final: str) -> list[tuple[np.ndarray, np.ndarray, str]]:
     return out
 
 
-def to_model(rpn: Any, rin: Any, metadata: dict[str, str]) -> Model:
-    return Model.from_layers(layers_of(rpn, "softmax"), layers_of(rin, "sigmoid"), metadata)
+def to_model(rpn: Any, rin: Any, metadata: dict[str, str], cfg: FitConfig | None = None) -> Model:
+    """The refexp model of two trained networks (RPN's output kind and the mirror tie from
+    ``cfg``, declared in the metadata)."""
+    cfg = cfg or FitConfig()
+    meta = {**metadata, "rpn_output": cfg.rpn_output}
+    if cfg.mirror:
+        meta["mirror"] = "equivariant"
+    return Model.from_layers(layers_of(rpn, cfg.rpn_output), layers_of(rin, "sigmoid"), meta)
 
 
 def confusion(kind: str, scores: np.ndarray, data: PairSet) -> list[list[int]]:
@@ -169,8 +330,9 @@ def confusion(kind: str, scores: np.ndarray, data: PairSet) -> list[list[int]]:
     into 6 rows of 4."""
     if kind == "rpn":
         m = np.zeros((6, 6), dtype=int)
-        for t, p in zip(data.y, scores.argmax(1)):
-            m[int(t), int(p)] += 1
+        for t, p in zip(data.relation, scores.argmax(1)):
+            if t >= 0:
+                m[int(t), int(p)] += 1
         return m.tolist()
     rows = []
     for r in range(6):
@@ -216,12 +378,13 @@ def cross_validate(kind: str, data: PairSet, folds: int, cfg: FitConfig) -> CVRe
         test, val = fold == k, fold == (k + 1) % folds
         train = ~(test | val)
         net, info = fit(kind, data.subset(train), data.subset(val), cfg)
+        out = cfg.rpn_output
         accs = {
-            part: accuracy(kind, predict(net, data.x[m], kind), data.y[m])
+            part: accuracy(kind, predict(net, data.x[m], kind, out), data.y[m])
             for part, m in (("train", train), ("val", val), ("test", test))
         }
         res.folds.append({**accs, "best_epoch": float(info["best_epoch"])})
-        cm = np.array(confusion(kind, predict(net, data.x[test], kind), data.subset(test)))
+        cm = np.array(confusion(kind, predict(net, data.x[test], kind, out), data.subset(test)))
         total = cm if total is None else total + cm
     res.confusion = None if total is None else total.tolist()
     return res
@@ -255,6 +418,7 @@ __all__ = [
     "RELATIONS",
     "CVResult",
     "FitConfig",
+    "MirrorNet",
     "accuracy",
     "build_rin",
     "build_rpn",

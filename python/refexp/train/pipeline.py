@@ -11,8 +11,8 @@ from typing import Any
 import numpy as np
 
 from ..model import Model
-from .data import RELATIONS, AnnotatedImage, load_images
-from .datasets import PairSet, rin_set, rpn_set, split_by_image
+from .data import RELATIONS, AnnotatedImage, detect_format, load_images, load_mapping
+from .datasets import PairSet, rin_set, rpn_multilabel_set, rpn_set, split_by_image
 from .fit import (
     FitConfig,
     accuracy,
@@ -61,9 +61,79 @@ def test_sets(images: list[AnnotatedImage], seed: int) -> tuple[PairSet, PairSet
     )
 
 
+FRONT, BEHIND = RELATIONS.index("in_front_of"), RELATIONS.index("behind")
+
+
+def depth_metrics(model: Model, images: list[AnnotatedImage], threshold: float = 0.5) -> dict:
+    """Front/behind on pairs people ordered (2.5VRD): pairwise order accuracy (p(in front of)
+    against p(behind), both orders of every pair) next to the bottom-edge rule ("the box whose
+    bottom edge is lower is closer"), and "said when true" at ``threshold``: recall and
+    precision of in_front_of / behind over the ordered pairs with a label (clear, or about
+    the same distance, where neither is true)."""
+    clear = [(im, i, j) for im in images for i, j, r in sorted(im.relations) if r == FRONT]
+    same = [(im, i, j) for im in images for i, j, r in sorted(im.negatives) if r == FRONT]
+    if not clear:
+        return {"pairs": 0}
+
+    def boxes(rows: list[tuple[AnnotatedImage, int, int]]) -> tuple[np.ndarray, np.ndarray]:
+        a = np.array([im.boxes[i] for im, i, _ in rows], dtype=np.float32).reshape(-1, 4)
+        b = np.array([im.boxes[j] for im, _, j in rows], dtype=np.float32).reshape(-1, 4)
+        return a, b
+
+    near, far = boxes(clear)  # near is in front of far
+    p_nf = model.presence(near, far, box_format="xywh")
+    p_fn = model.presence(far, near, box_format="xywh")
+    order = np.concatenate([p_nf[:, FRONT] > p_nf[:, BEHIND], p_fn[:, BEHIND] > p_fn[:, FRONT]])
+    bottom = (near[:, 1] + near[:, 3]) > (far[:, 1] + far[:, 3])
+    # Said when true: every ordered labelled pair, each relation judged on its own.
+    truth_front = np.concatenate([np.ones(len(near), bool), np.zeros(len(near), bool)])
+    p_all = np.concatenate([p_nf, p_fn])
+    if same:
+        a, b = boxes(same)
+        p_all = np.concatenate([p_all, model.presence(a, b, box_format="xywh")])
+        truth_front = np.concatenate([truth_front, np.zeros(len(a), bool)])
+    truth_behind = np.concatenate(
+        [np.zeros(len(near), bool), np.ones(len(near), bool), np.zeros(len(same), bool)]
+    )
+    said = np.concatenate([p_all[:, FRONT] > threshold, p_all[:, BEHIND] > threshold])
+    truth = np.concatenate([truth_front, truth_behind])
+    tp = int((said & truth).sum())
+    return {
+        "pairs": len(clear),
+        "same_distance_pairs": len(same),
+        "order_accuracy": float(order.mean()),
+        "bottom_edge_rule": float(bottom.mean()),
+        "threshold": threshold,
+        "recall": tp / max(int(truth.sum()), 1),
+        "precision": tp / max(int(said.sum()), 1),
+    }
+
+
+def evaluate_on(model: Model, fmt: str, images: list[AnnotatedImage]) -> dict[str, Any]:
+    """A model's test figures on one dataset's held-out images: relation accuracy for VRD /
+    VG, depth order and front/behind said-when-true for 2.5VRD."""
+    if fmt == "25vrd":
+        return {"depth": depth_metrics(model, images)}
+    rpn_test, rin_test = test_sets(images, 0)
+    return evaluate_model(model, rpn_test, rin_test)
+
+
+def _datasets(
+    data: list[tuple[Path, str | None]], mapping: str | None
+) -> list[tuple[Path, str, str]]:
+    """(folder, format, mapping) per dataset: formats detected where not given; ``mapping``
+    applies to the datasets of the format it declares, the others use their own."""
+    declared = load_mapping(mapping).dataset if mapping else None
+    out = []
+    for path, fmt in data:
+        f = fmt or detect_format(path)
+        out.append((path, f, mapping if mapping and declared in (f, "") else f))
+    return out
+
+
 def run_training(
-    data: Path,
-    fmt: str = "vrd",
+    data: Path | list[tuple[Path, str | None]],
+    fmt: str | None = "vrd",
     out: Path | None = None,
     mapping: str | None = None,
     cv: int = 10,
@@ -72,18 +142,34 @@ def run_training(
     cfg: FitConfig | None = None,
     log: Any = sys.stderr,
 ) -> dict[str, Any]:
+    """Builds the sets from one dataset folder or several (``[(folder, format or None)]``),
+    cross-validates, fits the final networks, tests them (and ``peer``) on each dataset's
+    held-out split, and exports the model to ``out``."""
     cfg = cfg or FitConfig(seed=seed)
     cfg.seed = seed
-    train_images = load_images(data, fmt, "train", mapping)
-    test_images = load_images(data, fmt, "test", mapping)
-    rpn_data = rpn_set(train_images, seed=seed)
+    sets = _datasets([(Path(data), fmt)] if isinstance(data, (str, Path)) else data, mapping)
+    train_images: list[AnnotatedImage] = []
+    tests: dict[str, list[AnnotatedImage]] = {}
+    for path, f, m in sets:
+        train_images += load_images(path, f, "train", m)
+        tests[f] = tests.get(f, []) + load_images(path, f, "test", m)
+    multi = cfg.rpn_output == "sigmoid"
+    rpn_data = (
+        rpn_multilabel_set(train_images, geometric=cfg.geometric_negatives)
+        if multi
+        else rpn_set(train_images, seed=seed)
+    )
     rin_data = rin_set(train_images, seed=seed)
+    names = "+".join(f for _, f, _ in sets)
+    maps = "+".join(m for _, _, m in sets)
     report: dict[str, Any] = {
-        "dataset": fmt,
-        "data": str(data),
-        "mapping": mapping or fmt,
+        "dataset": names,
+        "data": [str(p) for p, _, _ in sets],
+        "mapping": maps,
         "seed": seed,
-        "images": {"train": len(train_images), "test": len(test_images)},
+        "rpn_output": cfg.rpn_output,
+        "mirror": cfg.mirror,
+        "images": {"train": len(train_images), "test": {k: len(v) for k, v in tests.items()}},
         "rpn_set": {"total": len(rpn_data), "per_relation": rpn_data.counts()},
         "rin_set": {
             "total": len(rin_data),
@@ -92,6 +178,14 @@ def run_training(
             "per_relation": rin_data.counts(),
         },
     }
+    if multi:
+        report["rpn_set"]["labels"] = {
+            k: {
+                "present": int((rpn_data.y[:, i] == 1).sum()),
+                "absent": int((rpn_data.y[:, i] == 0).sum()),
+            }
+            for i, k in enumerate(RELATIONS)
+        }
     print(f"RPN set: {report['rpn_set']}\nRIN set: {report['rin_set']}", file=log)
     if cv > 1:
         report["cv"] = {
@@ -104,27 +198,39 @@ def run_training(
     rpn, rpn_info = fit("rpn", rpn_data.subset(vfold != 0), rpn_data.subset(vfold == 0), cfg)
     vfold = split_by_image(rin_data.image, 10, seed + 1)
     rin, rin_info = fit("rin", rin_data.subset(vfold != 0), rin_data.subset(vfold == 0), cfg)
-    rpn_test, rin_test = test_sets(test_images, seed)
+    flags = f" --rpn-output {cfg.rpn_output}" + (" --mirror" if cfg.mirror else "")
     meta = {
-        "source": f"refexp train --format {fmt} --mapping {mapping or fmt} --seed {seed}",
-        "dataset": fmt,
-        "mapping": mapping or fmt,
+        "source": f"refexp train --format {names} --mapping {maps} --seed {seed}{flags}",
+        "dataset": names,
+        "mapping": maps,
         "git_revision": git_revision(),
     }
-    model = to_model(rpn, rin, meta)
+    model = to_model(rpn, rin, meta, cfg)
     report["final"] = {"rpn": rpn_info, "rin": rin_info}
-    report["test"] = {"ours": evaluate_model(model, rpn_test, rin_test)}
-    if peer is not None:
-        theirs = evaluate_model(peer, rpn_test, rin_test)
-        ours_p = model_scores(model, rpn_test, "rpn").argmax(1)
-        peer_p = model_scores(peer, rpn_test, "rpn").argmax(1)
-        theirs["rpn_argmax_agreement_with_ours"] = float((ours_p == peer_p).mean())
-        report["test"]["peer"] = theirs
+    report["test"] = {}
+    for f, images in tests.items():
+        ours = evaluate_on(model, f, images)
+        if peer is not None and f != "25vrd":
+            theirs = evaluate_on(peer, f, images)
+            rpn_test = test_sets(images, 0)[0]
+            ours_p = model_scores(model, rpn_test, "rpn").argmax(1)
+            peer_p = model_scores(peer, rpn_test, "rpn").argmax(1)
+            theirs["rpn_argmax_agreement_with_ours"] = float((ours_p == peer_p).mean())
+        elif peer is not None:
+            theirs = evaluate_on(peer, f, images)
+        report["test"][f] = {"ours": ours, **({"peer": theirs} if peer is not None else {})}
     extra = metadata_for(
         {
             "metrics": {
                 "cv": _cv_brief(report),
-                "test": {k: report["test"]["ours"][k] for k in ("rpn_accuracy", "rin_accuracy")},
+                "test": {
+                    f: {
+                        k: v
+                        for k, v in r["ours"].items()
+                        if k in ("rpn_accuracy", "rin_accuracy", "depth")
+                    }
+                    for f, r in report["test"].items()
+                },
             },
             "rpn_set": report["rpn_set"],
             "rin_set": report["rin_set"],
@@ -161,23 +267,36 @@ def format_table(report: dict[str, Any]) -> str:
                 for p in ("train", "val", "test")
             )
             lines.append(f"{net.upper():6}{cells}")
-    t = report["test"]
-    lines.append("")
-    lines.append(
-        f"held-out test ({report['images']['test']} images): "
-        f"{t['ours']['rpn_pairs']} RPN pairs, {t['ours']['rin_pairs']} RIN pairs"
-    )
-    lines.append(f"{'model':10}{'RPN':>8}{'RIN':>8}   " + " ".join(f"{k:>12}" for k in RELATIONS))
-    for who in ("ours", "peer"):
-        if who in t:
-            r = t[who]
-            per = " ".join(f"{100 * r['rpn_per_relation'][k]:>12.1f}" for k in RELATIONS)
+    for f, t in report["test"].items():
+        lines.append("")
+        lines.append(f"held-out test, {f} ({report['images']['test'][f]} images)")
+        if "depth" in t["ours"]:
             lines.append(
-                f"{who:10}{100 * r['rpn_accuracy']:>8.2f}{100 * r['rin_accuracy']:>8.2f}   {per}"
+                f"{'model':10}{'pairs':>7}{'order':>8}{'bottom-edge':>13}"
+                f"{'recall@T':>10}{'precision@T':>13}"
             )
-    if "peer" in t:
+            for who in ("ours", "peer"):
+                if who in t:
+                    d = t[who]["depth"]
+                    lines.append(
+                        f"{who:10}{d['pairs']:>7}{100 * d['order_accuracy']:>8.1f}"
+                        f"{100 * d['bottom_edge_rule']:>13.1f}{100 * d['recall']:>10.1f}"
+                        f"{100 * d['precision']:>13.1f}"
+                    )
+            continue
+        lines.append(f"{t['ours']['rpn_pairs']} RPN pairs, {t['ours']['rin_pairs']} RIN pairs")
         lines.append(
-            f"RPN argmax agreement ours vs peer: "
-            f"{100 * t['peer']['rpn_argmax_agreement_with_ours']:.1f} %"
+            f"{'model':10}{'RPN':>8}{'RIN':>8}   " + " ".join(f"{k:>12}" for k in RELATIONS)
         )
+        for who in ("ours", "peer"):
+            if who in t:
+                r = t[who]
+                per = " ".join(f"{100 * r['rpn_per_relation'][k]:>12.1f}" for k in RELATIONS)
+                acc = f"{100 * r['rpn_accuracy']:>8.2f}{100 * r['rin_accuracy']:>8.2f}"
+                lines.append(f"{who:10}{acc}   {per}")
+        if "peer" in t:
+            lines.append(
+                f"RPN argmax agreement ours vs peer: "
+                f"{100 * t['peer']['rpn_argmax_agreement_with_ours']:.1f} %"
+            )
     return "\n".join(lines)

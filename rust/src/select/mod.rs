@@ -1,5 +1,6 @@
 //! Choosing what to say: the paper's learned method and the KRREG baseline.
 
+pub mod checked;
 pub mod krreg;
 pub mod learned;
 
@@ -58,28 +59,59 @@ pub trait Networks: Sync {
     fn score(&self, w: &mut Self::Work, scene: &Scene, i: usize, cands: &mut [Candidate]);
 }
 
-/// Settings shared by both methods.
+/// Distance scale of the soft listener, in normalised image units.
+pub const DEFAULT_SIGMA: f32 = 0.3;
+/// Smallest lead the checked speaker requires of the soft listener (see the README's
+/// measurements).
+pub const DEFAULT_CHECK_MARGIN: f32 = 0.3;
+
+/// Settings of the methods.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Options {
     /// A relation is present when its RPN probability is strictly above this (the paper: 0.5).
     pub threshold: f32,
+    /// The soft listener's distance scale (checked method).
+    pub sigma: f32,
+    /// The lead the checked speaker requires of the soft listener.
+    pub margin: f32,
 }
 
 impl Default for Options {
     fn default() -> Self {
-        Options { threshold: 0.5 }
+        Options {
+            threshold: 0.5,
+            sigma: DEFAULT_SIGMA,
+            margin: DEFAULT_CHECK_MARGIN,
+        }
     }
 }
 
 impl Options {
-    /// Options with a checked threshold.
+    /// Options with a checked threshold (and the default listener settings).
     pub fn new(threshold: f32) -> Result<Options> {
         if !(threshold.is_finite() && (0.0..1.0).contains(&threshold)) {
             return Err(input_err!(
                 "threshold must be a number in [0, 1), got {threshold}"
             ));
         }
-        Ok(Options { threshold })
+        Ok(Options {
+            threshold,
+            ..Options::default()
+        })
+    }
+
+    /// The checked speaker's listener settings, checked.
+    pub fn with_listener(self, sigma: f32, margin: f32) -> Result<Options> {
+        if !(sigma.is_finite() && sigma > 0.0 && (0.0..1.0).contains(&margin)) {
+            return Err(input_err!(
+                "sigma must be > 0 and margin in [0, 1), got {sigma}, {margin}"
+            ));
+        }
+        Ok(Options {
+            sigma,
+            margin,
+            ..self
+        })
     }
 }
 
