@@ -74,10 +74,11 @@ def test_integer_labels_with_names(toy_model: refexp.Model) -> None:
 
 
 def test_expression_fields(dogan_model: refexp.Model) -> None:
-    e = refexp.describe(B, L, 2, image_size=SIZE, model=dogan_model)
+    e = refexp.describe(B, L, 2, image_size=SIZE, model=dogan_model, method="learned")
     assert isinstance(e, refexp.Expression)
     assert str(e) == e.text and e.text.startswith("the banana ")
     assert e.target == 2 and e.target_label == "banana" and e.method == "learned"
+    assert e.form == "relation" and e.references == (e.reference,) and e.margin is None
     assert e.relation in refexp.RELATIONS and e.relations == (e.relation,)
     assert e.reference is not None and e.reference_label == L[e.reference]
     assert (
@@ -89,6 +90,12 @@ def test_expression_fields(dogan_model: refexp.Model) -> None:
     assert e.found and isinstance(e.unique, bool)
     d = e.to_dict()
     assert d["text"] == e.text and d["relations"] == e.relations and set(d) >= {"unique", "found"}
+    assert set(d) >= {"form", "margin", "references", "position"}
+    # The default method is the checked speaker: the same object, checked words.
+    c = refexp.describe(B, L, 2, image_size=SIZE, model=dogan_model)
+    assert c.method == "checked" and c.target == 2 and c.unique
+    assert c.margin is not None and c.margin > refexp.DEFAULT_CHECK_MARGIN
+    assert c.to_dict()["form"] == c.form in ("relation", "position", "relations")
     assert repr(e).startswith("Expression('the banana")
     k = refexp.describe(B, L, 2, image_size=SIZE, model=dogan_model, method="krreg")
     assert k.method == "krreg" and k.informativeness is None

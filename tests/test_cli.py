@@ -39,7 +39,8 @@ def test_describe_prints_the_sentence(model_file: Path, toy_model: refexp.Model)
 def test_describe_json_and_all(model_file: Path) -> None:
     r = run("describe", str(SCENE), "-t", "1", "--json", "--model", str(model_file))
     d = json.loads(r.stdout)
-    assert d["target"] == 1 and d["target_label"] == "banana" and d["method"] == "learned"
+    assert d["target"] == 1 and d["target_label"] == "banana" and d["method"] == "checked"
+    assert d["form"] in ("relation", "relations", "position") and d["margin"] is not None
     r = run(
         "describe", str(SCENE), "--all", "--json", "--method", "krreg", "--model", str(model_file)
     )

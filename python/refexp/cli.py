@@ -202,6 +202,11 @@ def _parser() -> argparse.ArgumentParser:
         help="let a model judge its own words (the table is marked self-judged)",
     )
     v.add_argument("--threshold", type=float, default=0.5, help="RPN presence threshold T")
+    v.add_argument(
+        "--check-margin",
+        type=float,
+        help="the lead the checked speaker requires (default: refexp.DEFAULT_CHECK_MARGIN)",
+    )
     v.add_argument("--sigma", type=float, default=0.3, help="soft listener distance scale")
     v.add_argument("--margin", type=float, default=0.1, help="soft listener tie margin")
     v.add_argument("--bootstrap", type=int, default=1000, help="bootstrap resamples (CIs)")
@@ -438,11 +443,23 @@ def _eval(args: argparse.Namespace) -> int:
             "the bundled model's table needs an outside judge: --authors DIR or --judge MODEL"
         )
     allow = args.allow_self_judge
-    tables = [ev.Table("bundled", ours, judge, ev.methods_for(ours, args.threshold, wanted), allow)]
+    tables = [
+        ev.Table(
+            "bundled",
+            ours,
+            judge,
+            ev.methods_for(ours, args.threshold, wanted, args.check_margin),
+            allow,
+        )
+    ]
     if authors is not None:
         tables.append(
             ev.Table(
-                "authors", authors, ours, ev.methods_for(authors, args.threshold, wanted), allow
+                "authors",
+                authors,
+                ours,
+                ev.methods_for(authors, args.threshold, wanted, args.check_margin),
+                allow,
             )
         )
     images = load_images(args.data, args.format, args.split, args.mapping)

@@ -173,9 +173,14 @@ def _said(scene: BenchScene, t: int, rel: int, ref: int) -> Said:
 Method = Callable[[BenchScene, Sequence[int]], dict[int, Said | None]]
 
 
-def learned(model: Model, threshold: float = 0.5, method: str = "learned") -> Method:
-    """The paper's method (or, with ``method="checked"``, the checked speaker)."""
+def learned(
+    model: Model, threshold: float = 0.5, method: str = "learned", margin: float | None = None
+) -> Method:
+    """The paper's method (or, with ``method="checked"``, the checked speaker, whose check
+    requires a lead of ``margin``, default `refexp.DEFAULT_CHECK_MARGIN`)."""
     from .api import describe_all
+
+    extra = {} if margin is None else {"margin": margin}
 
     def run(scene: BenchScene, targets: Sequence[int]) -> dict[int, Said | None]:
         all_ = describe_all(
@@ -185,6 +190,7 @@ def learned(model: Model, threshold: float = 0.5, method: str = "learned") -> Me
             model=model,
             threshold=threshold,
             method=method,
+            **extra,
         )
         return {t: _from_expression(all_[t]) for t in targets}
 
@@ -260,11 +266,14 @@ def random_relation(model: Model, seed: int = 0, threshold: float = 0.5) -> Meth
 
 
 def methods_for(
-    model: Model, threshold: float = 0.5, names: Sequence[str] = METHODS
+    model: Model,
+    threshold: float = 0.5,
+    names: Sequence[str] = METHODS,
+    check_margin: float | None = None,
 ) -> dict[str, Method]:
     """The benchmark's methods, every one taking its relations from ``model``."""
     makers: dict[str, Callable[[], Method]] = {
-        "checked": lambda: learned(model, threshold, "checked"),
+        "checked": lambda: learned(model, threshold, "checked", check_margin),
         "learned": lambda: learned(model, threshold),
         "krreg": lambda: krreg(model, threshold),
         "nearest": lambda: nearest(model),

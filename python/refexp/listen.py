@@ -122,11 +122,11 @@ def _norm(label: str) -> str:
     return " ".join(str(label).replace("_", " ").lower().split())
 
 
-def _label_at(rest: str, names: list[str], stops: Sequence[str]) -> str:
+def _label_at(rest: str, names: list[str], follow: str, stops: Sequence[str]) -> str:
     """The class name that ``rest`` starts with: the longest known name followed by the end or
-    a stop word; without known names, everything up to the first stop."""
+    ``follow``; else everything up to the first of ``stops`` (or the end)."""
     for n in names:
-        if rest == n or any(rest.startswith(n + s) for s in stops):
+        if rest == n or rest.startswith(n + follow):
             return n
     cut = min((i for i in (rest.find(s) for s in stops) if i >= 0), default=-1)
     return rest if cut < 0 else rest[:cut]
@@ -168,7 +168,7 @@ def parse(expression: Any, labels: Sequence[str] | None = None) -> Parsed:
             label = rest[: -len(words) - 1]
             if label and (not names or label in names):
                 return Parsed(label, (), (side, 0))
-    target = _label_at(rest, names, [" " + p + " " for p, _ in phrases])
+    target = _label_at(rest, names, " ", [" " + p + " " for p, _ in phrases])
     rest = rest[len(target) :].strip()
     if not target:
         raise InputError(f"expected 'the <object> ...', got {expression!r}")
@@ -188,8 +188,7 @@ def parse(expression: Any, labels: Sequence[str] | None = None) -> Parsed:
         if not rels:
             raise InputError(f"expected a relation before 'the' in {expression!r}")
         rest = rest[4:]
-        stops = [" and " + p + " " for p, _ in phrases]
-        ref = _label_at(rest, names, stops)
+        ref = _label_at(rest, names, " and ", [" and " + p + " " for p, _ in phrases])
         if not ref:
             raise InputError(f"expected 'the <object>' after the relation in {expression!r}")
         clauses.append((tuple(rels), ref))

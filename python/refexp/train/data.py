@@ -8,6 +8,7 @@ from __future__ import annotations
 import csv
 import json
 import zlib
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -236,7 +237,7 @@ def load_25vrd(
         for row in csv.reader(f):
             if len(row) >= 2:
                 names[row[0]] = _norm(row[1])
-    parts = []
+    parts: list[tuple[str, Callable[[str], bool]]] = []
     if split in ("train", "all"):
         parts.append(("train", lambda _iid: True))
     if split in ("train", "test", "all"):
@@ -271,9 +272,9 @@ def load_25vrd(
         for iid in sorted(pairs):
             objs = _Objects(1.0, 1.0)
             index = {}
-            for oid, (label, *box) in sorted(objects[iid].items()):
-                if _valid(*box, 1.0, 1.0):
-                    index[oid] = objs.add(label, *box)
+            for oid, (label, x, y, w, h) in sorted(objects[iid].items()):
+                if _valid(x, y, w, h, 1.0, 1.0):
+                    index[oid] = objs.add(label, x, y, w, h)
             rels: set[tuple[int, int, int]] = set()
             negs: set[tuple[int, int, int]] = set()
             for a, b, d in pairs[iid]:

@@ -238,11 +238,11 @@ def rpn_multilabel_set(
             rows_x.append(np.concatenate([im.boxes[s], im.boxes[o]]))
             rows_y.append(y)
             rows_img.append(img)
-    y = np.asarray(rows_y, dtype=np.float32).reshape(-1, 6)
-    first = np.where((y == 1).any(axis=1), np.argmax(y == 1, axis=1), -1)
+    labels = np.asarray(rows_y, dtype=np.float32).reshape(-1, 6)
+    first = np.where((labels == 1).any(axis=1), np.argmax(labels == 1, axis=1), -1)
     return PairSet(
         np.asarray(rows_x, dtype=np.float32).reshape(-1, 8),
-        y,
+        labels,
         first.astype(np.int64),
         np.asarray(rows_img, dtype=np.int64),
     )

@@ -64,7 +64,9 @@ def test_sets(images: list[AnnotatedImage], seed: int) -> tuple[PairSet, PairSet
 FRONT, BEHIND = RELATIONS.index("in_front_of"), RELATIONS.index("behind")
 
 
-def depth_metrics(model: Model, images: list[AnnotatedImage], threshold: float = 0.5) -> dict:
+def depth_metrics(
+    model: Model, images: list[AnnotatedImage], threshold: float = 0.5
+) -> dict[str, Any]:
     """Front/behind on pairs people ordered (2.5VRD): pairwise order accuracy (p(in front of)
     against p(behind), both orders of every pair) next to the bottom-edge rule ("the box whose
     bottom edge is lower is closer"), and "said when true" at ``threshold``: recall and

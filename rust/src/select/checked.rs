@@ -14,10 +14,10 @@
 //!
 //! A candidate is **unambiguous** when the soft listener picks t with a lead above the
 //! margin and the strict listener picks t alone. Among the unambiguous ones the first form in
-//! the order above is said; within one relation, a reference of another class first, then a
-//! reference whose class is unique in the scene (easy to find), then the highest RIN
-//! informativeness; positions prefer the extreme one and then the wider lead; two relations the
-//! wider lead. When nothing is unambiguous, the candidate with the widest soft lead is said
+//! the order above is said; within one relation the widest soft lead (then the higher RIN
+//! informativeness), which served an outside listener better than ranking by RIN first
+//! (README: "The checked speaker"); positions prefer the extreme one and then the wider lead;
+//! two relations the wider lead. When nothing is unambiguous, the candidate with the widest soft lead is said
 //! with `unique = false`: the method always speaks.
 
 use crate::error::Result;
@@ -179,9 +179,9 @@ fn speak<N: Networks>(
         }
     }
     // RIN on the candidates that pass, to rank them.
-    let mut passing: Vec<Candidate> = ones
+    let pass: Vec<&OneRelation> = ones.iter().filter(|o| o.verdict.passes).collect();
+    let mut scored: Vec<Candidate> = pass
         .iter()
-        .filter(|o| o.verdict.passes)
         .map(|o| Candidate {
             relation: o.relation,
             reference: o.reference,
@@ -189,67 +189,37 @@ fn speak<N: Networks>(
             informativeness: f32::NAN,
         })
         .collect();
-    if !passing.is_empty() {
-        nets.score(w, scene, t, &mut passing);
-        let count = |c: u32| scene.classes().iter().filter(|&&k| k == c).count();
-        let key = |c: &Candidate| {
-            let other = scene.class(c.reference) != scene.class(t);
-            let easy = count(scene.class(c.reference)) == 1;
-            (other, easy, c.informativeness)
-        };
-        let mut best = passing[0];
-        for c in &passing[1..] {
-            let (a, b) = (key(c), key(&best));
-            if (a.0, a.1) > (b.0, b.1) || ((a.0, a.1) == (b.0, b.1) && a.2 > b.2) {
-                best = *c;
+    if !scored.is_empty() {
+        nets.score(w, scene, t, &mut scored);
+        // The widest lead first (measured: words that win by more travel better to another
+        // listener), then the higher informativeness, then the earlier candidate.
+        let mut best = 0;
+        for k in 1..scored.len() {
+            let (a, b) = (pass[k].verdict.lead, pass[best].verdict.lead);
+            if a > b || (a == b && scored[k].informativeness > scored[best].informativeness) {
+                best = k;
             }
         }
-        let lead = ones
-            .iter()
-            .find(|o| o.relation == best.relation && o.reference == best.reference)
-            .map_or(0.0, |o| o.verdict.lead);
+        let c = scored[best];
         let mut e = Expression::clauses(
             scene,
             t,
-            &[(best.relation, best.reference)],
-            best.presence,
-            Some(best.informativeness),
+            &[(c.relation, c.reference)],
+            c.presence,
+            Some(c.informativeness),
             Method::Checked,
         );
         e.unique = true;
-        e.margin = Some(lead);
+        e.margin = Some(pass[best].verdict.lead);
         return e;
     }
     // Positions.
-    let mut positions: Vec<(Position, Verdict)> = Vec::new();
-    for axis in [Axis::X, Axis::Y] {
-        for from_end in [false, true] {
-            let probe = Position {
-                axis,
-                from_end,
-                rank: 0,
-            };
-            // The target's rank: how many members come before it along the axis.
-            let rank = rank_of(scene, members, t, probe);
-            if rank > MAX_RANK {
-                continue;
-            }
-            let pos = Position { rank, ..probe };
-            let heard = Heard::Position(pos);
-            let s = listen::scores(scene, members, &heard, opts.sigma, false, |_, _| {
-                [0.0; COUNT]
-            });
-            let st = listen::scores(scene, members, &heard, opts.sigma, true, |_, _| {
-                [0.0; COUNT]
-            });
-            positions.push((pos, verdict(&s, st, t, opts.margin)));
-        }
-    }
-    let best_position = positions
+    let positions = position_candidates(scene, t, members, opts);
+    if let Some(&(pos, v)) = positions
         .iter()
         .filter(|p| p.1.passes)
-        .min_by(|a, b| a.0.rank.cmp(&b.0.rank).then(b.1.lead.total_cmp(&a.1.lead)));
-    if let Some(&(pos, v)) = best_position {
+        .min_by(|a, b| a.0.rank.cmp(&b.0.rank).then(b.1.lead.total_cmp(&a.1.lead)))
+    {
         let mut e = Expression::position(scene, t, pos, Method::Checked);
         e.unique = true;
         e.margin = Some(v.lead);
@@ -337,6 +307,40 @@ fn speak<N: Networks>(
             e
         }
     }
+}
+
+/// Every position of `t` among its class up to [`MAX_RANK`], from each side, with verdicts.
+fn position_candidates(
+    scene: &Scene,
+    t: usize,
+    members: &[usize],
+    opts: &Options,
+) -> Vec<(Position, Verdict)> {
+    let mut out = Vec::new();
+    for axis in [Axis::X, Axis::Y] {
+        for from_end in [false, true] {
+            let probe = Position {
+                axis,
+                from_end,
+                rank: 0,
+            };
+            let rank = rank_of(scene, members, t, probe);
+            if rank > MAX_RANK {
+                continue;
+            }
+            let heard = Heard::Position(Position { rank, ..probe });
+            let hear = |strict| {
+                listen::scores(scene, members, &heard, opts.sigma, strict, |_, _| {
+                    [0.0; COUNT]
+                })
+            };
+            out.push((
+                Position { rank, ..probe },
+                verdict(&hear(false), hear(true), t, opts.margin),
+            ));
+        }
+    }
+    out
 }
 
 /// The rank of `t` among `members` along the position's axis (0: the first from that end).

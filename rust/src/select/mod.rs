@@ -63,7 +63,7 @@ pub trait Networks: Sync {
 pub const DEFAULT_SIGMA: f32 = 0.3;
 /// Smallest lead the checked speaker requires of the soft listener (see the README's
 /// measurements).
-pub const DEFAULT_CHECK_MARGIN: f32 = 0.3;
+pub const DEFAULT_CHECK_MARGIN: f32 = 0.2;
 
 /// Settings of the methods.
 #[derive(Clone, Copy, Debug, PartialEq)]
