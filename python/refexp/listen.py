@@ -149,7 +149,7 @@ def parse(expression: Any, labels: Sequence[str] | None = None) -> Parsed:
             raise InputError("the expression is empty (the method said nothing)")
         expression = text
     text = _norm(expression).rstrip(".!?").strip()
-    if not text.startswith("the "):
+    if not text.startswith("the ") or text.endswith(" and"):
         raise InputError(f"expected 'the <object> ...', got {expression!r}")
     rest = text[4:]
     names = sorted({_norm(v) for v in labels}, key=len, reverse=True) if labels else []

@@ -40,6 +40,9 @@ class FitConfig:
     balance_labels: bool = True
     #: Sigmoid RPN: mark the absences the box centres prove (`GEOMETRIC_NEGATIVES`).
     geometric_negatives: bool = True
+    #: Sigmoid RPN: after training, raise each relation's decision point so that "p > 0.5"
+    #: reaches this precision on the validation images (None: leave it at the balanced point).
+    calibrate_precision: float | None = 0.9
     #: Widths of the hidden layers (the paper's by default).
     rpn_hidden: tuple[int, ...] = (32, 16)
     rin_hidden: tuple[int, ...] = (64, 16, 8)
@@ -282,6 +285,39 @@ def fit(kind: str, train: PairSet, val: PairSet, cfg: FitConfig) -> tuple[Any, d
     return net, {"best_epoch": best[1], "val_accuracy": best[0], "epochs_run": epoch + 1}
 
 
+def calibration_shifts(net: Any, val: PairSet, precision: float) -> np.ndarray:
+    """Per relation, the smallest logit shift (>= 0) after which "p > 0.5" reaches
+    ``precision`` on the known labels of ``val`` (a multi-label RPN set); where no shift
+    reaches it, the shift of the best precision that keeps half the recall. Left and right
+    get the larger of their two shifts, which keeps a mirror-tied network equivariant."""
+    torch = _torch()
+    net.eval()
+    with torch.no_grad():
+        z = net(torch.from_numpy(np.ascontiguousarray(val.x))).numpy().astype(np.float64)
+    shifts = np.zeros(len(RELATIONS))
+    for r in range(len(RELATIONS)):
+        known = ~np.isnan(val.y[:, r])
+        zr, yr = z[known, r], val.y[known, r] == 1
+        if yr.sum() == 0:
+            continue
+        order = np.argsort(-zr, kind="stable")  # predicting the top k as present, for every k
+        tp = np.cumsum(yr[order])
+        prec = tp / np.arange(1, len(order) + 1)
+        recall = tp / yr.sum()
+        ok = np.nonzero(prec >= precision)[0]
+        if len(ok):
+            k = int(ok.max())  # the most predicted while the precision holds
+        else:
+            half = np.nonzero(recall >= 0.5)[0]
+            k = int(half[np.argmax(prec[half])]) if len(half) else len(order) - 1
+        # Shift so that exactly the top k + 1 stay above 0 (midway to the next logit).
+        edge = zr[order[k]] if k + 1 >= len(order) else 0.5 * (zr[order[k]] + zr[order[k + 1]])
+        shifts[r] = max(0.0, float(edge))
+    lr = max(shifts[_RIGHT], shifts[_LEFT])
+    shifts[_RIGHT] = shifts[_LEFT] = lr
+    return shifts
+
+
 def layers_of(net: Any, final: str) -> list[tuple[np.ndarray, np.ndarray, str]]:
     """Dense layers ``(weight (out, in), bias, activation)`` in eval form, each BatchNorm folded
     into the next Linear (BN(x) = a x + c ⇒ W' = W diag(a), b' = b + W c)."""
@@ -315,14 +351,26 @@ def layers_of(net: Any, final: str) -> list[tuple[np.ndarray, np.ndarray, str]]:
     return out
 
 
-def to_model(rpn: Any, rin: Any, metadata: dict[str, str], cfg: FitConfig | None = None) -> Model:
+def to_model(
+    rpn: Any,
+    rin: Any,
+    metadata: dict[str, str],
+    cfg: FitConfig | None = None,
+    rpn_shift: np.ndarray | None = None,
+) -> Model:
     """The refexp model of two trained networks (RPN's output kind and the mirror tie from
-    ``cfg``, declared in the metadata)."""
+    ``cfg``, declared in the metadata); ``rpn_shift`` is subtracted from RPN's output
+    logits (see `calibration_shifts`)."""
     cfg = cfg or FitConfig()
     meta = {**metadata, "rpn_output": cfg.rpn_output}
     if cfg.mirror:
         meta["mirror"] = "equivariant"
-    return Model.from_layers(layers_of(rpn, cfg.rpn_output), layers_of(rin, "sigmoid"), meta)
+    rpn_layers = layers_of(rpn, cfg.rpn_output)
+    if rpn_shift is not None:
+        w, b, act = rpn_layers[-1]
+        rpn_layers[-1] = (w, (b - rpn_shift).astype(np.float32), act)
+        meta["rpn_calibration"] = ",".join(f"{v:.4f}" for v in rpn_shift)
+    return Model.from_layers(rpn_layers, layers_of(rin, "sigmoid"), meta)
 
 
 def confusion(kind: str, scores: np.ndarray, data: PairSet) -> list[list[int]]:
@@ -422,6 +470,7 @@ __all__ = [
     "accuracy",
     "build_rin",
     "build_rpn",
+    "calibration_shifts",
     "confusion",
     "cross_validate",
     "fit",

@@ -16,6 +16,7 @@ from .datasets import PairSet, rin_set, rpn_multilabel_set, rpn_set, split_by_im
 from .fit import (
     FitConfig,
     accuracy,
+    calibration_shifts,
     confusion,
     cross_validate,
     fit,
@@ -198,6 +199,10 @@ def run_training(
     # Final networks: all training images, 10 % of them (by image) for early stopping.
     vfold = split_by_image(rpn_data.image, 10, seed + 1)
     rpn, rpn_info = fit("rpn", rpn_data.subset(vfold != 0), rpn_data.subset(vfold == 0), cfg)
+    shift = None
+    if multi and cfg.calibrate_precision is not None:
+        shift = calibration_shifts(rpn, rpn_data.subset(vfold == 0), cfg.calibrate_precision)
+        rpn_info["calibration_shifts"] = dict(zip(RELATIONS, shift.tolist()))
     vfold = split_by_image(rin_data.image, 10, seed + 1)
     rin, rin_info = fit("rin", rin_data.subset(vfold != 0), rin_data.subset(vfold == 0), cfg)
     flags = f" --rpn-output {cfg.rpn_output}" + (" --mirror" if cfg.mirror else "")
@@ -207,7 +212,7 @@ def run_training(
         "mapping": maps,
         "git_revision": git_revision(),
     }
-    model = to_model(rpn, rin, meta, cfg)
+    model = to_model(rpn, rin, meta, cfg, shift)
     report["final"] = {"rpn": rpn_info, "rin": rin_info}
     report["test"] = {}
     for f, images in tests.items():
