@@ -1,4 +1,5 @@
-//! Criterion benches of the core: describe (learned, KRREG), describe_all and the networks.
+//! Criterion benches of the core: describe (checked, learned, KRREG), describe_all and the
+//! networks.
 //!
 //! The model is `REFEXP_MODEL` when set, else the bundled `python/refexp/data/default.safetensors`
 //! when present, else random weights of the paper's layer sizes (same cost per pair).
@@ -85,7 +86,11 @@ fn benches(c: &mut Criterion) {
     let mut g = c.benchmark_group("describe");
     for n in [5usize, 10, 20, 50, 100, 200] {
         let s = scene(n, n as u64);
-        for (name, method) in [("learned", Method::Learned), ("krreg", Method::Krreg)] {
+        for (name, method) in [
+            ("checked", Method::Checked),
+            ("learned", Method::Learned),
+            ("krreg", Method::Krreg),
+        ] {
             // Cycle through the targets: their cost differs with their class's size.
             let mut t = 0;
             g.bench_with_input(BenchmarkId::new(name, n), &s, |b, s| {
@@ -101,9 +106,11 @@ fn benches(c: &mut Criterion) {
     g.sample_size(20);
     for n in [10usize, 50, 100, 200] {
         let s = scene(n, n as u64);
-        g.bench_with_input(BenchmarkId::new("learned", n), &s, |b, s| {
-            b.iter(|| describe_all(&m, s, Method::Learned, &opts))
-        });
+        for (name, method) in [("checked", Method::Checked), ("learned", Method::Learned)] {
+            g.bench_with_input(BenchmarkId::new(name, n), &s, |b, s| {
+                b.iter(|| describe_all(&m, s, method, &opts))
+            });
+        }
     }
     g.finish();
     // The kernels alone, on 1,024 pairs, per instruction-set path this CPU has.

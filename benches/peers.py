@@ -6,7 +6,8 @@ model's weights):
 * ``torch naive``: one torch forward per pair and per candidate, as the authors' code does;
 * ``torch batched``: every needed pair in one RPN forward, every candidate in one RIN forward;
 * ``numpy batched``: the same with numpy;
-* ``refexp``: ``refexp.describe`` with numpy input, and with plain lists.
+* ``refexp``: ``refexp.describe(method="learned")`` with numpy input, and with plain lists;
+* ``refexp checked``: the default method (the checked speaker), held to 2x the learned one.
 
 All peers are single-threaded (torch gets ``set_num_threads(1)``). Scenes have a realistic class
 mix: about N/3 classes, so most objects share their class with others. The numbers are medians
@@ -187,8 +188,11 @@ def main(argv: list[str] | None = None) -> int:
     peers["numpy batched"] = lambda b, lab, t: select(
         xywh_of(b), lab, t, rpn_np, lambda x: rin_np(x).reshape(-1)
     )
-    peers["refexp (numpy)"] = lambda b, lab, t: refexp.describe(b, lab, t, model=model)
-    peers["refexp (lists)"] = lambda b, lab, t: refexp.describe(b.tolist(), lab, t, model=model)
+    learned = {"model": model, "method": "learned"}
+    peers["refexp (numpy)"] = lambda b, lab, t: refexp.describe(b, lab, t, **learned)
+    peers["refexp (lists)"] = lambda b, lab, t: refexp.describe(b.tolist(), lab, t, **learned)
+    # The default method, which checks its words with both listeners (its budget: 2x learned).
+    peers["refexp checked"] = lambda b, lab, t: refexp.describe(b, lab, t, model=model)
 
     results: dict[str, dict[int, float]] = {name: {} for name in peers}
     agree: dict[int, str] = {}
@@ -197,7 +201,7 @@ def main(argv: list[str] | None = None) -> int:
         # The numpy peer and refexp must say the same words (same weights, same algorithm).
         same = sum(
             select(xywh_of(b), lab, t, rpn_np, lambda x: rin_np(x).reshape(-1))
-            == refexp.describe(b, lab, t, model=model).text
+            == refexp.describe(b, lab, t, **learned).text
             for b, lab in scenes
             for t in range(min(n, 10))
         )
@@ -255,7 +259,7 @@ def batch_throughput(model: refexp.Model, n: int, count: int) -> dict[str, float
         best = float("inf")
         for _ in range(5):
             t0 = time.perf_counter()
-            refexp.describe_batch(items, model=model)
+            refexp.describe_batch(items, model=model, method="learned")
             best = min(best, time.perf_counter() - t0)
         out[key] = count / best
     refexp.set_parallel(False)

@@ -324,3 +324,21 @@ def test_image_cli_errors_are_one_line(tmp_path: Path) -> None:
         timeout=60,
     )
     assert r.returncode == 2 and "no detector" in r.stderr
+
+
+def test_draw_marks_every_object_a_position_mentions(tmp_path: Path) -> None:
+    need_module("PIL")
+    from PIL import Image
+
+    from refexp.draw import PEER_COLOUR, TARGET_COLOUR, draw_expression
+
+    boxes = [[40, 200, 100, 260], [300, 200, 360, 260], [560, 200, 620, 260]]
+    labels = ["cup", "cup", "cup"]
+    e = refexp.describe(boxes, labels, 0, image_size=(640, 480))
+    assert e.form == "position" and e.text == "the cup on the left"
+    draw_expression(None, boxes, labels, e, tmp_path / "p.png", image_size=(640, 480))
+    im = np.asarray(Image.open(tmp_path / "p.png").convert("RGB")).astype(int)
+    for idx, colour in ((0, TARGET_COLOUR), (1, PEER_COLOUR), (2, PEER_COLOUR)):
+        x0, y0, _, y1 = boxes[idx]
+        edge = im[y0 + 1 : y1 - 1, x0 + 1]
+        assert np.mean(np.all(np.abs(edge - colour) < 40, axis=1)) > 0.8, idx

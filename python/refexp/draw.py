@@ -1,5 +1,6 @@
-"""Pictures of an expression: the image with every box and label, the target and the reference
-highlighted, and the words as a caption (Pillow, extra `viz`)."""
+"""Pictures of an expression: the image with every box and label, every object the words
+mention highlighted (the target, each reference, and for a position the objects it is counted
+among), and the words as a caption (Pillow, extra `viz`)."""
 
 from __future__ import annotations
 
@@ -11,11 +12,13 @@ import numpy as np
 
 from .errors import DetectorError, InputError
 
-__all__ = ["REFERENCE_COLOUR", "TARGET_COLOUR", "draw_expression"]
+__all__ = ["PEER_COLOUR", "REFERENCE_COLOUR", "TARGET_COLOUR", "draw_expression"]
 
-#: Outline colours (RGB): the target green, the reference orange, the others grey.
+#: Outline colours (RGB): the target green, the references orange, the objects a position is
+#: counted among ("the second cup from the left": the other cups) blue, the others grey.
 TARGET_COLOUR = (0, 200, 0)
 REFERENCE_COLOUR = (255, 140, 0)
+PEER_COLOUR = (30, 120, 255)
 OTHER_COLOUR = (170, 170, 170)
 
 
@@ -52,14 +55,21 @@ def draw_expression(
     canvas = Image.new("RGB", (w, h + caption_h), (255, 255, 255))
     canvas.paste(im, (0, 0))
     draw = ImageDraw.Draw(canvas)
-    target, reference = expression.target, expression.reference
-    order = [i for i in range(len(b)) if i not in (target, reference)]
-    order += [i for i in (reference, target) if i is not None]
+    target = expression.target
+    refs = set(getattr(expression, "references", ()) or ())
+    if expression.reference is not None:
+        refs.add(expression.reference)
+    peers: set[int] = set()
+    if getattr(expression, "position", None) is not None:
+        peers = {i for i, v in enumerate(labels) if v == labels[target] and i != target}
+    colour_of = {i: PEER_COLOUR for i in peers} | {i: REFERENCE_COLOUR for i in refs}
+    colour_of[target] = TARGET_COLOUR
+    # The highlighted ones last, so they are drawn on top; the target at the very end.
+    order = [i for i in range(len(b)) if i not in colour_of]
+    order += [i for i in colour_of if i != target] + [target]
     for i in order:
-        colour = (
-            TARGET_COLOUR if i == target else REFERENCE_COLOUR if i == reference else OTHER_COLOUR
-        )
-        width = line * 2 if i in (target, reference) else line
+        colour = colour_of.get(i, OTHER_COLOUR)
+        width = line * 2 if i in colour_of else line
         x0, y0, x1, y1 = (float(v) for v in b[i])
         draw.rectangle([x0, y0, max(x0, x1), max(y0, y1)], outline=colour, width=width)
         tag = f"{i}: {labels[i]}"

@@ -618,6 +618,22 @@ def markdown_report(report: dict[str, Any]) -> str:
             )
         out.append("")
     out += [
+        "Forms said, and the expressions marked unique (% of targets; of those, % soft correct):",
+        "",
+        "| table | method | type | relation | relations | position | unique "
+        "| unique: soft correct |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for name, table in report["tables"].items():
+        for method, r in table["methods"].items():
+            f, u = r["forms"], r["unique"]
+            out.append(
+                f"| {name} | {method} | "
+                + " | ".join(f"{f[k]:.1f}" for k in FORMS)
+                + f" | {u['share']:.1f} | {u['soft_correct']:.1f} |"
+            )
+    out += [
+        "",
         "Soft-listener correct % by sigma and margin (the default is sigma=0.3, m=0.1):",
         "",
         "| table | method | " + " | ".join(c.replace(",", ", ") for c in GRID_COLUMNS) + " |",

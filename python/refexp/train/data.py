@@ -29,9 +29,25 @@ class Mapping:
     name: str
     dataset: str
     table: dict[str, int]  # normalised predicate -> relation index
+    #: Predicates read as left/right by the box centres when side by side (see `side_of`).
+    side_by_side: frozenset[str] = frozenset()
+    #: Side by side: the horizontal centre offset is at least this times the vertical one.
+    side_by_side_ratio: float = 2.0
 
     def relation_of(self, predicate: str) -> int | None:
         return self.table.get(_norm(predicate))
+
+    def side_of(self, predicate: str, subject: Any, obj: Any) -> int | None:
+        """For a side-by-side predicate ("next to"), "to the left of" or "to the right of"
+        by the centres of two ``(x, y, w, h)`` boxes when the horizontal offset is at least
+        ``side_by_side_ratio`` times the vertical one; else None."""
+        if _norm(predicate) not in self.side_by_side:
+            return None
+        dx = (subject[0] + subject[2] / 2) - (obj[0] + obj[2] / 2)
+        dy = (subject[1] + subject[3] / 2) - (obj[1] + obj[3] / 2)
+        if abs(dx) < self.side_by_side_ratio * abs(dy) or dx == 0:
+            return None
+        return RELATIONS.index("left_of" if dx < 0 else "right_of")
 
 
 def _norm(s: str) -> str:
@@ -39,7 +55,8 @@ def _norm(s: str) -> str:
 
 
 def load_mapping(name_or_path: str) -> Mapping:
-    """A bundled mapping by name (``vrd``, ``vrd-with-on``, ``vg``) or a JSON file."""
+    """A bundled mapping by name (``vrd``, ``vrd-sides``, ``vrd-with-on``, ``vg``, ``25vrd``)
+    or a JSON file."""
     p = Path(name_or_path)
     if p.suffix == ".json" and p.is_file():
         doc = json.loads(p.read_text())
@@ -47,7 +64,8 @@ def load_mapping(name_or_path: str) -> Mapping:
         ref = resources.files("refexp.train") / "mappings" / f"{name_or_path}.json"
         if not ref.is_file():
             raise InputError(
-                f"unknown mapping {name_or_path!r} (bundled: vrd, vrd-with-on, vg, 25vrd)"
+                f"unknown mapping {name_or_path!r} "
+                "(bundled: vrd, vrd-sides, vrd-with-on, vg, 25vrd)"
             )
         doc = json.loads(ref.read_text())
     table: dict[str, int] = {}
@@ -58,7 +76,12 @@ def load_mapping(name_or_path: str) -> Mapping:
             if _norm(pr) in table:
                 raise InputError(f"mapping {doc.get('name')}: predicate {pr!r} mapped twice")
             table[_norm(pr)] = RELATIONS.index(key)
-    return Mapping(doc.get("name", p.stem), doc.get("dataset", ""), table)
+    sides = frozenset(_norm(v) for v in doc.get("side_by_side", []))
+    clash = sorted(sides & set(table))
+    if clash:
+        raise InputError(f"mapping {doc.get('name')}: {clash} both mapped and side by side")
+    ratio = float(doc.get("side_by_side_ratio", 2.0))
+    return Mapping(doc.get("name", p.stem), doc.get("dataset", ""), table, sides, ratio)
 
 
 @dataclass
@@ -138,7 +161,10 @@ def load_vrd(
             if len(ids) != 2 or ids[0] == ids[1]:
                 continue
             pairs.add((ids[0], ids[1]))
-            r = mapping.relation_of(predicates[a["predicate"]])
+            pred = predicates[a["predicate"]]
+            r = mapping.relation_of(pred)
+            if r is None and mapping.side_by_side:
+                r = mapping.side_of(pred, objs.boxes[ids[0]], objs.boxes[ids[1]])
             if r is not None:
                 rels.add((ids[0], ids[1], r))
         if objs.boxes:

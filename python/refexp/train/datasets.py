@@ -196,8 +196,17 @@ GEOMETRIC_NEGATIVES = {
 }
 
 
+#: The four relations in the image plane; front and behind are depth.
+IN_PLANE = frozenset(
+    RELATIONS.index(k) for k in ("right_of", "left_of", "on_top_of", "at_bottom_of")
+)
+
+
 def rpn_multilabel_set(
-    images: list[AnnotatedImage], mirror: bool = True, geometric: bool = True
+    images: list[AnnotatedImage],
+    mirror: bool = True,
+    geometric: bool = True,
+    exclusive_plane: bool = False,
 ) -> PairSet:
     """The set of a multi-label (sigmoid) RPN: one row per ordered pair that any annotation
     touches, ``y`` (M, 6) with 1 (present), 0 (absent) or NaN (unknown, left out of the loss).
@@ -206,6 +215,9 @@ def rpn_multilabel_set(
       converse absent for (s, o), r absent for (o, s) ("left of" excludes "right of");
     * people's negatives (2.5VRD "about the same distance"): absent;
     * with ``geometric``, the centre rules of ``GEOMETRIC_NEGATIVES`` mark more absences;
+    * with ``exclusive_plane``, an annotated in-plane relation (left, right, on top, at the
+      bottom) marks the other three absent: the annotator named the pair's relation in the
+      image plane; depth (front, behind) stays independent;
     * a label that the annotations give both ways stays unknown.
 
     ``relation`` holds each row's first present relation (or -1), for counts and folds.
@@ -221,6 +233,9 @@ def rpn_multilabel_set(
             pos.setdefault((o, s), set()).add(CONVERSE[r])
             neg.setdefault((s, o), set()).add(CONVERSE[r])
             neg.setdefault((o, s), set()).add(r)
+            if exclusive_plane and r in IN_PLANE:
+                neg[(s, o)] |= IN_PLANE - {r}
+                neg[(o, s)] |= IN_PLANE - {CONVERSE[r]}
         for s, o, r in sorted(im.negatives):
             neg.setdefault((s, o), set()).add(r)
         centre = im.boxes[:, :2] + im.boxes[:, 2:] / 2

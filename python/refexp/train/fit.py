@@ -40,6 +40,8 @@ class FitConfig:
     balance_labels: bool = True
     #: Sigmoid RPN: mark the absences the box centres prove (`GEOMETRIC_NEGATIVES`).
     geometric_negatives: bool = True
+    #: Sigmoid RPN: an annotated in-plane relation excludes the other three in-plane ones.
+    exclusive_plane: bool = False
     #: Sigmoid RPN: after training, raise each relation's decision point so that "p > 0.5"
     #: reaches this precision on the validation images (None: leave it at the balanced point).
     calibrate_precision: float | None = 0.9

@@ -68,11 +68,15 @@ FRONT, BEHIND = RELATIONS.index("in_front_of"), RELATIONS.index("behind")
 def depth_metrics(
     model: Model, images: list[AnnotatedImage], threshold: float = 0.5
 ) -> dict[str, Any]:
-    """Front/behind on pairs people ordered (2.5VRD): pairwise order accuracy (p(in front of)
-    against p(behind), both orders of every pair) next to the bottom-edge rule ("the box whose
-    bottom edge is lower is closer"), and "said when true" at ``threshold``: recall and
-    precision of in_front_of / behind over the ordered pairs with a label (clear, or about
-    the same distance, where neither is true)."""
+    """Front/behind on pairs people ordered (2.5VRD):
+
+    * ``order_accuracy``: p(in front of) against p(behind), both orders of every pair with a
+      clear label, next to the bottom-edge rule ("the box whose bottom edge is lower is
+      closer", ``bottom_edge_rule``);
+    * "said when true" at ``threshold`` over the same ordered pairs: ``recall`` (a true
+      in_front_of / behind said) and ``precision`` (what is said is true);
+    * ``said_on_same_distance``: how often either is said for pairs people judged "about the
+      same distance"."""
     clear = [(im, i, j) for im in images for i, j, r in sorted(im.relations) if r == FRONT]
     same = [(im, i, j) for im in images for i, j, r in sorted(im.negatives) if r == FRONT]
     if not clear:
@@ -88,21 +92,13 @@ def depth_metrics(
     p_fn = model.presence(far, near, box_format="xywh")
     order = np.concatenate([p_nf[:, FRONT] > p_nf[:, BEHIND], p_fn[:, BEHIND] > p_fn[:, FRONT]])
     bottom = (near[:, 1] + near[:, 3]) > (far[:, 1] + far[:, 3])
-    # Said when true: every ordered labelled pair, each relation judged on its own.
-    truth_front = np.concatenate([np.ones(len(near), bool), np.zeros(len(near), bool)])
-    p_all = np.concatenate([p_nf, p_fn])
-    if same:
-        a, b = boxes(same)
-        p_all = np.concatenate([p_all, model.presence(a, b, box_format="xywh")])
-        truth_front = np.concatenate([truth_front, np.zeros(len(a), bool)])
-    truth_behind = np.concatenate(
-        [np.zeros(len(near), bool), np.ones(len(near), bool), np.zeros(len(same), bool)]
-    )
-    said = np.concatenate([p_all[:, FRONT] > threshold, p_all[:, BEHIND] > threshold])
-    truth = np.concatenate([truth_front, truth_behind])
+    p = np.concatenate([p_nf, p_fn])
+    n = len(near)
+    truth = np.concatenate([np.arange(2 * n) < n, np.arange(2 * n) >= n])  # front, behind
+    said = np.concatenate([p[:, FRONT] > threshold, p[:, BEHIND] > threshold])
     tp = int((said & truth).sum())
-    return {
-        "pairs": len(clear),
+    out = {
+        "pairs": n,
         "same_distance_pairs": len(same),
         "order_accuracy": float(order.mean()),
         "bottom_edge_rule": float(bottom.mean()),
@@ -110,6 +106,13 @@ def depth_metrics(
         "recall": tp / max(int(truth.sum()), 1),
         "precision": tp / max(int(said.sum()), 1),
     }
+    if same:
+        a, b = boxes(same)
+        ps = model.presence(a, b, box_format="xywh")
+        out["said_on_same_distance"] = float(
+            ((ps[:, FRONT] > threshold) | (ps[:, BEHIND] > threshold)).mean()
+        )
+    return out
 
 
 def evaluate_on(model: Model, fmt: str, images: list[AnnotatedImage]) -> dict[str, Any]:
@@ -158,7 +161,9 @@ def run_training(
         tests[f] = tests.get(f, []) + load_images(path, f, "test", m)
     multi = cfg.rpn_output == "sigmoid"
     rpn_data = (
-        rpn_multilabel_set(train_images, geometric=cfg.geometric_negatives)
+        rpn_multilabel_set(
+            train_images, geometric=cfg.geometric_negatives, exclusive_plane=cfg.exclusive_plane
+        )
         if multi
         else rpn_set(train_images, seed=seed)
     )
@@ -201,8 +206,19 @@ def run_training(
     rpn, rpn_info = fit("rpn", rpn_data.subset(vfold != 0), rpn_data.subset(vfold == 0), cfg)
     shift = None
     if multi and cfg.calibrate_precision is not None:
-        shift = calibration_shifts(rpn, rpn_data.subset(vfold == 0), cfg.calibrate_precision)
-        rpn_info["calibration_shifts"] = dict(zip(RELATIONS, shift.tolist()))
+        # Front/behind: people's clear depth orders on the early-stopping images.
+        held = {int(i) for i in np.unique(rpn_data.image[vfold == 0])}
+        depth = [
+            AnnotatedImage(im.name, im.width, im.height, im.boxes, im.labels, im.relations)
+            for k, im in enumerate(train_images)
+            if k in held and im.covers == frozenset({FRONT, BEHIND})
+        ]
+        if depth:
+            ordered = rpn_multilabel_set(depth, mirror=False, geometric=False)
+            shift = calibration_shifts(rpn, ordered, cfg.calibrate_precision)
+            keep = np.isin(np.arange(len(RELATIONS)), [FRONT, BEHIND])
+            shift = np.where(keep, shift, 0.0)
+            rpn_info["calibration_shifts"] = dict(zip(RELATIONS, shift.tolist()))
     vfold = split_by_image(rin_data.image, 10, seed + 1)
     rin, rin_info = fit("rin", rin_data.subset(vfold != 0), rin_data.subset(vfold == 0), cfg)
     flags = f" --rpn-output {cfg.rpn_output}" + (" --mirror" if cfg.mirror else "")
