@@ -212,3 +212,22 @@ def test_parallel_switch_does_not_change_results(toy_model: refexp.Model) -> Non
     finally:
         refexp.set_parallel(True)
     assert on == off
+
+
+def test_expressions_and_models_pickle_and_hash(toy_model: refexp.Model) -> None:
+    import pickle
+
+    said = refexp.describe_all(B, L, image_size=SIZE, model=toy_model)
+    said += [
+        refexp.describe(B, L, 2, image_size=SIZE, model=toy_model, method=m)
+        for m in ("learned", "krreg")
+    ]
+    for e in said:
+        back = pickle.loads(pickle.dumps(e))
+        assert back == e and hash(back) == hash(e) and back.to_dict() == e.to_dict()
+    assert len(set(said)) == len({e.text + e.method for e in said})
+    m = pickle.loads(pickle.dumps(refexp.Model.default()))
+    assert m.content_hash == refexp.Model.default().content_hash and m.path is not None
+    t = pickle.loads(pickle.dumps(toy_model))
+    assert t.content_hash == toy_model.content_hash and t.path is None
+    assert refexp.describe(B, L, 2, image_size=SIZE, model=t) == said[2]

@@ -218,7 +218,7 @@ def test_eval_cli_on_the_vrd_test_split(tmp_path: Path) -> None:
     assert bundled["judge"]["hash"] == theirs["speaker"]["hash"]
     assert theirs["judge"]["hash"] == bundled["speaker"]["hash"]
     for table in (bundled, theirs):
-        assert set(table["methods"]) == {"learned", "krreg", "nearest", "random"}
+        assert set(table["methods"]) == {"checked", "learned", "krreg", "nearest", "random"}
         for m in table["methods"].values():
             for listener in ("soft", "strict"):
                 assert sum(m[listener].values()) == pytest.approx(100.0)

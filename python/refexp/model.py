@@ -191,9 +191,20 @@ class Model:
             as_array(target_boxes), as_array(reference_boxes), rels, image_size, box_format
         )
 
+    def __reduce__(self) -> tuple[Any, tuple[bytes, str | None]]:
+        """Pickles by the weights file's bytes (and remembers the path it came from), for
+        multiprocessing workers and Ray; the copy has the same ``content_hash``."""
+        return (_from_state, (self.to_bytes(), None if self.path is None else str(self.path)))
+
     def __repr__(self) -> str:
         where = f"{str(self.path)!r}" if self.path is not None else "<bytes>"
         return f"Model({where}, layers={self.layer_sizes})"
+
+
+def _from_state(data: bytes, path: str | None) -> Model:
+    m = Model.from_bytes(data)
+    m.path = None if path is None else Path(path)
+    return m
 
 
 def _relation_index(r: Any) -> int:

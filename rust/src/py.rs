@@ -15,7 +15,7 @@ use crate::error::Error;
 use crate::listen::{self as listeners, Axis, Clause, Heard, Position};
 use crate::mlp::{Activation, Dense, Mlp};
 use crate::model::Model;
-use crate::realise::{Expression, Method};
+use crate::realise::{Expression, Form, Method};
 use crate::relation::Relation;
 use crate::scene::{encode_boxes, BoxFormat, BoxXywh, Scene, MAX_OBJECTS};
 use crate::select::{Options, DEFAULT_CHECK_MARGIN, DEFAULT_SIGMA};
@@ -312,6 +312,43 @@ impl PyExpression {
         &self.text
     }
 
+    /// Hash of every field, consistent with `==` (scores by their bits).
+    fn __hash__(&self) -> u64 {
+        use std::hash::{Hash, Hasher};
+        let mut h = std::collections::hash_map::DefaultHasher::new();
+        (&self.text, self.target, &self.target_label, self.relation).hash(&mut h);
+        (&self.relations, self.reference, &self.reference_label).hash(&mut h);
+        for v in [self.presence, self.informativeness, self.margin] {
+            v.map(f32::to_bits).hash(&mut h);
+        }
+        (self.unique, self.found, self.method, self.form).hash(&mut h);
+        (&self.references, self.position).hash(&mut h);
+        h.finish()
+    }
+
+    /// Pickles as its fields (for multiprocessing workers and Ray).
+    fn __reduce__<'py>(
+        slf: &Bound<'py, Self>,
+        py: Python<'py>,
+    ) -> PyResult<(Bound<'py, PyAny>, (ExpressionState,))> {
+        let e = slf.get();
+        let rebuild = py.import("refexp._refexp")?.getattr("_expression")?;
+        let state = (
+            e.text.clone(),
+            e.target,
+            e.target_label.clone(),
+            e.relations.iter().map(|r| r.to_string()).collect(),
+            e.reference,
+            e.reference_label.clone(),
+            (e.presence, e.informativeness, e.margin),
+            (e.unique, e.found),
+            (e.method.to_string(), e.form.to_string()),
+            e.references.clone(),
+            e.position.map(|(side, rank)| (side.to_string(), rank)),
+        );
+        Ok((rebuild, (state,)))
+    }
+
     fn __repr__(&self, py: Python<'_>) -> PyResult<String> {
         let text = PyString::new(py, &self.text).repr()?;
         let score = |v: Option<f32>| v.map_or("None".to_string(), |v| format!("{v:.3}"));
@@ -328,6 +365,74 @@ impl PyExpression {
             self.method,
         ))
     }
+}
+
+/// An expression's fields as pickled by `Expression.__reduce__`.
+type ExpressionState = (
+    String,
+    usize,
+    String,
+    Vec<String>,
+    Option<usize>,
+    Option<String>,
+    (Option<f32>, Option<f32>, Option<f32>),
+    (bool, bool),
+    (String, String),
+    Vec<usize>,
+    Option<(String, usize)>,
+);
+
+/// Rebuilds a pickled expression (the names are checked against the known ones).
+#[pyfunction]
+fn _expression(state: ExpressionState) -> PyResult<PyExpression> {
+    let (text, target, target_label, rels, reference, reference_label, scores, flags, kind) = (
+        state.0, state.1, state.2, state.3, state.4, state.5, state.6, state.7, state.8,
+    );
+    let bad = |what: &str, v: &str| input(format!("cannot unpickle an Expression: {what} {v:?}"));
+    let relations = rels
+        .iter()
+        .map(|k| {
+            Relation::from_key(k)
+                .map(Relation::key)
+                .ok_or_else(|| bad("relation", k))
+        })
+        .collect::<PyResult<Vec<_>>>()?;
+    let method = Method::parse(&kind.0)
+        .map(Method::name)
+        .ok_or_else(|| bad("method", &kind.0))?;
+    let form = [Form::Type, Form::Relation, Form::Relations, Form::Position]
+        .into_iter()
+        .map(Form::name)
+        .find(|f| *f == kind.1)
+        .ok_or_else(|| bad("form", &kind.1))?;
+    let position = match state.10 {
+        None => None,
+        Some((side, rank)) => Some((
+            ["left", "right", "top", "bottom"]
+                .into_iter()
+                .find(|s| *s == side)
+                .ok_or_else(|| bad("side", &side))?,
+            rank,
+        )),
+    };
+    Ok(PyExpression {
+        text,
+        target,
+        target_label,
+        relation: relations.first().copied(),
+        relations,
+        reference,
+        reference_label,
+        presence: scores.0,
+        informativeness: scores.1,
+        margin: scores.2,
+        unique: flags.0,
+        found: flags.1,
+        method,
+        form,
+        references: state.9,
+        position,
+    })
 }
 
 /// One dense layer as Python hands it over: weight (out, in), bias (out,), activation name.
@@ -829,6 +934,7 @@ fn refexp_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(rule_relations, m)?)?;
     m.add_function(wrap_pyfunction!(listen, m)?)?;
     m.add_function(wrap_pyfunction!(decide, m)?)?;
+    m.add_function(wrap_pyfunction!(_expression, m)?)?;
     m.add_function(wrap_pyfunction!(num_threads, m)?)?;
     m.add_function(wrap_pyfunction!(set_parallel, m)?)?;
     m.add_function(wrap_pyfunction!(parallel_enabled, m)?)?;
