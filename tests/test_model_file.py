@@ -118,3 +118,18 @@ def test_from_layers_validates(toy_model: refexp.Model) -> None:
         refexp.Model.from_layers([(np.zeros((6, 9), np.float32), b, "softmax")], rin)
     with pytest.raises(ModelError, match="unknown activation"):
         refexp.Model.from_layers([(w, b, "swish")], rin)
+
+
+def test_non_regular_files_are_refused_without_reading_them(tmp_path: Path) -> None:
+    import os
+
+    fifo = tmp_path / "weights.fifo"
+    os.mkfifo(fifo)  # opening it for reading would block forever
+    with pytest.raises(refexp.ModelError, match="not a regular file"):
+        refexp.Model(fifo)
+    with pytest.raises(refexp.ModelError, match="not a regular file"):
+        refexp.Model("/dev/zero")
+    with pytest.raises(refexp.ModelError, match="not a regular file"):
+        refexp._refexp.Model.load("/dev/zero")
+    with pytest.raises(refexp.ModelNotFoundError, match="does not exist"):
+        refexp.Model(tmp_path / "missing.safetensors")

@@ -165,6 +165,18 @@ def _parser() -> argparse.ArgumentParser:
         action="store_true",
         help="tie the weights so the model is mirror-equivariant by construction",
     )
+    t.add_argument(
+        "--exclusive-plane",
+        action="store_true",
+        help="sigmoid RPN: an annotated in-plane relation excludes the other three",
+    )
+    t.add_argument(
+        "--calibrate-precision",
+        type=float,
+        default=0.9,
+        help="sigmoid RPN: front/behind said at this precision on held-in depth orders "
+        "(0: no calibration; default 0.9)",
+    )
     t.add_argument("--out", help="output .safetensors file")
     t.add_argument("--cv", type=int, default=10, help="cross-validation folds (0: none)")
     t.add_argument("--seed", type=int, default=0)
@@ -243,6 +255,8 @@ def _train(args: argparse.Namespace) -> int:
         input_dropout=args.input_dropout,
         rpn_output=args.rpn_output,
         mirror=args.mirror,
+        exclusive_plane=args.exclusive_plane,
+        calibrate_precision=args.calibrate_precision or None,
     )
     if args.format and len(args.data) > 1:
         raise InputError("--format applies to one --data; several are detected from their files")

@@ -14,7 +14,7 @@ import numpy as np
 
 from . import _refexp
 from ._convert import as_array
-from .errors import InputError, ModelNotFoundError
+from .errors import InputError, ModelError, ModelNotFoundError
 
 __all__ = ["DEFAULT_MODEL_FILE", "Model"]
 
@@ -38,8 +38,10 @@ class Model:
 
     def __init__(self, path: PathLike) -> None:
         p = Path(path)
-        if not p.is_file():
+        if not p.exists():
             raise ModelNotFoundError(f"weights file {str(p)!r} does not exist")
+        if not p.is_file():
+            raise ModelError(f"weights file {str(p)!r} is not a regular file")
         self._core = _refexp.Model.load(str(p))
         self._hash: str | None = None
         self.path: Path | None = p

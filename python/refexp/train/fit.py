@@ -62,6 +62,7 @@ def _torch() -> Any:
 #: right/left entries of the one-hot relation (RIN's inputs 8..13).
 _X, _W = (0, 4), (2, 6)
 _RIGHT, _LEFT = RELATIONS.index("right_of"), RELATIONS.index("left_of")
+_FRONT, _BEHIND = RELATIONS.index("in_front_of"), RELATIONS.index("behind")
 
 
 class MirrorNet:
@@ -290,8 +291,7 @@ def fit(kind: str, train: PairSet, val: PairSet, cfg: FitConfig) -> tuple[Any, d
 def calibration_shifts(net: Any, val: PairSet, precision: float) -> np.ndarray:
     """Per relation, the smallest logit shift (>= 0) after which "p > 0.5" reaches
     ``precision`` on the known labels of ``val`` (a multi-label RPN set); where no shift
-    reaches it, the shift of the best precision that keeps half the recall. Left and right
-    get the larger of their two shifts, which keeps a mirror-tied network equivariant."""
+    reaches it, the shift of the best precision that keeps half the recall."""
     torch = _torch()
     net.eval()
     with torch.no_grad():
@@ -315,8 +315,11 @@ def calibration_shifts(net: Any, val: PairSet, precision: float) -> np.ndarray:
         # Shift so that exactly the top k + 1 stay above 0 (midway to the next logit).
         edge = zr[order[k]] if k + 1 >= len(order) else 0.5 * (zr[order[k]] + zr[order[k + 1]])
         shifts[r] = max(0.0, float(edge))
-    lr = max(shifts[_RIGHT], shifts[_LEFT])
-    shifts[_RIGHT] = shifts[_LEFT] = lr
+    # Converse pairs share a shift: left/right (which keeps a mirror-tied network
+    # equivariant) and front/behind (which keeps p(front) against p(behind), the depth
+    # order, as trained).
+    for a, b in ((_RIGHT, _LEFT), (_FRONT, _BEHIND)):
+        shifts[a] = shifts[b] = max(shifts[a], shifts[b])
     return shifts
 
 

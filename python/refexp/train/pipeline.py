@@ -222,6 +222,9 @@ def run_training(
     vfold = split_by_image(rin_data.image, 10, seed + 1)
     rin, rin_info = fit("rin", rin_data.subset(vfold != 0), rin_data.subset(vfold == 0), cfg)
     flags = f" --rpn-output {cfg.rpn_output}" + (" --mirror" if cfg.mirror else "")
+    if multi:
+        flags += " --exclusive-plane" if cfg.exclusive_plane else ""
+        flags += f" --calibrate-precision {cfg.calibrate_precision or 0}"
     meta = {
         "source": f"refexp train --format {names} --mapping {maps} --seed {seed}{flags}",
         "dataset": names,
