@@ -139,7 +139,9 @@ def test_check_settings_are_validated_and_used() -> None:
         refexp.describe(ROW, ROW_LABELS, 0, box_format="xywh", margin=1.5)
     with pytest.raises(refexp.InputError, match="sigma"):
         refexp.describe(ROW, ROW_LABELS, 0, box_format="xywh", sigma=0.0)
-    # A check nothing can pass: the best words, not unique.
-    e = refexp.describe(ROW, ROW_LABELS, 1, box_format="xywh", margin=0.999)
-    assert not e.unique and e.found
+    # A stricter check: whatever is marked unique wins by more than the margin asked.
+    for margin in (0.0, 0.5, 0.9, 0.999):
+        for t in range(3):
+            e = refexp.describe(ROW, ROW_LABELS, t, box_format="xywh", margin=margin)
+            assert e.found and (not e.unique or e.margin > margin), (margin, e)
     assert DEFAULT_MARGIN <= refexp.DEFAULT_CHECK_MARGIN

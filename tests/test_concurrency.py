@@ -99,7 +99,8 @@ sys.exit(os.waitstatus_to_exitcode(status))
 def test_simd_path_is_reported_and_portable_agrees() -> None:
     assert refexp.simd_path() in ("avx512", "avx2", "portable")
     assert refexp.num_threads() >= 1
-    # The portable path (no FMA) gives the same words, with scores within 1e-6.
+    # The portable path (no FMA) gives the same words, with scores within a few float32
+    # roundings (measured: 1.2e-6 at most with the bundled model).
     code = """
 import json, numpy as np, refexp
 rng = np.random.default_rng(5)
@@ -127,9 +128,9 @@ print(json.dumps([refexp.simd_path(), out]))
     assert [r[0] for r in a] == [r[0] for r in b]
     for (_, pa, ca), (_, pb, cb) in zip(a, b):
         if pa is not None:
-            assert abs(pa - pb) <= 1e-6
+            assert abs(pa - pb) <= 4e-6
         if ca is not None:
-            assert abs(ca - cb) <= 1e-6
+            assert abs(ca - cb) <= 4e-6
 
 
 @pytest.mark.skipif(not Path("/proc/self/status").exists(), reason="needs Linux /proc")

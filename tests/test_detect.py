@@ -277,7 +277,7 @@ def test_photo_to_sentence_and_picture(tmp_path: Path) -> None:
     r = run_cli("describe", *common, "--label", "banana", "--point", "540,350")
     assert r.returncode == 0, r.stderr
     said = r.stdout.strip()
-    assert said.startswith("the banana ") and said.endswith(("the apple", "the cup", "the plate"))
+    assert said == "the banana to the right of the scissors"  # as the README promises
     r = run_cli("draw", *common, "--label", "banana", "--point", "540,350", "--out", str(out))
     assert r.returncode == 0, r.stderr
     assert r.stdout.strip() == said
@@ -302,7 +302,7 @@ def test_draw_a_scene_file_without_photo(tmp_path: Path) -> None:
     out = tmp_path / "scene.png"
     r = run_cli("draw", str(ROOT / "examples" / "ambiguous_scene.json"), "-t", "2", "-o", str(out))
     assert r.returncode == 0, r.stderr
-    assert r.stdout.strip() == "the banana to the right of the apple"
+    assert r.stdout.strip() == "the banana to the right of the scissors"
     assert out.stat().st_size > 1000
 
 

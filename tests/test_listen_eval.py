@@ -283,3 +283,18 @@ def test_the_benchmark_reproduces_the_readme_figures(tmp_path: Path) -> None:
     theirs = report["tables"]["authors"]["methods"]
     for other in ("krreg", "random"):
         assert theirs["learned"]["soft_correct_ci95"][0] > theirs[other]["soft_correct_ci95"][1]
+    # The checked speaker beats every other method on both tables, under both listeners; what
+    # it marks unique the outside judge resolves; it never falls silent.
+    for table in report["tables"].values():
+        m = table["methods"]
+        for other in ("learned", "krreg", "nearest", "random"):
+            for listener in ("soft", "strict"):
+                ci = f"{listener}_correct_ci95"
+                assert m["checked"][ci][0] > m[other][ci][1], (other, listener)
+        assert m["checked"]["soft"]["none"] == 0.0
+    ours = report["tables"]["bundled"]["methods"]
+    assert ours["checked"]["unique"]["soft_correct"] >= 98.0
+    assert ours["checked"]["forms"]["relation"] + ours["checked"]["forms"]["type"] >= 60.0
+    # The bundled model is mirror-equivariant: mirroring changes nothing beyond left/right.
+    for method in ("learned", "krreg", "nearest"):
+        assert ours[method]["mirror_changed"] == 0.0, method

@@ -321,14 +321,19 @@ def test_export_parity_and_determinism() -> None:
         )
 
 
-def test_default_model_is_bundled_and_trained_on_vrd() -> None:
+def test_default_model_is_bundled_and_trained_on_vrd_and_25vrd() -> None:
     m = refexp.Model.default()
-    assert m.metadata["dataset"] == "vrd" and "metrics" in m.metadata
+    assert m.metadata["dataset"] == "vrd+25vrd" and "metrics" in m.metadata
+    assert m.multi_label and m.mirror_equivariant
+    assert "--rpn-output sigmoid --mirror --exclusive-plane" in m.metadata["source"]
     assert m.layer_sizes == {"rpn": [8, 32, 16, 6], "rin": [14, 64, 16, 8, 1]}
-    e = refexp.describe(
-        [[0.05, 0.4, 0.1, 0.1], [0.5, 0.4, 0.1, 0.1], [0.8, 0.4, 0.1, 0.1]],
-        ["cup", "book", "cup"],
-        0,
-        box_format="xywh",
-    )
+    scene = [[0.05, 0.4, 0.1, 0.1], [0.5, 0.4, 0.1, 0.1], [0.8, 0.4, 0.1, 0.1]]
+    labels = ["cup", "book", "cup"]
+    e = refexp.describe(scene, labels, 0, box_format="xywh", method="learned")
     assert e.text == "the cup to the left of the book" and e.unique
+    e = refexp.describe(scene, labels, 0, box_format="xywh")
+    assert e.method == "checked" and e.unique and e.relation == "left_of"
+    assert refexp.resolve(e, scene, labels, box_format="xywh").referent == 0
+    # Written with sorted keys: the bytes round-trip exactly.
+    path = Path(refexp.__file__).parent / "data" / "default.safetensors"
+    assert m.to_bytes() == path.read_bytes()

@@ -28,6 +28,7 @@ from ._refexp import (
     set_parallel,
     simd_path,
 )
+from ._version import __version__
 from .api import METHODS, describe, describe_all, describe_batch
 from .detect import Detections
 from .errors import (
@@ -40,8 +41,6 @@ from .errors import (
 )
 from .listen import Resolution, resolve, resolve_strict
 from .model import Model
-
-__version__ = "0.1.0"
 
 __all__ = [
     "COORD_TOLERANCE",

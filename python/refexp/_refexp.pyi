@@ -16,6 +16,7 @@ __all__ = [
     "RELATIONS",
     "Expression",
     "Model",
+    "_expression",
     "decide",
     "describe",
     "describe_all",

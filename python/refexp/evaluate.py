@@ -32,7 +32,7 @@ from typing import Any
 import numpy as np
 
 from ._convert import ious, to_xyxy
-from ._refexp import PHRASES, RELATIONS
+from ._refexp import DEFAULT_CHECK_MARGIN, PHRASES, RELATIONS
 from .errors import InputError
 from .listen import DEFAULT_MARGIN, DEFAULT_SIGMA, decide, resolve, resolve_strict
 from .model import Model
@@ -180,7 +180,7 @@ def learned(
     requires a lead of ``margin``, default `refexp.DEFAULT_CHECK_MARGIN`)."""
     from .api import describe_all
 
-    extra = {} if margin is None else {"margin": margin}
+    check = DEFAULT_CHECK_MARGIN if margin is None else margin
 
     def run(scene: BenchScene, targets: Sequence[int]) -> dict[int, Said | None]:
         all_ = describe_all(
@@ -190,7 +190,7 @@ def learned(
             model=model,
             threshold=threshold,
             method=method,
-            **extra,
+            margin=check,
         )
         return {t: _from_expression(all_[t]) for t in targets}
 

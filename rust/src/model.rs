@@ -297,8 +297,9 @@ impl Model {
                     .map_err(|e| model_err!("cannot serialise {n}: {e}"))
             })
             .collect::<Result<Vec<_>>>()?;
-        safetensors::tensor::serialize(views, Some(meta))
-            .map_err(|e| model_err!("cannot serialise weights: {e}"))
+        let bytes = safetensors::tensor::serialize(views, Some(meta))
+            .map_err(|e| model_err!("cannot serialise weights: {e}"))?;
+        canonical_header(&bytes)
     }
 
     /// The relation presence network.
@@ -394,6 +395,31 @@ impl Networks for Model {
     fn score(&self, w: &mut Work, scene: &Scene, i: usize, cands: &mut [Candidate]) {
         self.engine.score(scene.boxes(), w, i, cands);
     }
+}
+
+/// The same safetensors file with its JSON header's keys sorted (safetensors writes its
+/// metadata in hash-map order, which changes from run to run), so that the same model always
+/// has the same bytes. The header stays padded with spaces to a multiple of 8 bytes.
+fn canonical_header(bytes: &[u8]) -> Result<Vec<u8>> {
+    let bad = || model_err!("cannot serialise weights: malformed header");
+    let len = bytes
+        .get(..8)
+        .and_then(|b| <[u8; 8]>::try_from(b).ok())
+        .map(u64::from_le_bytes)
+        .ok_or_else(bad)?;
+    let end = usize::try_from(len)
+        .ok()
+        .and_then(|l| l.checked_add(8))
+        .ok_or_else(bad)?;
+    let header: serde_json::Value =
+        serde_json::from_slice(bytes.get(8..end).ok_or_else(bad)?).map_err(|_| bad())?;
+    let mut text = serde_json::to_vec(&header).map_err(|_| bad())?;
+    text.resize(text.len().div_ceil(8) * 8, b' ');
+    let mut out = Vec::with_capacity(8 + text.len() + bytes.len() - end);
+    out.extend_from_slice(&(text.len() as u64).to_le_bytes());
+    out.extend_from_slice(&text);
+    out.extend_from_slice(&bytes[end..]);
+    Ok(out)
 }
 
 /// A box mirrored horizontally in normalised coordinates: x -> 1 - x - w.
@@ -719,5 +745,21 @@ pub(crate) mod tests {
         // The toy model is not symmetric: declaring it so is refused; an unknown value too.
         assert!(model_err_of(&with_meta(MIRROR, Some(MIRROR_EQUIVARIANT))).contains("mirrored"));
         assert!(model_err_of(&with_meta(MIRROR, Some("yes"))).contains("mirror"));
+    }
+
+    #[test]
+    fn the_same_model_always_has_the_same_bytes() {
+        let m = toy_model();
+        let mut extra = BTreeMap::new();
+        for k in 0..40 {
+            extra.insert(format!("key{k}"), format!("value{k}"));
+        }
+        let a = m.to_bytes(&extra).unwrap();
+        let b = Model::from_bytes(&a)
+            .unwrap()
+            .to_bytes(&BTreeMap::new())
+            .unwrap();
+        assert_eq!(a, b);
+        assert_eq!(a, m.to_bytes(&extra).unwrap());
     }
 }

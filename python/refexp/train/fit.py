@@ -4,9 +4,7 @@ validation accuracy, 10-fold cross-validation by image, export to refexp's weigh
 from __future__ import annotations
 
 import json
-import subprocess
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -443,26 +441,6 @@ def cross_validate(kind: str, data: PairSet, folds: int, cfg: FitConfig) -> CVRe
     return res
 
 
-def git_revision() -> str:
-    try:
-        here = Path(__file__).resolve().parent
-        out = subprocess.run(
-            ["git", "rev-parse", "--short", "HEAD"],
-            capture_output=True,
-            text=True,
-            cwd=here,
-            timeout=10,
-        )
-        dirty = subprocess.run(
-            ["git", "status", "--porcelain"], capture_output=True, text=True, cwd=here, timeout=10
-        ).stdout.strip()
-        return (
-            out.stdout.strip() + ("-dirty" if dirty else "") if out.returncode == 0 else "unknown"
-        )
-    except (OSError, subprocess.SubprocessError):
-        return "unknown"
-
-
 def metadata_for(info: dict[str, Any]) -> dict[str, str]:
     return {k: v if isinstance(v, str) else json.dumps(v, sort_keys=True) for k, v in info.items()}
 
@@ -479,7 +457,6 @@ __all__ = [
     "confusion",
     "cross_validate",
     "fit",
-    "git_revision",
     "layers_of",
     "metadata_for",
     "predict",

@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 
+from .._version import __version__
 from ..model import Model
 from .data import RELATIONS, AnnotatedImage, detect_format, load_images, load_mapping
 from .datasets import PairSet, rin_set, rpn_multilabel_set, rpn_set, split_by_image
@@ -20,7 +21,6 @@ from .fit import (
     confusion,
     cross_validate,
     fit,
-    git_revision,
     metadata_for,
     to_model,
 )
@@ -229,7 +229,7 @@ def run_training(
         "source": f"refexp train --format {names} --mapping {maps} --seed {seed}{flags}",
         "dataset": names,
         "mapping": maps,
-        "git_revision": git_revision(),
+        "refexp_version": __version__,
     }
     model = to_model(rpn, rin, meta, cfg, shift)
     report["final"] = {"rpn": rpn_info, "rin": rin_info}
