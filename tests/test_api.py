@@ -104,7 +104,7 @@ def test_expression_fields(dogan_model: refexp.Model) -> None:
 def test_one_object_and_labels_with_underscores(toy_model: refexp.Model) -> None:
     e = refexp.describe([[0.1, 0.1, 0.5, 0.5]], ["sports_ball"], 0, model=toy_model)
     assert e.text == "the sports ball" and e.unique and e.reference is None and e.relation is None
-    for m in ("learned", "krreg"):
+    for m in refexp.METHODS:
         assert refexp.describe([[0.1, 0.1, 0.5, 0.5]], ["cup"], 0, model=toy_model, method=m).found
 
 

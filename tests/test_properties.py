@@ -69,7 +69,14 @@ def call(fn: Any, *args: Any, **kwargs: Any) -> tuple[bool, Any]:
 
 
 @SETTINGS
-@given(box_arrays, label_lists, targets, formats, sizes, st.sampled_from(["learned", "krreg"]))
+@given(
+    box_arrays,
+    label_lists,
+    targets,
+    formats,
+    sizes,
+    st.sampled_from(["checked", "learned", "krreg"]),
+)
 def test_describe_any_input(
     toy_model: refexp.Model, boxes: Any, labels: Any, t: Any, fmt: str, size: Any, method: str
 ) -> None:
