@@ -30,9 +30,13 @@ The target: --target N, --label L (with --point X,Y when there are several), --p
 (the smallest box containing it), --box X1,Y1,X2,Y2 (the highest IoU), or --all.
 Points and boxes are in the scene's own coordinates (pixels for images).
 
+--method: checked (the default: words checked by both listeners; forms "the cup", "the cup
+to the left of the book", "the cup on the left", "the second cup from the top", "... the book
+and behind the plate"), learned (the paper) or krreg (the baseline).
+
 JSON output (--json): one object per expression with the keys text, target, target_label,
-relation, relations, reference, reference_label, presence, informativeness, unique, found,
-method; with --all a list of them.
+form, relation, relations, reference, references, reference_label, position, presence,
+informativeness, margin, unique, found, method; with --all a list of them.
 """
 
 EPILOG_DRAW = """\
