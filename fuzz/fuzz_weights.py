@@ -41,15 +41,22 @@ def seed_bytes() -> bytes:
     return model.to_bytes()
 
 
-SEED = seed_bytes()
-HEADER_LEN = struct.unpack("<Q", SEED[:8])[0]
-HEADER = json.loads(SEED[8 : 8 + HEADER_LEN])
-BODY = SEED[8 + HEADER_LEN :]
+def split(seed: bytes) -> tuple[bytes, dict[str, object], bytes]:
+    """(file, parsed JSON header, tensor bytes) of a seed."""
+    length = struct.unpack("<Q", seed[:8])[0]
+    return seed, json.loads(seed[8 : 8 + length]), seed[8 + length :]
+
+
+# A softmax model with random weights, and the bundled one (multi-label, mirror-equivariant:
+# its metadata reaches the sigmoid and mirror checks).
+SEEDS = [split(seed_bytes()), split(refexp.Model.default().to_bytes())]
 CHOICES = ["F32", "F16", "I64", "BOOL", "U8", "", None, 0, -1, 2**63, [], {}, "x" * 40]
 
 
-def mutate_header(fdp: atheris.FuzzedDataProvider) -> bytes:
-    header = json.loads(json.dumps(HEADER))
+def mutate_header(
+    fdp: atheris.FuzzedDataProvider, seed: tuple[bytes, dict[str, object], bytes]
+) -> bytes:
+    header = json.loads(json.dumps(seed[1]))
     names = sorted(header)
     for _ in range(fdp.ConsumeIntInRange(1, 4)):
         name = names[fdp.ConsumeIntInRange(0, len(names) - 1)]
@@ -71,23 +78,24 @@ def mutate_header(fdp: atheris.FuzzedDataProvider) -> bytes:
     length = len(text)
     if fdp.ConsumeIntInRange(0, 7) == 0:
         length = fdp.ConsumeIntInRange(0, 2**64 - 1)
-    return struct.pack("<Q", length) + text + BODY
+    return struct.pack("<Q", length) + text + seed[2]
 
 
 def one_input(data: bytes) -> None:
     fdp = atheris.FuzzedDataProvider(data)
+    seed = SEEDS[fdp.ConsumeIntInRange(0, len(SEEDS) - 1)]
     mode = fdp.ConsumeIntInRange(0, 4)
     if mode == 0:
         blob = fdp.ConsumeBytes(fdp.remaining_bytes())
     elif mode == 1:
-        blob = SEED[: fdp.ConsumeIntInRange(0, len(SEED))]
+        blob = seed[0][: fdp.ConsumeIntInRange(0, len(seed[0]))]
     elif mode == 2:
-        b = bytearray(SEED)
+        b = bytearray(seed[0])
         for _ in range(fdp.ConsumeIntInRange(1, 16)):
             b[fdp.ConsumeIntInRange(0, len(b) - 1)] = fdp.ConsumeIntInRange(0, 255)
         blob = bytes(b)
     else:
-        blob = mutate_header(fdp)
+        blob = mutate_header(fdp, seed)
     try:
         model = refexp.Model.from_bytes(blob)
     except refexp.ModelError as e:
