@@ -5,8 +5,9 @@ at once: "the cup to the left of the laptop". It implements Doğan, Kalkan & Lei
 Generate Unambiguous Spatial Referring Expressions for Real-World Environments* (IROS 2019),
 with KRREG (Kunze et al. 2017) as the baseline. The work runs in Rust; the GIL is released.
 
-Box conventions: image axes, x to the right and y downwards. "to the left of" is image-left;
-"in front of" means lower in the image, "behind" higher (the paper's 2D proxies).
+Box conventions: image axes, x to the right and y downwards. "to the left of" is image-left.
+The paper's rules read "in front of" as lower in the image and "behind" as higher; the bundled
+model learned them from people's depth judgements (2.5VRD).
 """
 
 from __future__ import annotations

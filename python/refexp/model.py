@@ -88,7 +88,8 @@ class Model:
 
     @classmethod
     def default(cls) -> Model:
-        """The model bundled with the package (trained on VRD; see the README)."""
+        """The model bundled with the package: multi-label, mirror-equivariant, trained on
+        VRD and 2.5VRD (see the README)."""
         global _default
         with _default_lock:
             if _default is None:
