@@ -112,8 +112,11 @@ for k in range(60):
         out.append([e.text, e.presence, e.informativeness])
 print(json.dumps([refexp.simd_path(), out]))
 """
+    best = refexp.simd_path()
+    if best == "portable":
+        pytest.skip("this CPU has neither AVX2 nor AVX-512: only the portable path runs")
     runs = {}
-    for path in ("portable", "avx512"):
+    for path in ("portable", best):
         env = dict(os.environ, REFEXP_SIMD=path)
         done = subprocess.run(
             [sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=60
@@ -123,8 +126,9 @@ print(json.dumps([refexp.simd_path(), out]))
 
         name, rows = json.loads(done.stdout)
         runs[path] = (name, rows)
-    assert runs["portable"][0] == "portable"
-    a, b = runs["portable"][1], runs["avx512"][1]
+    # Each run used the path asked for: no silent fallback.
+    assert runs["portable"][0] == "portable" and runs[best][0] == best
+    a, b = runs["portable"][1], runs[best][1]
     assert [r[0] for r in a] == [r[0] for r in b]
     for (_, pa, ca), (_, pb, cb) in zip(a, b):
         if pa is not None:

@@ -93,9 +93,19 @@ def test_converted_file_round_trips(keras_paths: tuple[Path, Path], tmp_path: Pa
     )
 
 
-def test_authors_left_right_semantics(dogan_model: refexp.Model) -> None:
-    """The remapped order means what it says: a box far to the left is 'left_of'."""
-    p = dogan_model.presence([[0.05, 0.4, 0.1, 0.1]], [[0.7, 0.4, 0.1, 0.1]], box_format="xywh")
-    assert refexp.RELATIONS[int(p[0].argmax())] == "left_of"
-    p = dogan_model.presence([[0.7, 0.4, 0.1, 0.1]], [[0.05, 0.4, 0.1, 0.1]], box_format="xywh")
-    assert refexp.RELATIONS[int(p[0].argmax())] == "right_of"
+def test_the_converted_order_means_what_it_says(dogan_model: refexp.Model) -> None:
+    """The remapped output order is checked by meaning, not by the permutation the converter
+    uses: for each relation, a pair that clearly stands in it (in the authors' Visual Genome
+    sense: "on top of" is a small box within a larger one's extent and above it, "behind" is
+    higher in the image) gets its highest probability there."""
+    pairs = {
+        "right_of": ([0.7, 0.4, 0.1, 0.1], [0.05, 0.4, 0.1, 0.1]),
+        "left_of": ([0.05, 0.4, 0.1, 0.1], [0.7, 0.4, 0.1, 0.1]),
+        "on_top_of": ([0.45, 0.30, 0.1, 0.1], [0.3, 0.4, 0.4, 0.3]),
+        "at_bottom_of": ([0.3, 0.4, 0.4, 0.3], [0.45, 0.30, 0.1, 0.1]),
+        "in_front_of": ([0.4, 0.7, 0.2, 0.25], [0.42, 0.2, 0.16, 0.2]),
+        "behind": ([0.42, 0.2, 0.16, 0.2], [0.4, 0.7, 0.2, 0.25]),
+    }
+    for relation, (t, r) in pairs.items():
+        p = dogan_model.presence([t], [r], box_format="xywh")[0]
+        assert refexp.RELATIONS[int(p.argmax())] == relation, (relation, p)

@@ -49,12 +49,17 @@ def toy_images() -> list[AnnotatedImage]:
 
 def test_rule_matches_the_core() -> None:
     rng = np.random.default_rng(0)
-    a, b = rng.uniform(0, 0.5, (200, 4)), rng.uniform(0, 0.5, (200, 4))
-    for t, r in zip(a, b):
-        held = [k for k in range(6) if rule_holds(k, t, r)]
+    a = rng.uniform(0, 0.5, (2000, 4)).astype(np.float32)
+    b = rng.uniform(0, 0.5, (2000, 4)).astype(np.float32)
+    b[::7] = a[::7]  # identical boxes: no strict rule holds
+    b[1::7, 0] = a[1::7, 0]  # shared edges
+    core = refexp.rule_relations(a, b, box_format="xywh")
+    for k, (t, r) in enumerate(zip(a, b)):
+        assert [rule_holds(i, t, r) for i in range(6)] == core[k].tolist(), k
+        held = {i for i in range(6) if core[k, i]}
         # opposite relations never hold together
-        assert not ({R["left_of"], R["right_of"]} <= set(held))
-        assert not ({R["in_front_of"], R["behind"]} <= set(held))
+        assert not ({R["left_of"], R["right_of"]} <= held)
+        assert not ({R["in_front_of"], R["behind"]} <= held)
 
 
 def test_mirroring_swaps_left_and_right_only() -> None:
