@@ -173,11 +173,11 @@ def _said(scene: BenchScene, t: int, rel: int, ref: int) -> Said:
 Method = Callable[[BenchScene, Sequence[int]], dict[int, Said | None]]
 
 
-def learned(
+def described(
     model: Model, threshold: float = 0.5, method: str = "learned", margin: float | None = None
 ) -> Method:
-    """The paper's method (or, with ``method="checked"``, the checked speaker, whose check
-    requires a lead of ``margin``, default `refexp.DEFAULT_CHECK_MARGIN`)."""
+    """What ``describe_all(method=...)`` says: the paper's method, or the checked speaker
+    (whose check requires a lead of ``margin``, default `refexp.DEFAULT_CHECK_MARGIN`)."""
     from .api import describe_all
 
     check = DEFAULT_CHECK_MARGIN if margin is None else margin
@@ -273,8 +273,8 @@ def methods_for(
 ) -> dict[str, Method]:
     """The benchmark's methods, every one taking its relations from ``model``."""
     makers: dict[str, Callable[[], Method]] = {
-        "checked": lambda: learned(model, threshold, "checked", check_margin),
-        "learned": lambda: learned(model, threshold),
+        "checked": lambda: described(model, threshold, "checked", check_margin),
+        "learned": lambda: described(model, threshold),
         "krreg": lambda: krreg(model, threshold),
         "nearest": lambda: nearest(model),
         "random": lambda: random_relation(model, threshold=threshold),

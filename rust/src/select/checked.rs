@@ -34,6 +34,9 @@ pub const PAIR_POOL: usize = 6;
 /// Highest rank a position is said at (0: "on the left", 2: "the third ... from the left").
 pub const MAX_RANK: usize = 2;
 
+/// A listener's score of every member of the target's class, in member order.
+type Scores = Vec<(usize, f32)>;
+
 /// A candidate's verdicts: the soft lead (negative when another object wins) and whether both
 /// listeners pick the target.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -156,6 +159,8 @@ fn speak<N: Networks>(
     };
     // One-relation candidates: what the speaker believes present (p > T for some reference).
     let mut ones: Vec<OneRelation> = Vec::new();
+    // Each candidate's scores under the soft and the strict listener, per member.
+    let mut heard: Vec<(Scores, Scores)> = Vec::new();
     for c in 0..classes {
         for r in Relation::ALL {
             let present = (0..n)
@@ -167,8 +172,9 @@ fn speak<N: Networks>(
             if reference == usize::MAX {
                 continue;
             }
-            let s = column(c, r, false);
-            let v = verdict(&s, column(c, r, true), t, opts.margin);
+            let (s, st) = (column(c, r, false), column(c, r, true));
+            let v = verdict(&s, st.clone(), t, opts.margin);
+            heard.push((s, st));
             ones.push(OneRelation {
                 relation: r,
                 class: c as u32,
@@ -225,25 +231,21 @@ fn speak<N: Networks>(
         e.margin = Some(v.lead);
         return e;
     }
-    // Two relations, from the candidates that fit the target best.
-    let mut pool: Vec<&OneRelation> = ones.iter().collect();
-    pool.sort_by(|a, b| {
-        let sa = soft[(tm * classes + a.class as usize) * COUNT + a.relation.index()];
-        let sb = soft[(tm * classes + b.class as usize) * COUNT + b.relation.index()];
-        sb.total_cmp(&sa)
-    });
+    // Two relations, from the candidates that fit the target best: both clauses must hold,
+    // so the listeners' scores multiply.
+    let mut pool: Vec<usize> = (0..ones.len()).collect();
+    let fit = |k: usize| heard[k].0[tm].1;
+    pool.sort_by(|&a, &b| fit(b).total_cmp(&fit(a)));
     pool.truncate(PAIR_POOL);
+    let times = |a: &[(usize, f32)], b: &[(usize, f32)]| -> Scores {
+        a.iter().zip(b).map(|(x, y)| (x.0, x.1 * y.1)).collect()
+    };
     let mut twos: Vec<([&OneRelation; 2], Verdict)> = Vec::new();
-    for i in 0..pool.len() {
-        for j in i + 1..pool.len() {
-            let (a, c) = (pool[i], pool[j]);
-            let sa = column(a.class as usize, a.relation, false);
-            let sc = column(c.class as usize, c.relation, false);
-            let s: Vec<(usize, f32)> = sa.iter().zip(&sc).map(|(x, y)| (x.0, x.1 * y.1)).collect();
-            let ra = column(a.class as usize, a.relation, true);
-            let rc = column(c.class as usize, c.relation, true);
-            let st: Vec<(usize, f32)> = ra.iter().zip(&rc).map(|(x, y)| (x.0, x.1 * y.1)).collect();
-            twos.push(([a, c], verdict(&s, st, t, opts.margin)));
+    for (i, &a) in pool.iter().enumerate() {
+        for &c in &pool[i + 1..] {
+            let s = times(&heard[a].0, &heard[c].0);
+            let st = times(&heard[a].1, &heard[c].1);
+            twos.push(([&ones[a], &ones[c]], verdict(&s, st, t, opts.margin)));
         }
     }
     let two_words = |pair: [&OneRelation; 2], v: Verdict, unique: bool| {
