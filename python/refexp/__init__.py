@@ -5,9 +5,11 @@ at once: "the cup to the left of the laptop". It implements Doğan, Kalkan & Lei
 Generate Unambiguous Spatial Referring Expressions for Real-World Environments* (IROS 2019),
 with KRREG (Kunze et al. 2017) as the baseline. The work runs in Rust; the GIL is released.
 
-Box conventions: image axes, x to the right and y downwards. "to the left of" is image-left.
-The paper's rules read "in front of" as lower in the image and "behind" as higher; the bundled
-model learned them from people's depth judgements (2.5VRD).
+Box conventions: image axes, x to the right and y downwards. "to the left of" is image-left
+(``frame="facing"`` speaks for a listener facing the camera). The paper's rules read "in front
+of" as lower in the image and "behind" as higher; the bundled model learned them from people's
+depth judgements (2.5VRD), and ``depth=`` (metres per object, from an RGB-D camera) decides
+them outright. For a stream of frames, `Speaker` keeps the words stable.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ from ._refexp import (
     COORD_TOLERANCE,
     DEFAULT_CHECK_MARGIN,
     DEFAULT_SIGMA,
+    DEPTH_GAP,
     FORMAT_VERSION,
     MAX_OBJECTS,
     PHRASES,
@@ -30,7 +33,7 @@ from ._refexp import (
     simd_path,
 )
 from ._version import __version__
-from .api import METHODS, describe, describe_all, describe_batch
+from .api import FRAMES, METHODS, describe, describe_all, describe_batch
 from .detect import Detections
 from .errors import (
     DetectorError,
@@ -40,18 +43,22 @@ from .errors import (
     RefexpError,
     SceneFileError,
 )
-from .listen import Resolution, resolve, resolve_strict
+from .listen import Clarification, Resolution, clarify, resolve, resolve_strict
 from .model import Model
+from .stream import Speaker
 
 __all__ = [
     "COORD_TOLERANCE",
     "DEFAULT_CHECK_MARGIN",
     "DEFAULT_SIGMA",
+    "DEPTH_GAP",
     "FORMAT_VERSION",
+    "FRAMES",
     "MAX_OBJECTS",
     "METHODS",
     "PHRASES",
     "RELATIONS",
+    "Clarification",
     "Detections",
     "DetectorError",
     "Expression",
@@ -62,7 +69,9 @@ __all__ = [
     "RefexpError",
     "Resolution",
     "SceneFileError",
+    "Speaker",
     "__version__",
+    "clarify",
     "convert_keras",
     "describe",
     "describe_all",

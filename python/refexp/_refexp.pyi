@@ -9,6 +9,7 @@ __all__ = [
     "COORD_TOLERANCE",
     "DEFAULT_CHECK_MARGIN",
     "DEFAULT_SIGMA",
+    "DEPTH_GAP",
     "FORMAT_VERSION",
     "MAX_OBJECTS",
     "PHRASES",
@@ -16,6 +17,7 @@ __all__ = [
     "RELATIONS",
     "Expression",
     "Model",
+    "Speaker",
     "_expression",
     "decide",
     "describe",
@@ -37,6 +39,10 @@ COORD_TOLERANCE: float
 DEFAULT_SIGMA: float
 DEFAULT_CHECK_MARGIN: float
 POSITION_GAP: float
+DEPTH_GAP: float
+
+#: (method, threshold, sigma, margin, frame, personal)
+_Say = tuple[str, float, float, float, str, bool]
 
 @final
 class Expression:
@@ -72,6 +78,12 @@ class Expression:
     def references(self) -> tuple[int, ...]: ...
     @property
     def position(self) -> tuple[str, int] | None: ...
+    @property
+    def frame(self) -> str: ...
+    @property
+    def continuity(self) -> str | None: ...
+    @property
+    def kept(self) -> bool | None: ...
     def to_dict(self) -> dict[str, Any]: ...
     def __hash__(self) -> int: ...
     def __reduce__(self) -> tuple[Any, tuple[Any]]: ...
@@ -123,37 +135,57 @@ def describe(
     boxes: Any,
     labels: Any,
     target: Any,
+    say: _Say,
     image_size: Any = None,
     box_format: str = "xyxy",
-    method: str = "checked",
     names: Any = None,
-    threshold: float = 0.5,
-    sigma: float = ...,
-    margin: float = ...,
+    depth: Any = None,
 ) -> Expression: ...
 def describe_all(
     model: Model,
     boxes: Any,
     labels: Any,
+    say: _Say,
     image_size: Any = None,
     box_format: str = "xyxy",
-    method: str = "checked",
     names: Any = None,
-    threshold: float = 0.5,
-    sigma: float = ...,
-    margin: float = ...,
+    depth: Any = None,
 ) -> list[Expression]: ...
 def describe_batch(
     model: Model,
     scenes: Any,
+    say: _Say,
     image_size: Any = None,
     box_format: str = "xyxy",
-    method: str = "checked",
     names: Any = None,
-    threshold: float = 0.5,
-    sigma: float = ...,
-    margin: float = ...,
 ) -> list[Expression]: ...
+
+@final
+class Speaker:
+    def __new__(
+        cls,
+        hold_margin: float,
+        switch_after: int,
+        better_by: float,
+        min_iou: float,
+        memory: int,
+    ) -> Speaker: ...
+    def describe(
+        self,
+        model: Model,
+        boxes: Any,
+        labels: Any,
+        target: Any,
+        say: _Say,
+        track_ids: list[int] | None = None,
+        image_size: Any = None,
+        box_format: str = "xyxy",
+        names: Any = None,
+        depth: Any = None,
+    ) -> Expression: ...
+    def track_ids(self) -> list[int]: ...
+    def reset(self) -> None: ...
+
 def _expression(state: Any) -> Expression: ...
 def listen(
     model: Model | None,
@@ -166,6 +198,8 @@ def listen(
     margin: float,
     image_size: Any = None,
     box_format: str = "xyxy",
+    frame: str = "camera",
+    depth: Any = None,
 ) -> tuple[int | None, float, float, list[tuple[int, float]]]: ...
 def decide(
     scores: list[tuple[int, float]], margin: float

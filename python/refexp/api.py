@@ -13,7 +13,7 @@ from .detect import Detections
 from .errors import InputError
 from .model import Model
 
-__all__ = ["METHODS", "describe", "describe_all", "describe_batch"]
+__all__ = ["FRAMES", "METHODS", "describe", "describe_all", "describe_batch"]
 
 #: The methods ``describe`` knows; the first is the default.
 METHODS = ("checked", "learned", "krreg")
@@ -38,6 +38,10 @@ def _core(model: Model | None) -> _refexp.Model:
     return (model if model is not None else Model.default())._core
 
 
+#: The frames words can be said in: the camera's, or a listener's facing the camera.
+FRAMES = ("camera", "facing")
+
+
 def describe(
     boxes: Any,
     labels: Any = None,
@@ -51,6 +55,9 @@ def describe(
     threshold: float = 0.5,
     sigma: float = DEFAULT_SIGMA,
     margin: float = DEFAULT_CHECK_MARGIN,
+    frame: str = "camera",
+    personal: bool = False,
+    depth: Any = None,
 ) -> Expression:
     """Describe object ``t`` of a scene.
 
@@ -73,6 +80,16 @@ def describe(
         threshold: RPN presence threshold T (the paper: 0.5).
         sigma, margin: the checked speaker's listener: distance scale, and the lead the soft
             listener must give the target (see ``refexp.listen``).
+        frame: ``"camera"`` (the default: image-left is "left", nearer the camera is "in
+            front of") or ``"facing"``, for a listener who faces the camera: left and right
+            swap, and so do in front of and behind. The choice of words is the same; only
+            the words turn.
+        personal: positions name the listener's sides: "the cup on your left".
+        depth: optional (N,) distance of each object from the camera in metres, e.g. the
+            median depth inside its box from an RGB-D camera. With it, "in front of" /
+            "behind" come from depth: at least ``refexp.DEPTH_GAP`` (0.1 m) nearer / farther,
+            and the two boxes overlapping left to right. NaN, infinite, zero or negative
+            depth is an ``InputError``.
 
     Raises:
         InputError: malformed input; the message names what was wrong.
@@ -85,13 +102,11 @@ def describe(
         as_array(boxes),
         as_array(labels),
         t,
+        (method, threshold, sigma, margin, frame, personal),
         image_size,
         box_format,
-        method,
         names,
-        threshold,
-        sigma,
-        margin,
+        None if depth is None else as_array(depth),
     )
 
 
@@ -107,6 +122,9 @@ def describe_all(
     threshold: float = 0.5,
     sigma: float = DEFAULT_SIGMA,
     margin: float = DEFAULT_CHECK_MARGIN,
+    frame: str = "camera",
+    personal: bool = False,
+    depth: Any = None,
 ) -> list[Expression]:
     """Describe every object of a scene (the all-pairs work is shared). Same arguments as
     :func:`describe`; ``result[t] == describe(..., t)``."""
@@ -115,13 +133,11 @@ def describe_all(
         _core(model),
         as_array(boxes),
         as_array(labels),
+        (method, threshold, sigma, margin, frame, personal),
         image_size,
         box_format,
-        method,
         names,
-        threshold,
-        sigma,
-        margin,
+        None if depth is None else as_array(depth),
     )
 
 
@@ -136,10 +152,12 @@ def describe_batch(
     threshold: float = 0.5,
     sigma: float = DEFAULT_SIGMA,
     margin: float = DEFAULT_CHECK_MARGIN,
+    frame: str = "camera",
+    personal: bool = False,
 ) -> list[Expression]:
-    """Describe many scenes in one call: ``scenes`` holds ``(boxes, labels, target)`` tuples,
-    all with the same ``image_size`` and ``box_format``; result ``k`` equals
-    ``describe(*scenes[k], ...)``.
+    """Describe many scenes in one call: ``scenes`` holds ``(boxes, labels, target)`` tuples
+    (or ``(boxes, labels, target, depth)``), all with the same ``image_size`` and
+    ``box_format``; result ``k`` equals ``describe(*scenes[k], ...)``.
 
     The scenes are spread over refexp's own thread pool (``REFEXP_NUM_THREADS`` threads, else
     one per core) with the GIL released. ``REFEXP_PARALLEL=0`` or ``set_parallel(False)``
@@ -151,23 +169,26 @@ def describe_batch(
     """
     return _refexp.describe_batch(
         _core(model),
-        [(as_array(b), as_array(lab), t) for b, lab, t in _triples(scenes)],
+        [
+            tuple(as_array(v) if k != 2 else v for k, v in enumerate(item))
+            for item in _items(scenes)
+        ],
+        (method, threshold, sigma, margin, frame, personal),
         image_size,
         box_format,
-        method,
         names,
-        threshold,
-        sigma,
-        margin,
     )
 
 
-def _triples(scenes: Any) -> list[tuple[Any, Any, Any]]:
+def _items(scenes: Any) -> list[Any]:
     if isinstance(scenes, (str, bytes, Mapping)):
         raise InputError("scenes must be a sequence of (boxes, labels, target) tuples")
     out = []
     for k, item in enumerate(scenes):
-        if not isinstance(item, (tuple, list)) or len(item) != 3:
-            raise InputError(f"scenes[{k}] must be a (boxes, labels, target) tuple")
-        out.append((item[0], item[1], item[2]))
+        if not isinstance(item, (tuple, list)) or len(item) not in (3, 4):
+            raise InputError(
+                f"scenes[{k}] must be a (boxes, labels, target) or "
+                "(boxes, labels, target, depth) tuple"
+            )
+        out.append(item)
     return out

@@ -10,7 +10,13 @@ Both understand every form the speaker says:
 * ``the cup to the left of the book and behind the plate`` (two relations);
 * ``the cup on the left`` / ``on the right`` / ``at the top`` / ``at the bottom``, and
   ``the second cup from the left`` (``third``, ... ; ``from the right``, ``from the top``,
-  ``from the bottom``).
+  ``from the bottom``); ``on your left`` and ``from your right`` mean the same sides.
+
+``frame="facing"`` hears the words of a person facing the camera: their left is the image's
+right, and their "in front of" is nearer to them, so farther from the camera. With ``depth``
+(metres per object) "in front of" and "behind" are judged by depth, as `refexp.describe`
+says them. When words are unclear, `clarify` asks back with a question that names the
+candidates.
 
 How they score every object o of the class said (the engine's ``listen`` module, shared with
 the checked speaker, so that what the speaker checks is what the listener does):
@@ -37,6 +43,7 @@ from typing import Any
 from . import _refexp
 from ._convert import as_array
 from ._refexp import PHRASES, RELATIONS
+from .api import describe_all
 from .errors import InputError
 from .model import Model
 
@@ -45,8 +52,10 @@ __all__ = [
     "DEFAULT_SIGMA",
     "POSITION_GAP",
     "SIDES",
+    "Clarification",
     "Parsed",
     "Resolution",
+    "clarify",
     "decide",
     "parse",
     "resolve",
@@ -149,6 +158,8 @@ def parse(expression: Any, labels: Sequence[str] | None = None) -> Parsed:
             raise InputError("the expression is empty (the method said nothing)")
         expression = text
     text = _norm(expression).rstrip(".!?").strip()
+    # "on your left" names the same side as "on the left" (in the listener's frame).
+    text = text.replace(" your left", " the left").replace(" your right", " the right")
     if not text.startswith("the ") or text.endswith(" and"):
         raise InputError(f"expected 'the <object> ...', got {expression!r}")
     rest = text[4:]
@@ -223,7 +234,9 @@ def _hear(
     margin: float,
     image_size: Any,
     box_format: str,
-) -> Resolution:
+    frame: str,
+    depth: Any,
+) -> tuple[Parsed, Resolution]:
     raw, shown = _labels(labels)
     said = parse(expression, shown)
 
@@ -242,8 +255,10 @@ def _hear(
         margin,
         image_size,
         box_format,
+        frame,
+        None if depth is None else as_array(depth),
     )
-    return Resolution(referent, score, referent is None, dict(scores), lead)
+    return said, Resolution(referent, score, referent is None, dict(scores), lead)
 
 
 def resolve(
@@ -256,6 +271,8 @@ def resolve(
     model: Model | None = None,
     sigma: float = DEFAULT_SIGMA,
     margin: float = DEFAULT_MARGIN,
+    frame: str = "camera",
+    depth: Any = None,
 ) -> Resolution:
     """Which object `expression` means (the soft listener; see the module docs).
 
@@ -268,9 +285,14 @@ def resolve(
             refuses a judge with the speaker's ``content_hash``).
         sigma: distance scale (normalised image units); larger trusts far references more.
         margin: relative margin below which the best two are a tie (unclear).
+        frame: whose left and front the words mean: ``"camera"`` or ``"facing"`` (a person
+            facing the camera), as for `refexp.describe`.
+        depth: optional (N,) depth per object in metres, as for `refexp.describe`.
     """
     judge = model if model is not None else Model.default()
-    return _hear(expression, boxes, labels, judge, sigma, margin, image_size, box_format)
+    return _hear(
+        expression, boxes, labels, judge, sigma, margin, image_size, box_format, frame, depth
+    )[1]
 
 
 def resolve_strict(
@@ -280,11 +302,16 @@ def resolve_strict(
     *,
     image_size: tuple[float, float] | None = None,
     box_format: str = "xyxy",
+    frame: str = "camera",
+    depth: Any = None,
 ) -> Resolution:
     """Which object `expression` means by the paper's geometric rules: clear only when exactly
     one object of the target's class has every relation said to some object of the reference's
-    class (for a position: when that rank's object stands clearly apart)."""
-    return _hear(expression, boxes, labels, None, DEFAULT_SIGMA, 0.0, image_size, box_format)
+    class (for a position: when that rank's object stands clearly apart). With ``depth``, in
+    front of / behind follow the depth rule."""
+    return _hear(
+        expression, boxes, labels, None, DEFAULT_SIGMA, 0.0, image_size, box_format, frame, depth
+    )[1]
 
 
 def decide(scores: dict[int, float], margin: float) -> Resolution:
@@ -292,3 +319,82 @@ def decide(scores: dict[int, float], margin: float) -> Resolution:
     at least ``(1 - margin)`` of it (the rule both listeners and the checked speaker use)."""
     referent, score, lead, _ = _refexp.decide(list(scores.items()), margin)
     return Resolution(referent, score, referent is None, dict(scores), lead)
+
+
+@dataclass(frozen=True)
+class Clarification:
+    """What to ask back when a person's words are unclear.
+
+    Attributes:
+        question: "Do you mean the cup on the left or the cup to the right of the laptop?",
+            or None when the words are clear (then ``candidates`` is the one referent).
+        candidates: the objects the words leave open, best first.
+        expressions: the speaker's words for each candidate, in the same order.
+        resolution: what the listener made of the words.
+    """
+
+    question: str | None
+    candidates: tuple[int, ...]
+    expressions: tuple[Any, ...]
+    resolution: Resolution
+
+
+def clarify(
+    expression: Any,
+    boxes: Any,
+    labels: Any,
+    *,
+    image_size: tuple[float, float] | None = None,
+    box_format: str = "xyxy",
+    model: Model | None = None,
+    sigma: float = DEFAULT_SIGMA,
+    margin: float = DEFAULT_MARGIN,
+    frame: str = "camera",
+    personal: bool = False,
+    depth: Any = None,
+) -> Clarification:
+    """Ask back when `resolve` finds ``expression`` unclear: a question that names each
+    candidate by the checked speaker's unambiguous words for it.
+
+    The candidates are the objects of the class said whose soft score reaches ``(1 -
+    margin)`` of the best (the ones the listener cannot tell apart); when nothing fits the
+    words at all, every object of the class. When the scene has no object of the class, the
+    question says so and there are no candidates. The same ``model`` listens and speaks
+    (default: the bundled model); ``frame``, ``personal`` and ``depth`` apply to both.
+    """
+    judge = model if model is not None else Model.default()
+    said, heard = _hear(
+        expression, boxes, labels, judge, sigma, margin, image_size, box_format, frame, depth
+    )
+    if not heard.unclear and heard.referent is not None:
+        return Clarification(None, (heard.referent,), (), heard)
+    if not heard.scores:
+        return Clarification(
+            f"I don't see {_article(said.target_label)} {said.target_label}. "
+            "Which object do you mean?",
+            (),
+            (),
+            heard,
+        )
+    best = max(heard.scores.values())
+    open_ = [i for i, v in heard.scores.items() if best <= 0.0 or v >= (1.0 - margin) * best]
+    open_.sort(key=lambda i: (-heard.scores[i], i))
+    every = describe_all(
+        boxes,
+        labels,
+        image_size=image_size,
+        box_format=box_format,
+        model=judge,
+        sigma=sigma,
+        frame=frame,
+        personal=personal,
+        depth=depth,
+    )
+    exprs = tuple(every[i] for i in open_)
+    words = [e.text for e in exprs]
+    listed = words[0] if len(words) == 1 else ", ".join(words[:-1]) + " or " + words[-1]
+    return Clarification(f"Do you mean {listed}?", tuple(open_), exprs, heard)
+
+
+def _article(word: str) -> str:
+    return "an" if word[:1] in "aeiou" else "a"

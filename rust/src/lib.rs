@@ -10,7 +10,8 @@
 //! * [`kernel`]: their batched evaluation, with the instruction set chosen at run time;
 //! * [`select`]: the learned method, KRREG and the checked speaker;
 //! * [`listen`]: the listeners, shared by the checked speaker and `refexp.resolve`;
-//! * [`realise`]: the resulting [`realise::Expression`].
+//! * [`realise`]: the resulting [`realise::Expression`];
+//! * [`stream`]: the stateful speaker for a stream of frames.
 //!
 //! Nothing here knows Python; the bindings live in `py.rs` behind the `python` feature.
 
@@ -24,6 +25,7 @@ pub mod realise;
 pub mod relation;
 pub mod scene;
 pub mod select;
+pub mod stream;
 
 #[cfg(feature = "python")]
 mod py;
@@ -35,8 +37,8 @@ pub use relation::Relation;
 pub use scene::{BoxFormat, Scene};
 pub use select::Options;
 
-/// Describes `target` in `scene` with `method`.
-pub fn describe(
+/// Describes `target` in `scene` with `method`, in the camera's frame.
+pub fn describe_in_camera_frame(
     model: &Model,
     scene: &Scene,
     target: usize,
@@ -48,6 +50,17 @@ pub fn describe(
         Method::Krreg => select::krreg::describe(model, scene, target, opts),
         Method::Checked => select::checked::describe(model, scene, target, opts),
     }
+}
+
+/// Describes `target` in `scene` with `method`, said from `opts.view`.
+pub fn describe(
+    model: &Model,
+    scene: &Scene,
+    target: usize,
+    method: Method,
+    opts: &Options,
+) -> Result<Expression> {
+    describe_in_camera_frame(model, scene, target, method, opts).map(|e| e.seen_from(scene, opts.view))
 }
 
 /// Describes `target` of each `(scene, target)`, spread over refexp's thread pool when
@@ -74,7 +87,7 @@ pub fn describe_all(
     method: Method,
     opts: &Options,
 ) -> Vec<Expression> {
-    match method {
+    let all = match method {
         Method::Learned => select::learned::describe_all(model, scene, opts),
         Method::Checked => select::checked::describe_all(model, scene, opts),
         Method::Krreg => (0..scene.len())
@@ -83,5 +96,8 @@ pub fn describe_all(
                     .unwrap_or_else(|_| Expression::none(t, Method::Krreg))
             })
             .collect(),
-    }
+    };
+    all.into_iter()
+        .map(|e| e.seen_from(scene, opts.view))
+        .collect()
 }

@@ -23,7 +23,7 @@
 //! `(1 - margin)` of its score (then it is unclear). The lead `(best - second) / best` is the
 //! margin an expression wins by.
 
-use crate::relation::{Relation, COUNT};
+use crate::relation::{Frame, Relation, COUNT};
 use crate::scene::Scene;
 use crate::select::Networks;
 
@@ -54,21 +54,43 @@ impl Position {
     /// The words after the label: "on the left", "from the top" (with the ordinal before the
     /// label, see [`Position::ordinal`]).
     pub fn words(self) -> &'static str {
-        match (self.axis, self.from_end, self.rank == 0) {
-            (Axis::X, false, true) => "on the left",
-            (Axis::X, true, true) => "on the right",
-            (Axis::Y, false, true) => "at the top",
-            (Axis::Y, true, true) => "at the bottom",
-            (Axis::X, false, false) => "from the left",
-            (Axis::X, true, false) => "from the right",
-            (Axis::Y, false, false) => "from the top",
-            (Axis::Y, true, false) => "from the bottom",
+        self.words_for(false)
+    }
+
+    /// [`Position::words`], with the listener's own sides when `personal`: "on your left",
+    /// "from your right" (top and bottom are the same for everyone and stay as they are).
+    pub fn words_for(self, personal: bool) -> &'static str {
+        match (self.axis, self.from_end, self.rank == 0, personal) {
+            (Axis::X, false, true, false) => "on the left",
+            (Axis::X, true, true, false) => "on the right",
+            (Axis::X, false, false, false) => "from the left",
+            (Axis::X, true, false, false) => "from the right",
+            (Axis::X, false, true, true) => "on your left",
+            (Axis::X, true, true, true) => "on your right",
+            (Axis::X, false, false, true) => "from your left",
+            (Axis::X, true, false, true) => "from your right",
+            (Axis::Y, false, true, _) => "at the top",
+            (Axis::Y, true, true, _) => "at the bottom",
+            (Axis::Y, false, false, _) => "from the top",
+            (Axis::Y, true, false, _) => "from the bottom",
         }
     }
 
     /// "second", "third", ... for rank 1, 2, ...; None for the extreme one.
     pub fn ordinal(self) -> Option<&'static str> {
         ORDINALS.get(self.rank).copied().flatten()
+    }
+
+    /// The position a listener in `frame` names for what the camera sees as `self`: facing
+    /// the camera, left and right swap (top and bottom do not).
+    pub fn in_frame(self, frame: Frame) -> Position {
+        match (frame, self.axis) {
+            (Frame::Facing, Axis::X) => Position {
+                from_end: !self.from_end,
+                ..self
+            },
+            _ => self,
+        }
     }
 }
 
@@ -188,14 +210,13 @@ pub fn strict_clauses(
     candidates: &[usize],
     clauses: &[Clause],
 ) -> Vec<(usize, f32)> {
-    let b = scene.boxes();
     candidates
         .iter()
         .map(|&o| {
             let fits = clauses.iter().all(|c| {
                 c.references
                     .iter()
-                    .any(|&v| v != o && c.relations.iter().all(|r| r.rule_holds(&b[o], &b[v])))
+                    .any(|&v| v != o && c.relations.iter().all(|&r| scene.rule_holds(r, o, v)))
             });
             (o, if fits { 1.0 } else { 0.0 })
         })
@@ -318,6 +339,48 @@ pub fn soft_with<N: Networks>(
             .unwrap_or([0.0; COUNT])
     };
     soft_clauses(scene, candidates, clauses, sigma, lookup)
+}
+
+/// For object `o`, the reference each clause grounds on under the soft listener (the one
+/// maximising `prod_r P(r | o, v) * exp(-d(o, v) / sigma)`, the first on ties) and the
+/// smallest presence of the clause's relations for it; None for a clause nothing fits.
+pub fn ground<N: Networks>(
+    nets: &N,
+    scene: &Scene,
+    o: usize,
+    clauses: &[Clause],
+    sigma: f32,
+) -> Vec<Option<(usize, f32)>> {
+    let mut pairs: Vec<(usize, usize)> = clauses
+        .iter()
+        .flat_map(|c| c.references.iter().filter(|&&v| v != o).map(|&v| (o, v)))
+        .collect();
+    pairs.sort_unstable();
+    pairs.dedup();
+    let mut p = Vec::with_capacity(pairs.len());
+    if !pairs.is_empty() {
+        nets.with_work(scene, |w| nets.presence(w, scene, &pairs, &mut p));
+    }
+    clauses
+        .iter()
+        .map(|c| {
+            let mut best: Option<(usize, f32, f32)> = None;
+            for &v in c.references.iter().filter(|&&v| v != o) {
+                let k = pairs.binary_search(&(o, v)).ok()?;
+                let fit: f32 = c.relations.iter().map(|r| p[k][r.index()]).product();
+                let score = fit * (-distance(scene, o, v) / sigma).exp();
+                if score > 0.0 && best.is_none_or(|b| score > b.1) {
+                    let least = c
+                        .relations
+                        .iter()
+                        .map(|r| p[k][r.index()])
+                        .fold(1.0f32, f32::min);
+                    best = Some((v, score, least));
+                }
+            }
+            best.map(|b| (b.0, b.2))
+        })
+        .collect()
 }
 
 #[cfg(test)]

@@ -375,7 +375,13 @@ impl Networks for Model {
         pairs: &[(usize, usize)],
         out: &mut Vec<[f32; COUNT]>,
     ) {
+        let start = out.len();
         self.engine.presence_of(scene.boxes(), w, pairs, out);
+        if scene.depth().is_some() {
+            for (row, &(o, v)) in out[start..].iter_mut().zip(pairs) {
+                scene.apply_depth(o, v, row);
+            }
+        }
     }
 
     fn candidates(
@@ -388,8 +394,35 @@ impl Networks for Model {
         scored: bool,
         out: &mut Vec<Candidate>,
     ) {
-        self.engine
-            .candidates(scene.boxes(), w, i, threshold, mask, scored, out);
+        if scene.depth().is_none() {
+            self.engine
+                .candidates(scene.boxes(), w, i, threshold, mask, scored, out);
+            return;
+        }
+        // With depth, presence first (with the depth rule in place), then the same filter
+        // and order as the fused kernel: by reference, then relation.
+        let pairs: Vec<(usize, usize)> = (0..scene.len())
+            .filter(|&j| j != i)
+            .map(|j| (i, j))
+            .collect();
+        let mut p = Vec::with_capacity(pairs.len());
+        Networks::presence(self, w, scene, &pairs, &mut p);
+        let start = out.len();
+        for (&(_, j), pv) in pairs.iter().zip(&p) {
+            for r in Relation::ALL {
+                if mask & (1 << r.index()) != 0 && pv[r.index()] > threshold {
+                    out.push(Candidate {
+                        relation: r,
+                        reference: j,
+                        presence: pv[r.index()],
+                        informativeness: f32::NAN,
+                    });
+                }
+            }
+        }
+        if scored {
+            self.engine.score(scene.boxes(), w, i, &mut out[start..]);
+        }
     }
 
     fn score(&self, w: &mut Work, scene: &Scene, i: usize, cands: &mut [Candidate]) {

@@ -15,8 +15,9 @@ use crate::error::Error;
 use crate::listen::{self as listeners, Axis, Clause, Heard, Position};
 use crate::mlp::{Activation, Dense, Mlp};
 use crate::model::Model;
-use crate::realise::{Expression, Form, Method};
-use crate::relation::Relation;
+use crate::realise::{Continuity, Expression, Form, Method, View};
+use crate::relation::{Frame, Relation};
+use crate::stream::{Speaker, StreamOptions};
 use crate::scene::{encode_boxes, BoxFormat, BoxXywh, Scene, MAX_OBJECTS};
 use crate::select::{Options, DEFAULT_CHECK_MARGIN, DEFAULT_SIGMA};
 
@@ -170,18 +171,26 @@ fn parse_method(s: &str) -> PyResult<Method> {
     })
 }
 
-/// The method and its options, as every describe function takes them.
-fn method_options(
-    method: &str,
-    threshold: f32,
-    sigma: f32,
-    margin: f32,
-) -> PyResult<(Method, Options)> {
+/// How every speaking function takes its settings from Python, in one tuple:
+/// (method, threshold, sigma, margin, frame, personal).
+type Say = (String, f32, f32, f32, String, bool);
+
+/// The method and its options, from a [`Say`] tuple.
+fn say_options(say: &Say) -> PyResult<(Method, Options)> {
+    let (method, threshold, sigma, margin, frame, personal) = say;
     let method = parse_method(method)?;
-    let opts = Options::new(threshold)
-        .and_then(|o| o.with_listener(sigma, margin))
-        .map_err(to_py)?;
+    let opts = Options::new(*threshold)
+        .and_then(|o| o.with_listener(*sigma, *margin))
+        .map_err(to_py)?
+        .with_view(View {
+            frame: parse_frame(frame)?,
+            personal: *personal,
+        });
     Ok((method, opts))
+}
+
+fn parse_frame(s: &str) -> PyResult<Frame> {
+    Frame::parse(s).ok_or_else(|| input(format!("frame must be 'camera' or 'facing', got {s:?}")))
 }
 
 /// The side a position is counted from, as the API names it.
@@ -247,6 +256,15 @@ pub struct PyExpression {
     /// "checked", "learned" or "krreg".
     #[pyo3(get)]
     method: &'static str,
+    /// The frame the words are said in: "camera" or "facing" (a listener facing the camera).
+    #[pyo3(get)]
+    frame: &'static str,
+    personal: bool,
+    /// From a `Speaker`: "new" (the object's first words), "kept" (the previous frame's
+    /// words), "replaced" (the old words became wrong or unclear) or "improved" (a much
+    /// better expression held for several frames); None from a stateless call.
+    #[pyo3(get)]
+    continuity: Option<&'static str>,
 }
 
 impl PyExpression {
@@ -268,6 +286,9 @@ impl PyExpression {
             margin: e.margin,
             references: e.references,
             position: e.position.map(|p| (position_side(p), p.rank)),
+            frame: e.view.frame.name(),
+            personal: e.view.personal,
+            continuity: e.continuity.map(Continuity::name),
         }
     }
 }
@@ -284,6 +305,13 @@ impl PyExpression {
     #[getter]
     fn references<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
         PyTuple::new(py, &self.references)
+    }
+
+    /// From a `Speaker`: True when the words are the previous frame's, False when they are
+    /// new or changed; None from a stateless call.
+    #[getter]
+    fn kept(&self) -> Option<bool> {
+        self.continuity.map(|c| c == "kept")
     }
 
     /// A plain dict of every field (JSON-ready).
@@ -305,6 +333,8 @@ impl PyExpression {
         d.set_item("margin", self.margin)?;
         d.set_item("references", self.references(py)?)?;
         d.set_item("position", self.position)?;
+        d.set_item("frame", self.frame)?;
+        d.set_item("continuity", self.continuity)?;
         Ok(d)
     }
 
@@ -323,6 +353,7 @@ impl PyExpression {
         }
         (self.unique, self.found, self.method, self.form).hash(&mut h);
         (&self.references, self.position).hash(&mut h);
+        (self.frame, self.personal, self.continuity).hash(&mut h);
         h.finish()
     }
 
@@ -345,6 +376,11 @@ impl PyExpression {
             (e.method.to_string(), e.form.to_string()),
             e.references.clone(),
             e.position.map(|(side, rank)| (side.to_string(), rank)),
+            (
+                e.frame.to_string(),
+                e.personal,
+                e.continuity.map(str::to_string),
+            ),
         );
         Ok((rebuild, (state,)))
     }
@@ -380,6 +416,7 @@ type ExpressionState = (
     (String, String),
     Vec<usize>,
     Option<(String, usize)>,
+    (String, bool, Option<String>),
 );
 
 /// Rebuilds a pickled expression (the names are checked against the known ones).
@@ -415,7 +452,22 @@ fn _expression(state: ExpressionState) -> PyResult<PyExpression> {
             rank,
         )),
     };
+    let (frame, personal, continuity) = state.11;
+    let frame = Frame::parse(&frame)
+        .map(Frame::name)
+        .ok_or_else(|| bad("frame", &frame))?;
+    let continuity = match continuity {
+        None => None,
+        Some(c) => Some(
+            Continuity::parse(&c)
+                .map(Continuity::name)
+                .ok_or_else(|| bad("continuity", &c))?,
+        ),
+    };
     Ok(PyExpression {
+        frame,
+        personal,
+        continuity,
         text,
         target,
         target_label,
@@ -652,6 +704,7 @@ fn build_scene(
     names: Option<&Bound<'_, PyAny>>,
     image_size: Option<&Bound<'_, PyAny>>,
     box_format: &str,
+    depth: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<Scene> {
     let format = parse_format(box_format)?;
     let size = extract_image_size(image_size)?;
@@ -663,12 +716,33 @@ fn build_scene(
         )));
     }
     let labels = extract_labels(labels, names)?;
-    Scene::new(&raw, format, size, &labels).map_err(to_py)
+    let scene = Scene::new(&raw, format, size, &labels).map_err(to_py)?;
+    match depth.filter(|d| !d.is_none()) {
+        None => Ok(scene),
+        Some(d) => scene.with_depth(&extract_depth(d)?).map_err(to_py),
+    }
+}
+
+/// Any array-like of shape (N,): the depth per object.
+fn extract_depth(obj: &Bound<'_, PyAny>) -> PyResult<Vec<f32>> {
+    let arr: PyArrayLikeDyn<'_, f32, AllowTypeChange> = obj.extract().map_err(|e: PyErr| {
+        input(format!(
+            "depth must be an array-like of N numbers (metres): {}",
+            e.value(obj.py())
+        ))
+    })?;
+    if arr.shape().len() != 1 {
+        return Err(input(format!(
+            "depth must have shape (N,), got shape {}",
+            fmt_shape(arr.shape())
+        )));
+    }
+    Ok(arr.as_array().iter().copied().collect())
 }
 
 /// Describes object `target`; see `refexp.describe`.
 #[pyfunction]
-#[pyo3(signature = (model, boxes, labels, target, image_size=None, box_format="xyxy", method="checked", names=None, threshold=0.5, sigma=DEFAULT_SIGMA, margin=DEFAULT_CHECK_MARGIN))]
+#[pyo3(signature = (model, boxes, labels, target, say, image_size=None, box_format="xyxy", names=None, depth=None))]
 #[allow(clippy::too_many_arguments)]
 fn describe(
     py: Python<'_>,
@@ -676,16 +750,14 @@ fn describe(
     boxes: &Bound<'_, PyAny>,
     labels: &Bound<'_, PyAny>,
     target: &Bound<'_, PyAny>,
+    say: Say,
     image_size: Option<&Bound<'_, PyAny>>,
     box_format: &str,
-    method: &str,
     names: Option<&Bound<'_, PyAny>>,
-    threshold: f32,
-    sigma: f32,
-    margin: f32,
+    depth: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<PyExpression> {
-    let (method, opts) = method_options(method, threshold, sigma, margin)?;
-    let scene = build_scene(boxes, labels, names, image_size, box_format)?;
+    let (method, opts) = say_options(&say)?;
+    let scene = build_scene(boxes, labels, names, image_size, box_format, depth)?;
     let t = extract_index(target, "target")?;
     let m = &model.inner;
     let e = py
@@ -696,23 +768,21 @@ fn describe(
 
 /// Describes every object; see `refexp.describe_all`.
 #[pyfunction]
-#[pyo3(signature = (model, boxes, labels, image_size=None, box_format="xyxy", method="checked", names=None, threshold=0.5, sigma=DEFAULT_SIGMA, margin=DEFAULT_CHECK_MARGIN))]
+#[pyo3(signature = (model, boxes, labels, say, image_size=None, box_format="xyxy", names=None, depth=None))]
 #[allow(clippy::too_many_arguments)]
 fn describe_all(
     py: Python<'_>,
     model: &PyModel,
     boxes: &Bound<'_, PyAny>,
     labels: &Bound<'_, PyAny>,
+    say: Say,
     image_size: Option<&Bound<'_, PyAny>>,
     box_format: &str,
-    method: &str,
     names: Option<&Bound<'_, PyAny>>,
-    threshold: f32,
-    sigma: f32,
-    margin: f32,
+    depth: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<Vec<PyExpression>> {
-    let (method, opts) = method_options(method, threshold, sigma, margin)?;
-    let scene = build_scene(boxes, labels, names, image_size, box_format)?;
+    let (method, opts) = say_options(&say)?;
+    let scene = build_scene(boxes, labels, names, image_size, box_format, depth)?;
     let m = &model.inner;
     let all = py.detach(|| crate::describe_all(m, &scene, method, &opts));
     Ok(all
@@ -721,46 +791,50 @@ fn describe_all(
         .collect())
 }
 
-/// Describes many scenes in one call, in parallel; see `refexp.describe_batch`.
+/// Describes many scenes in one call, in parallel; see `refexp.describe_batch`. Each item is
+/// (boxes, labels, target) or (boxes, labels, target, depth).
 #[pyfunction]
-#[pyo3(signature = (model, scenes, image_size=None, box_format="xyxy", method="checked", names=None, threshold=0.5, sigma=DEFAULT_SIGMA, margin=DEFAULT_CHECK_MARGIN))]
-#[allow(clippy::too_many_arguments)]
+#[pyo3(signature = (model, scenes, say, image_size=None, box_format="xyxy", names=None))]
 fn describe_batch(
     py: Python<'_>,
     model: &PyModel,
     scenes: &Bound<'_, PyAny>,
+    say: Say,
     image_size: Option<&Bound<'_, PyAny>>,
     box_format: &str,
-    method: &str,
     names: Option<&Bound<'_, PyAny>>,
-    threshold: f32,
-    sigma: f32,
-    margin: f32,
 ) -> PyResult<Vec<PyExpression>> {
-    let (method, opts) = method_options(method, threshold, sigma, margin)?;
+    let (method, opts) = say_options(&say)?;
+    let shape = "scenes must be a sequence of (boxes, labels, target) tuples";
     if scenes.is_instance_of::<PyString>() || scenes.is_instance_of::<PyDict>() {
-        return Err(input(
-            "scenes must be a sequence of (boxes, labels, target) tuples".into(),
-        ));
+        return Err(input(shape.into()));
     }
     let mut items = Vec::new();
     for (k, item) in scenes
         .try_iter()
-        .map_err(|_| input("scenes must be a sequence of (boxes, labels, target) tuples".into()))?
+        .map_err(|_| input(shape.into()))?
         .enumerate()
     {
         let item = item?;
         let parts: Vec<Bound<'_, PyAny>> = item
             .extract()
             .ok()
-            .filter(|p: &Vec<Bound<'_, PyAny>>| p.len() == 3)
+            .filter(|p: &Vec<Bound<'_, PyAny>>| p.len() == 3 || p.len() == 4)
             .ok_or_else(|| {
                 input(format!(
-                    "scenes[{k}] must be a (boxes, labels, target) tuple"
+                    "scenes[{k}] must be a (boxes, labels, target) or (boxes, labels, target, depth) tuple"
                 ))
             })?;
         let at = |e: PyErr| input(format!("scenes[{k}]: {}", e.value(py)));
-        let scene = build_scene(&parts[0], &parts[1], names, image_size, box_format).map_err(at)?;
+        let scene = build_scene(
+            &parts[0],
+            &parts[1],
+            names,
+            image_size,
+            box_format,
+            parts.get(3),
+        )
+        .map_err(at)?;
         let t = extract_index(&parts[2], "target").map_err(at)?;
         scene
             .check_target(t)
@@ -776,12 +850,84 @@ fn describe_batch(
         .collect()
 }
 
+/// The stateful speaker's core; see `refexp.Speaker`. Thread-safe: calls take a lock.
+#[pyclass(frozen, name = "Speaker", module = "refexp._refexp")]
+pub struct PySpeaker {
+    inner: std::sync::Mutex<Speaker>,
+}
+
+#[pymethods]
+impl PySpeaker {
+    #[new]
+    fn new(
+        hold_margin: f32,
+        switch_after: u32,
+        better_by: f32,
+        min_iou: f32,
+        memory: u32,
+    ) -> PyResult<PySpeaker> {
+        let opts = StreamOptions {
+            hold_margin,
+            switch_after,
+            better_by,
+            min_iou,
+            memory,
+        };
+        Ok(PySpeaker {
+            inner: std::sync::Mutex::new(Speaker::new(opts).map_err(to_py)?),
+        })
+    }
+
+    /// Describes object `target` of one frame; see `refexp.Speaker.describe`.
+    #[pyo3(signature = (model, boxes, labels, target, say, track_ids=None, image_size=None, box_format="xyxy", names=None, depth=None))]
+    #[allow(clippy::too_many_arguments)]
+    fn describe(
+        &self,
+        py: Python<'_>,
+        model: &PyModel,
+        boxes: &Bound<'_, PyAny>,
+        labels: &Bound<'_, PyAny>,
+        target: &Bound<'_, PyAny>,
+        say: Say,
+        track_ids: Option<Vec<i64>>,
+        image_size: Option<&Bound<'_, PyAny>>,
+        box_format: &str,
+        names: Option<&Bound<'_, PyAny>>,
+        depth: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<PyExpression> {
+        let (method, opts) = say_options(&say)?;
+        let scene = build_scene(boxes, labels, names, image_size, box_format, depth)?;
+        let t = extract_index(target, "target")?;
+        let m = &model.inner;
+        let inner = &self.inner;
+        py.detach(|| {
+            let mut sp = inner.lock().unwrap_or_else(|p| p.into_inner());
+            let e = sp.describe(m, &scene, track_ids.as_deref(), t, method, &opts)?;
+            // Labels from the scene the speaker spoke about (it may name remembered objects).
+            Ok(PyExpression::new(e, sp.work_scene().unwrap_or(&scene)))
+        })
+        .map_err(to_py)
+    }
+
+    /// Track ids of the last frame's objects, then of the remembered ones.
+    fn track_ids(&self) -> Vec<i64> {
+        let sp = self.inner.lock().unwrap_or_else(|p| p.into_inner());
+        sp.track_ids().to_vec()
+    }
+
+    /// Forgets every track and every word said.
+    fn reset(&self) {
+        let mut sp = self.inner.lock().unwrap_or_else(|p| p.into_inner());
+        sp.reset();
+    }
+}
+
 /// What a listener makes of an expression's parts: `candidates` (the objects of the class
 /// said), `clauses` (relation keys and the objects of the reference class, per clause) or a
 /// `position` (side, rank); with the soft listener (`model` given) or the strict one. Returns
 /// (referent or None, best score, lead, scores per candidate).
 #[pyfunction]
-#[pyo3(signature = (model, boxes, labels, candidates, clauses, position, sigma, margin, image_size=None, box_format="xyxy"))]
+#[pyo3(signature = (model, boxes, labels, candidates, clauses, position, sigma, margin, image_size=None, box_format="xyxy", frame="camera", depth=None))]
 #[allow(clippy::too_many_arguments)]
 fn listen(
     py: Python<'_>,
@@ -795,11 +941,15 @@ fn listen(
     margin: f32,
     image_size: Option<&Bound<'_, PyAny>>,
     box_format: &str,
+    frame: &str,
+    depth: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<ListenResult> {
     Options::default()
         .with_listener(sigma, margin)
         .map_err(to_py)?;
-    let scene = build_scene(boxes, labels, None, image_size, box_format)?;
+    // The words are the listener's; the scene is the camera's.
+    let frame = parse_frame(frame)?;
+    let scene = build_scene(boxes, labels, None, image_size, box_format, depth)?;
     let n = scene.len();
     if let Some(&bad) = candidates
         .iter()
@@ -823,11 +973,14 @@ fn listen(
                     )))
                 }
             };
-            Heard::Position(Position {
-                axis,
-                from_end,
-                rank,
-            })
+            Heard::Position(
+                Position {
+                    axis,
+                    from_end,
+                    rank,
+                }
+                .in_frame(frame),
+            )
         }
         None if clauses.is_empty() => Heard::Type,
         None => Heard::Clauses(
@@ -838,6 +991,7 @@ fn listen(
                         .iter()
                         .map(|k| {
                             Relation::from_key(k)
+                                .map(|r| r.in_frame(frame))
                                 .ok_or_else(|| input(format!("unknown relation {k:?}")))
                         })
                         .collect::<PyResult<Vec<_>>>()?;
@@ -927,6 +1081,7 @@ fn refexp_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();
     m.add_class::<PyModel>()?;
     m.add_class::<PyExpression>()?;
+    m.add_class::<PySpeaker>()?;
     m.add_function(wrap_pyfunction!(describe, m)?)?;
     m.add_function(wrap_pyfunction!(describe_all, m)?)?;
     m.add_function(wrap_pyfunction!(describe_batch, m)?)?;
@@ -952,5 +1107,6 @@ fn refexp_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("DEFAULT_SIGMA", DEFAULT_SIGMA)?;
     m.add("DEFAULT_CHECK_MARGIN", DEFAULT_CHECK_MARGIN)?;
     m.add("POSITION_GAP", listeners::POSITION_GAP)?;
+    m.add("DEPTH_GAP", crate::relation::DEPTH_GAP)?;
     Ok(())
 }

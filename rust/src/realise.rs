@@ -1,7 +1,7 @@
 //! The result of a description and its words: "the <target> <phrase> the <reference>".
 
 use crate::listen::Position;
-use crate::relation::Relation;
+use crate::relation::{Frame, Relation};
 use crate::scene::Scene;
 
 /// Which algorithm produced an expression.
@@ -62,18 +62,61 @@ impl Form {
     }
 }
 
+/// Whose point of view the words take.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub struct View {
+    /// The frame left / right and in front of / behind are said in.
+    pub frame: Frame,
+    /// Positions name the listener's sides: "the cup on your left".
+    pub personal: bool,
+}
+
+/// Why a stateful speaker's words for an object are what they are (see [`crate::stream`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Continuity {
+    /// The object's first words.
+    New,
+    /// The same words as for the previous frame.
+    Kept,
+    /// New words: the previous ones became wrong or too unclear.
+    Replaced,
+    /// New words: a much better expression held for several frames.
+    Improved,
+}
+
+impl Continuity {
+    /// The name used in the API.
+    pub fn name(self) -> &'static str {
+        match self {
+            Continuity::New => "new",
+            Continuity::Kept => "kept",
+            Continuity::Replaced => "replaced",
+            Continuity::Improved => "improved",
+        }
+    }
+
+    /// Parses [`Continuity::name`].
+    pub fn parse(s: &str) -> Option<Continuity> {
+        use Continuity::*;
+        [New, Kept, Replaced, Improved]
+            .into_iter()
+            .find(|c| c.name() == s)
+    }
+}
+
 /// A referring expression for one target.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Expression {
     /// The object described.
     pub target: usize,
     /// The relations said, usually one (KRREG may combine several); empty for a bare "the cup".
+    /// In the frame of [`Expression::view`].
     pub relations: Vec<Relation>,
     /// The reference object, when a relation is said (the first one).
     pub reference: Option<usize>,
     /// Every reference said: one per clause ("... the book and behind the plate": two).
     pub references: Vec<usize>,
-    /// The position said, for [`Form::Position`].
+    /// The position said, for [`Form::Position`] (in the frame of [`Expression::view`]).
     pub position: Option<Position>,
     /// The shape of the words.
     pub form: Form,
@@ -89,6 +132,10 @@ pub struct Expression {
     pub found: bool,
     /// The method.
     pub method: Method,
+    /// The point of view of the words.
+    pub view: View,
+    /// From a stateful speaker: whether the words were kept; None from a stateless call.
+    pub continuity: Option<Continuity>,
     /// The words.
     pub text: String,
 }
@@ -96,7 +143,7 @@ pub struct Expression {
 impl Expression {
     /// "the <label>" alone.
     pub fn bare(scene: &Scene, target: usize, unique: bool, method: Method) -> Expression {
-        Expression {
+        let mut e = Expression {
             target,
             relations: Vec::new(),
             reference: None,
@@ -109,8 +156,12 @@ impl Expression {
             unique,
             found: true,
             method,
-            text: format!("the {}", scene.label(target)),
-        }
+            view: View::default(),
+            continuity: None,
+            text: String::new(),
+        };
+        e.text = e.render(scene);
+        e
     }
 
     /// No expression (KRREG found no distinctive relation).
@@ -128,6 +179,8 @@ impl Expression {
             unique: false,
             found: false,
             method,
+            view: View::default(),
+            continuity: None,
             text: String::new(),
         }
     }
@@ -144,19 +197,7 @@ impl Expression {
         unique: bool,
         method: Method,
     ) -> Expression {
-        let phrase = relations
-            .iter()
-            .map(|r| r.phrase())
-            .collect::<Vec<_>>()
-            .join(" and ");
-        let text = format!(
-            "the {} {} the {}",
-            scene.label(target),
-            phrase,
-            scene.label(reference)
-        );
-        Expression {
-            target,
+        let mut e = Expression {
             form: if relations.len() > 1 {
                 Form::Relations
             } else {
@@ -165,15 +206,12 @@ impl Expression {
             relations,
             reference: Some(reference),
             references: vec![reference],
-            position: None,
-            margin: None,
             presence: Some(presence),
             informativeness,
-            unique,
-            found: true,
-            method,
-            text,
-        }
+            ..Expression::bare(scene, target, unique, method)
+        };
+        e.text = e.render(scene);
+        e
     }
 
     /// "the <target> <phrase1> the <reference1> and <phrase2> the <reference2>".
@@ -185,29 +223,21 @@ impl Expression {
         informativeness: Option<f32>,
         method: Method,
     ) -> Expression {
-        let words: Vec<String> = clauses
-            .iter()
-            .map(|&(r, v)| format!("{} the {}", r.phrase(), scene.label(v)))
-            .collect();
-        Expression {
-            target,
+        let mut e = Expression {
             relations: clauses.iter().map(|c| c.0).collect(),
             reference: clauses.first().map(|c| c.1),
             references: clauses.iter().map(|c| c.1).collect(),
-            position: None,
             form: if clauses.len() > 1 {
                 Form::Relations
             } else {
                 Form::Relation
             },
-            margin: None,
             presence: Some(presence),
             informativeness,
-            unique: false,
-            found: true,
-            method,
-            text: format!("the {} {}", scene.label(target), words.join(" and ")),
-        }
+            ..Expression::bare(scene, target, false, method)
+        };
+        e.text = e.render(scene);
+        e
     }
 
     /// "the <target> on the left", "the second <target> from the top".
@@ -217,22 +247,67 @@ impl Expression {
         position: Position,
         method: Method,
     ) -> Expression {
-        let label = scene.label(target);
-        let text = match position.ordinal() {
-            Some(nth) => format!("the {nth} {label} {}", position.words()),
-            None => format!("the {label} {}", position.words()),
-        };
-        Expression {
+        let mut e = Expression {
             position: Some(position),
             form: Form::Position,
-            text,
             ..Expression::bare(scene, target, false, method)
-        }
+        };
+        e.text = e.render(scene);
+        e
     }
 
     /// The first (main) relation, if any.
     pub fn relation(&self) -> Option<Relation> {
         self.relations.first().copied()
+    }
+
+    /// The same expression said from `view` (the relations and position of an expression
+    /// are the camera's until then): relations and sides are turned, the words rebuilt.
+    pub fn seen_from(mut self, scene: &Scene, view: View) -> Expression {
+        if view == self.view || !self.found {
+            return self;
+        }
+        // Back to the camera's frame, then into the new one (each map is its own inverse).
+        let turn = |r: Relation| r.in_frame(self.view.frame).in_frame(view.frame);
+        self.relations = self.relations.iter().map(|&r| turn(r)).collect();
+        self.position = self
+            .position
+            .map(|p| p.in_frame(self.view.frame).in_frame(view.frame));
+        self.view = view;
+        self.text = self.render(scene);
+        self
+    }
+
+    /// The words of the expression's parts: the one place they are put together.
+    fn render(&self, scene: &Scene) -> String {
+        if !self.found {
+            return String::new();
+        }
+        let label = scene.label(self.target);
+        if let (Form::Position, Some(p)) = (self.form, self.position) {
+            let words = p.words_for(self.view.personal);
+            return match p.ordinal() {
+                Some(nth) => format!("the {nth} {label} {words}"),
+                None => format!("the {label} {words}"),
+            };
+        }
+        match self.references.as_slice() {
+            [] => format!("the {label}"),
+            // KRREG's "behind and to the left of the book": several relations, one reference.
+            [v] => {
+                let phrase: Vec<&str> = self.relations.iter().map(|r| r.phrase()).collect();
+                format!("the {label} {} the {}", phrase.join(" and "), scene.label(*v))
+            }
+            refs => {
+                let words: Vec<String> = self
+                    .relations
+                    .iter()
+                    .zip(refs)
+                    .map(|(r, &v)| format!("{} the {}", r.phrase(), scene.label(v)))
+                    .collect();
+                format!("the {label} {}", words.join(" and "))
+            }
+        }
     }
 }
 
@@ -277,6 +352,33 @@ mod tests {
             "the cup"
         );
         assert!(!Expression::none(0, Method::Krreg).found);
+        // Facing the camera: left and right swap, and the words follow.
+        let facing = View {
+            frame: Frame::Facing,
+            personal: false,
+        };
+        let f = e.clone().seen_from(&s, facing);
+        assert_eq!(f.text, "the sports ball to the right of the cup");
+        assert_eq!(f.clone().seen_from(&s, View::default()), e);
+        let p = Expression::position(
+            &s,
+            0,
+            Position {
+                axis: crate::listen::Axis::X,
+                from_end: false,
+                rank: 1,
+            },
+            Method::Checked,
+        );
+        assert_eq!(p.text, "the second sports ball from the left");
+        let mine = View {
+            frame: Frame::Facing,
+            personal: true,
+        };
+        assert_eq!(
+            p.seen_from(&s, mine).text,
+            "the second sports ball from your right"
+        );
         assert_eq!(Method::parse("krreg"), Some(Method::Krreg));
         assert_eq!(Method::parse("nope"), None);
     }

@@ -2,7 +2,8 @@
 //! geometric rules (its figure "Simple logical rules for relations").
 //!
 //! Image axes: x grows to the right, y grows downwards. "to the left of" is image-left;
-//! "in front of" means lower in the image (the paper's 2D proxy for depth).
+//! "in front of" means lower in the image (the paper's 2D proxy for depth), unless the scene
+//! has measured depth (see [`Relation::depth_rule_holds`]).
 
 use crate::scene::BoxXywh;
 
@@ -20,6 +21,38 @@ pub enum Relation {
 
 /// Number of relations (the RPN's output width, the RIN's one-hot width).
 pub const COUNT: usize = 6;
+
+/// With measured depth, "a in front of b" needs a to be at least this much nearer to the
+/// camera than b, in metres (and "behind" this much farther).
+pub const DEPTH_GAP: f32 = 0.1;
+
+/// Whose left and whose front the words mean.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum Frame {
+    /// The camera's (the image's): "to the left of" is image-left, "in front of" nearer to
+    /// the camera.
+    #[default]
+    Camera,
+    /// A listener facing the camera: left and right swap, and so do in front of and behind.
+    Facing,
+}
+
+impl Frame {
+    /// The name used in the API.
+    pub fn name(self) -> &'static str {
+        match self {
+            Frame::Camera => "camera",
+            Frame::Facing => "facing",
+        }
+    }
+
+    /// Parses [`Frame::name`].
+    pub fn parse(s: &str) -> Option<Frame> {
+        [Frame::Camera, Frame::Facing]
+            .into_iter()
+            .find(|f| f.name() == s)
+    }
+}
 
 impl Relation {
     /// All relations in the paper's order R = (right, left, on top, at the bottom, in front, behind).
@@ -80,6 +113,32 @@ impl Relation {
         }
     }
 
+    /// The relation a listener in `frame` uses for what the camera sees as `self` (the map is
+    /// its own inverse).
+    pub fn in_frame(self, frame: Frame) -> Relation {
+        match (frame, self) {
+            (Frame::Camera, r) => r,
+            (Frame::Facing, Relation::RightOf) => Relation::LeftOf,
+            (Frame::Facing, Relation::LeftOf) => Relation::RightOf,
+            (Frame::Facing, Relation::InFrontOf) => Relation::Behind,
+            (Frame::Facing, Relation::Behind) => Relation::InFrontOf,
+            (Frame::Facing, r) => r,
+        }
+    }
+
+    /// With measured depths `dt`, `dr` (metres from the camera) of target and reference: for
+    /// in front of / behind, whether the target is [`DEPTH_GAP`] nearer / farther and the two
+    /// boxes overlap laterally (their x extents intersect: one stands before the other, not
+    /// beside it). None for the four other relations, which depth does not decide.
+    pub fn depth_rule_holds(self, t: &BoxXywh, r: &BoxXywh, dt: f32, dr: f32) -> Option<bool> {
+        let overlap = t[0] < r[0] + r[2] && r[0] < t[0] + t[2];
+        match self {
+            Relation::InFrontOf => Some(overlap && dr - dt >= DEPTH_GAP),
+            Relation::Behind => Some(overlap && dt - dr >= DEPTH_GAP),
+            _ => None,
+        }
+    }
+
     /// The paper's geometric rule for "target `self` reference", on `(x, y, w, h)` boxes.
     pub fn rule_holds(self, t: &BoxXywh, r: &BoxXywh) -> bool {
         let (xt, yt, wt, ht) = (t[0], t[1], t[2], t[3]);
@@ -136,6 +195,50 @@ mod tests {
         for r in Relation::ALL {
             assert!(!r.rule_holds(&big, &big));
         }
+    }
+
+    #[test]
+    fn the_facing_frame_swaps_both_axes_and_is_its_own_inverse() {
+        use Relation::*;
+        let facing: Vec<Relation> = Relation::ALL.map(|r| r.in_frame(Frame::Facing)).to_vec();
+        assert_eq!(
+            facing,
+            vec![LeftOf, RightOf, OnTopOf, AtBottomOf, Behind, InFrontOf]
+        );
+        for r in Relation::ALL {
+            assert_eq!(r.in_frame(Frame::Facing).in_frame(Frame::Facing), r);
+            assert_eq!(r.in_frame(Frame::Camera), r);
+        }
+        assert_eq!(Frame::parse("facing"), Some(Frame::Facing));
+        assert_eq!(Frame::parse("listener"), None);
+    }
+
+    #[test]
+    fn depth_decides_front_and_behind_only_with_lateral_overlap() {
+        let a = [0.30, 0.60, 0.2, 0.2];
+        let b = [0.35, 0.20, 0.2, 0.2];
+        let beside = [0.70, 0.20, 0.2, 0.2];
+        // a is lower in the image (the 2D proxy says in front), but 0.5 m farther: behind.
+        assert!(Relation::InFrontOf.rule_holds(&a, &b));
+        assert_eq!(
+            Relation::Behind.depth_rule_holds(&a, &b, 1.5, 1.0),
+            Some(true)
+        );
+        assert_eq!(
+            Relation::InFrontOf.depth_rule_holds(&a, &b, 1.5, 1.0),
+            Some(false)
+        );
+        // Less than DEPTH_GAP apart: neither.
+        assert_eq!(
+            Relation::Behind.depth_rule_holds(&a, &b, 1.05, 1.0),
+            Some(false)
+        );
+        // Side by side: depth alone does not make one in front of the other.
+        assert_eq!(
+            Relation::InFrontOf.depth_rule_holds(&a, &beside, 0.5, 1.5),
+            Some(false)
+        );
+        assert_eq!(Relation::LeftOf.depth_rule_holds(&a, &b, 0.5, 1.5), None);
     }
 
     #[test]

@@ -9,6 +9,7 @@ use std::str::FromStr;
 use nalgebra::Point2;
 
 use crate::error::{input_err, Error, Result};
+use crate::relation::{Relation, COUNT};
 
 /// A box in the networks' encoding: normalised top-left `(x, y)`, width, height.
 pub type BoxXywh = [f32; 4];
@@ -159,6 +160,8 @@ pub struct Scene {
     boxes: Vec<BoxXywh>,
     classes: Vec<u32>,
     names: Vec<String>,
+    /// Measured depth per object (metres from the camera), when given.
+    depth: Option<Vec<f32>>,
 }
 
 impl Scene {
@@ -224,7 +227,59 @@ impl Scene {
             boxes,
             classes,
             names,
+            depth: None,
         })
+    }
+
+    /// The scene with a measured depth per object (metres from the camera, e.g. the median
+    /// depth inside each box from an RGB-D camera): then in front of / behind come from
+    /// depth ([`Relation::depth_rule_holds`]). Each must be finite and positive (0 is what
+    /// many RGB-D drivers report for "no reading", so it is refused rather than read as
+    /// touching the lens).
+    pub fn with_depth(mut self, depth: &[f32]) -> Result<Scene> {
+        if depth.len() != self.len() {
+            return Err(input_err!(
+                "got {} boxes but {} depths: depth must have one value per object",
+                self.len(),
+                depth.len()
+            ));
+        }
+        if let Some((i, d)) = depth
+            .iter()
+            .enumerate()
+            .find(|(_, d)| !(d.is_finite() && **d > 0.0))
+        {
+            return Err(input_err!(
+                "depth {i} = {d} is not a positive finite distance in metres (NaN, infinite, zero or negative)"
+            ));
+        }
+        self.depth = Some(depth.to_vec());
+        Ok(self)
+    }
+
+    /// The measured depths, when the scene has them.
+    pub fn depth(&self) -> Option<&[f32]> {
+        self.depth.as_deref()
+    }
+
+    /// Whether "object `o` `r` object `v`" holds by rule: the paper's geometric rule, except
+    /// in front of / behind when the scene has depth.
+    pub fn rule_holds(&self, r: Relation, o: usize, v: usize) -> bool {
+        let b = &self.boxes;
+        self.depth
+            .as_ref()
+            .and_then(|d| r.depth_rule_holds(&b[o], &b[v], d[o], d[v]))
+            .unwrap_or_else(|| r.rule_holds(&b[o], &b[v]))
+    }
+
+    /// Replaces the networks' in front of / behind presence for the pair `(o, v)` by the
+    /// depth rule (1 or 0) when the scene has depth; otherwise leaves `p` as it is.
+    pub fn apply_depth(&self, o: usize, v: usize, p: &mut [f32; COUNT]) {
+        if self.depth.is_some() {
+            for r in [Relation::InFrontOf, Relation::Behind] {
+                p[r.index()] = f32::from(u8::from(self.rule_holds(r, o, v)));
+            }
+        }
     }
 
     /// Number of objects.
@@ -264,12 +319,9 @@ impl Scene {
 
     /// Checks that `t` names an object of this scene.
     pub fn check_target(&self, t: usize) -> Result<()> {
+        // A scene is never empty (`Scene::new` refuses that), so `len() - 1` is valid.
         if t < self.len() {
             Ok(())
-        } else if self.is_empty() {
-            Err(input_err!(
-                "target index {t} is out of range: the scene has no objects"
-            ))
         } else {
             Err(input_err!(
                 "target index {t} is out of range for a scene of {} objects (valid: 0..{})",

@@ -122,7 +122,6 @@ fn speak<N: Networks>(
     let mut soft = vec![0.0f32; members.len() * classes * COUNT];
     let mut best_ref = vec![usize::MAX; classes * COUNT];
     let mut rule = vec![false; members.len() * classes * COUNT];
-    let b = scene.boxes();
     let tm = members.iter().position(|&o| o == t).unwrap_or(0);
     for (m, &o) in members.iter().enumerate() {
         for v in (0..n).filter(|&v| v != o) {
@@ -138,7 +137,7 @@ fn speak<N: Networks>(
                         best_ref[c * COUNT + r.index()] = v;
                     }
                 }
-                rule[k] |= r.rule_holds(&b[o], &b[v]);
+                rule[k] |= scene.rule_holds(r, o, v);
             }
         }
     }

@@ -5,6 +5,7 @@ pub mod krreg;
 pub mod learned;
 
 use crate::error::{input_err, Result};
+use crate::realise::View;
 use crate::relation::{Relation, COUNT};
 use crate::scene::Scene;
 
@@ -74,6 +75,9 @@ pub struct Options {
     pub sigma: f32,
     /// The lead the checked speaker requires of the soft listener.
     pub margin: f32,
+    /// The point of view of the words (applied when they are said, after selection: the
+    /// choice is the same from every view).
+    pub view: View,
 }
 
 impl Default for Options {
@@ -82,6 +86,7 @@ impl Default for Options {
             threshold: 0.5,
             sigma: DEFAULT_SIGMA,
             margin: DEFAULT_CHECK_MARGIN,
+            view: View::default(),
         }
     }
 }
@@ -113,6 +118,11 @@ impl Options {
             ..self
         })
     }
+
+    /// The options with words said from `view`.
+    pub fn with_view(self, view: View) -> Options {
+        Options { view, ..self }
+    }
 }
 
 #[cfg(test)]
@@ -133,8 +143,8 @@ pub(crate) mod testnet {
     /// distance between box centres.
     pub struct RuleNet;
 
-    fn presence_of(t: &BoxXywh, r: &BoxXywh) -> [f32; COUNT] {
-        Relation::ALL.map(|x| if x.rule_holds(t, r) { 1.0 } else { 0.0 })
+    fn presence_of(scene: &Scene, t: usize, r: usize) -> [f32; COUNT] {
+        Relation::ALL.map(|x| f32::from(u8::from(scene.rule_holds(x, t, r))))
     }
 
     fn informativeness_of(t: &BoxXywh, r: &BoxXywh) -> f32 {
@@ -153,8 +163,7 @@ pub(crate) mod testnet {
             pairs: &[(usize, usize)],
             out: &mut Vec<[f32; COUNT]>,
         ) {
-            let b = scene.boxes();
-            out.extend(pairs.iter().map(|&(i, j)| presence_of(&b[i], &b[j])));
+            out.extend(pairs.iter().map(|&(i, j)| presence_of(scene, i, j)));
         }
         fn candidates(
             &self,
@@ -168,7 +177,7 @@ pub(crate) mod testnet {
         ) {
             let b = scene.boxes();
             for j in (0..scene.len()).filter(|&j| j != i) {
-                let p = presence_of(&b[i], &b[j]);
+                let p = presence_of(scene, i, j);
                 for r in present(&p, threshold).filter(|r| mask & (1 << r.index()) != 0) {
                     out.push(Candidate {
                         relation: r,

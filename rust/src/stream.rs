@@ -1,0 +1,527 @@
+//! The stateful speaker for a stream of frames: words that stay put while they still work.
+//!
+//! A detector's boxes jitter and objects drop out for a frame, so describing every frame from
+//! scratch makes the words for one cup flip between "left of the laptop" and "in front of the
+//! plate" several times a second. [`Speaker`] keeps, per tracked object, the words it said
+//! last and says them again while they still pass the listener check: the soft listener picks
+//! the target with a lead of at least [`StreamOptions::hold_margin`] (a lower threshold than
+//! the speaking margin: hysteresis) and the strict listener picks it alone. It changes the
+//! words when:
+//! * the old words fail that check (wrong or too unclear): [`Continuity::Replaced`];
+//! * a much better expression (a more natural form, or a soft lead wider by
+//!   [`StreamOptions::better_by`]) has been the fresh choice for
+//!   [`StreamOptions::switch_after`] frames in a row: [`Continuity::Improved`].
+//!
+//! **Tracks.** With track ids from the caller's tracker, objects are matched by id. Without,
+//! each object is matched to the previous frame's object of the same label with the highest
+//! IoU, at least [`StreamOptions::min_iou`], greedily from the highest IoU down (one-to-one);
+//! an unmatched object starts a new track. Use track ids on every frame or on none.
+//!
+//! **Memory.** An object missed by the detector is remembered at its last box for
+//! [`StreamOptions::memory`] frames: people still see it, so it stays a possible reference
+//! and a distractor. Remembered objects follow the frame's own objects in the scene the
+//! speaker works on, so an index `>= N` in an expression names one of them (see
+//! [`Speaker::track_ids`]).
+//!
+//! A call on the same frame again (the same boxes, labels, depths and ids, e.g. to describe
+//! several objects of one frame) does not advance the tracks.
+
+use std::collections::HashMap;
+
+use crate::error::{input_err, Result};
+use crate::listen::{self, Clause, Heard, Position};
+use crate::model::Model;
+use crate::realise::{Continuity, Expression, Form, Method};
+use crate::relation::Relation;
+use crate::scene::{BoxFormat, BoxXywh, Scene, MAX_OBJECTS};
+use crate::select::Options;
+
+/// The stateful speaker's settings.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StreamOptions {
+    /// The soft lead old words must keep to be said again (the speaking margin is higher).
+    pub hold_margin: f32,
+    /// Frames a much better expression must be the fresh choice before the words change.
+    pub switch_after: u32,
+    /// How much wider a fresh expression's soft lead must be to count as much better.
+    pub better_by: f32,
+    /// Smallest IoU that matches an object to the previous frame's (without track ids).
+    pub min_iou: f32,
+    /// Frames an object missed by the detector is remembered.
+    pub memory: u32,
+}
+
+impl Default for StreamOptions {
+    fn default() -> Self {
+        StreamOptions {
+            hold_margin: 0.1,
+            switch_after: 5,
+            better_by: 0.3,
+            min_iou: 0.3,
+            memory: 5,
+        }
+    }
+}
+
+impl StreamOptions {
+    /// Checks the ranges.
+    pub fn checked(self) -> Result<StreamOptions> {
+        let unit = |v: f32| v.is_finite() && (0.0..=1.0).contains(&v);
+        if !(unit(self.hold_margin) && self.hold_margin < 1.0) {
+            return Err(input_err!(
+                "hold_margin must be in [0, 1), got {}",
+                self.hold_margin
+            ));
+        }
+        if !unit(self.better_by) {
+            return Err(input_err!(
+                "better_by must be in [0, 1], got {}",
+                self.better_by
+            ));
+        }
+        if !(unit(self.min_iou) && self.min_iou > 0.0) {
+            return Err(input_err!("min_iou must be in (0, 1], got {}", self.min_iou));
+        }
+        if self.switch_after == 0 {
+            return Err(input_err!("switch_after must be at least 1 frame"));
+        }
+        Ok(self)
+    }
+}
+
+/// Words as a listener hears them, in the camera's frame, with classes by name (they outlive
+/// the scene they were said in).
+#[derive(Clone, Debug, PartialEq)]
+enum Words {
+    Type,
+    /// Per clause: the relations and the reference's class.
+    Clauses(Vec<(Vec<Relation>, String)>),
+    Position(Position),
+}
+
+/// One tracked object.
+#[derive(Clone, Debug)]
+struct Track {
+    id: i64,
+    label: String,
+    bx: BoxXywh,
+    depth: Option<f32>,
+    missed: u32,
+}
+
+/// The words held for one track.
+#[derive(Clone, Debug)]
+struct Held {
+    label: String,
+    words: Words,
+    /// A different fresh choice that is much better, and for how many frames in a row.
+    challenger: Option<(Words, u32)>,
+}
+
+/// One frame's input, to recognise a repeated call on it.
+#[derive(Clone, Debug, PartialEq)]
+struct Seen {
+    boxes: Vec<BoxXywh>,
+    labels: Vec<String>,
+    depth: Option<Vec<f32>>,
+    ids: Option<Vec<i64>>,
+}
+
+/// The stateful speaker (see the module docs). Not shared between threads by itself: the
+/// Python class wraps it in a lock.
+#[derive(Clone, Debug, Default)]
+pub struct Speaker {
+    opts: StreamOptions,
+    tracks: Vec<Track>,
+    next_id: i64,
+    held: HashMap<i64, Held>,
+    seen: Option<Seen>,
+    /// The scene of the last frame (its objects, then the remembered ones) and their ids.
+    work: Option<(Scene, Vec<i64>)>,
+}
+
+impl Speaker {
+    /// A speaker with no history.
+    pub fn new(opts: StreamOptions) -> Result<Speaker> {
+        Ok(Speaker {
+            opts: opts.checked()?,
+            ..Speaker::default()
+        })
+    }
+
+    /// The settings.
+    pub fn options(&self) -> StreamOptions {
+        self.opts
+    }
+
+    /// Forgets every track and every word said.
+    pub fn reset(&mut self) {
+        *self = Speaker {
+            opts: self.opts,
+            ..Speaker::default()
+        };
+    }
+
+    /// Track ids of the last frame's objects, then of the objects it remembers (the indices
+    /// `>= N` an expression may name).
+    pub fn track_ids(&self) -> &[i64] {
+        self.work.as_ref().map_or(&[], |w| &w.1)
+    }
+
+    /// The scene of the last frame as the speaker sees it: its objects, then the remembered
+    /// ones.
+    pub fn work_scene(&self) -> Option<&Scene> {
+        self.work.as_ref().map(|w| &w.0)
+    }
+
+    /// Describes object `t` of `scene` (one frame), keeping the words of earlier frames while
+    /// they still work. `track_ids`, when given, has one id per object.
+    pub fn describe(
+        &mut self,
+        model: &Model,
+        scene: &Scene,
+        track_ids: Option<&[i64]>,
+        t: usize,
+        method: Method,
+        opts: &Options,
+    ) -> Result<Expression> {
+        scene.check_target(t)?;
+        self.observe(scene, track_ids)?;
+        let Some((work, ids)) = self.work.as_ref() else {
+            return Err(input_err!("the stream has no frame"));
+        };
+        let id = ids[t];
+        let label = work.label(t).to_string();
+        let fresh = crate::describe_in_camera_frame(model, work, t, method, opts)?;
+        let fresh_words = words_of(&fresh, work);
+        let held = self.held.get(&id).filter(|h| h.label == label);
+        let hold = Options {
+            margin: self.opts.hold_margin,
+            ..*opts
+        };
+        let mut challenger = None;
+        let (mut e, continuity) = match held {
+            None => (fresh, Continuity::New),
+            Some(h) => match check(model, work, t, &h.words, method, &hold) {
+                None => (fresh, Continuity::Replaced),
+                Some(_) if fresh_words.as_ref() == Some(&h.words) => (fresh, Continuity::Kept),
+                Some(kept) => {
+                    let better = fresh_words.as_ref().and_then(|w| {
+                        let f = check(model, work, t, w, method, opts)?;
+                        let (lf, lk) = (f.margin.unwrap_or(0.0), kept.margin.unwrap_or(0.0));
+                        (rank(f.form) < rank(kept.form) || lf - lk >= self.opts.better_by)
+                            .then_some(w)
+                    });
+                    match better {
+                        Some(w) => {
+                            let frames = match &h.challenger {
+                                Some((c, k)) if c == w => k + 1,
+                                _ => 1,
+                            };
+                            if frames >= self.opts.switch_after {
+                                (fresh, Continuity::Improved)
+                            } else {
+                                challenger = Some((w.clone(), frames));
+                                (kept, Continuity::Kept)
+                            }
+                        }
+                        None => (kept, Continuity::Kept),
+                    }
+                }
+            },
+        };
+        match words_of(&e, work) {
+            Some(words) => {
+                self.held.insert(
+                    id,
+                    Held {
+                        label,
+                        words,
+                        challenger,
+                    },
+                );
+            }
+            None => {
+                self.held.remove(&id);
+            }
+        }
+        e.continuity = Some(continuity);
+        Ok(e.seen_from(work, opts.view))
+    }
+
+    /// Takes in a frame: matches its objects to the tracks, ages the missed ones, and builds
+    /// the scene to speak about. A repeated frame changes nothing.
+    fn observe(&mut self, scene: &Scene, track_ids: Option<&[i64]>) -> Result<()> {
+        let n = scene.len();
+        if let Some(ids) = track_ids {
+            if ids.len() != n {
+                return Err(input_err!(
+                    "got {n} boxes but {} track ids: track_ids must have one id per object",
+                    ids.len()
+                ));
+            }
+            let mut sorted = ids.to_vec();
+            sorted.sort_unstable();
+            if let Some(w) = sorted.windows(2).find(|w| w[0] == w[1]) {
+                return Err(input_err!(
+                    "track id {} appears twice in one frame: ids must be unique",
+                    w[0]
+                ));
+            }
+        }
+        let seen = Seen {
+            boxes: scene.boxes().to_vec(),
+            labels: (0..n).map(|i| scene.label(i).to_string()).collect(),
+            depth: scene.depth().map(<[f32]>::to_vec),
+            ids: track_ids.map(<[i64]>::to_vec),
+        };
+        if self.seen.as_ref() == Some(&seen) && self.work.is_some() {
+            return Ok(());
+        }
+        let ids = match track_ids {
+            Some(ids) => ids.to_vec(),
+            None => self.associate(scene),
+        };
+        for t in &mut self.tracks {
+            t.missed += 1;
+        }
+        for (k, &id) in ids.iter().enumerate() {
+            let now = Track {
+                id,
+                label: seen.labels[k].clone(),
+                bx: seen.boxes[k],
+                depth: scene.depth().map(|d| d[k]),
+                missed: 0,
+            };
+            match self.tracks.iter_mut().find(|t| t.id == id) {
+                Some(t) => *t = now,
+                None => self.tracks.push(now),
+            }
+            self.next_id = self.next_id.max(id.saturating_add(1));
+        }
+        let memory = self.opts.memory;
+        self.tracks.retain(|t| t.missed <= memory);
+        let live: std::collections::HashSet<i64> = self.tracks.iter().map(|t| t.id).collect();
+        self.held.retain(|id, _| live.contains(id));
+        // The frame's objects, then the remembered ones (consistent in having depth or not).
+        let with_depth = scene.depth().is_some();
+        let remembered: Vec<&Track> = self
+            .tracks
+            .iter()
+            .filter(|t| t.missed > 0 && t.depth.is_some() == with_depth)
+            .take(MAX_OBJECTS.saturating_sub(n))
+            .collect();
+        let work = if remembered.is_empty() {
+            scene.clone()
+        } else {
+            let mut boxes = seen.boxes.clone();
+            let mut labels = seen.labels.clone();
+            boxes.extend(remembered.iter().map(|t| t.bx));
+            labels.extend(remembered.iter().map(|t| t.label.clone()));
+            let s = Scene::new(&boxes, BoxFormat::Xywh, None, &labels)?;
+            match scene.depth() {
+                Some(d) => {
+                    let mut all = d.to_vec();
+                    all.extend(remembered.iter().filter_map(|t| t.depth));
+                    s.with_depth(&all)?
+                }
+                None => s,
+            }
+        };
+        let mut all_ids = ids;
+        all_ids.extend(remembered.iter().map(|t| t.id));
+        self.work = Some((work, all_ids));
+        self.seen = Some(seen);
+        Ok(())
+    }
+
+    /// Track ids for the objects of `scene` by IoU with the tracks of the same label (see
+    /// the module docs).
+    fn associate(&mut self, scene: &Scene) -> Vec<i64> {
+        let n = scene.len();
+        let mut pairs: Vec<(f32, usize, usize)> = Vec::new();
+        for k in 0..n {
+            for (j, t) in self.tracks.iter().enumerate() {
+                if t.label == scene.label(k) {
+                    let v = iou(&scene.boxes()[k], &t.bx);
+                    if v >= self.opts.min_iou {
+                        pairs.push((v, k, j));
+                    }
+                }
+            }
+        }
+        pairs.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)));
+        let mut ids: Vec<Option<i64>> = vec![None; n];
+        let mut taken = vec![false; self.tracks.len()];
+        for (_, k, j) in pairs {
+            if ids[k].is_none() && !taken[j] {
+                ids[k] = Some(self.tracks[j].id);
+                taken[j] = true;
+            }
+        }
+        ids.into_iter()
+            .map(|id| {
+                id.unwrap_or_else(|| {
+                    let new = self.next_id;
+                    self.next_id = self.next_id.saturating_add(1);
+                    new
+                })
+            })
+            .collect()
+    }
+}
+
+/// Intersection over union of two `(x, y, w, h)` boxes (0 when both are empty).
+pub fn iou(a: &BoxXywh, b: &BoxXywh) -> f32 {
+    let w = ((a[0] + a[2]).min(b[0] + b[2]) - a[0].max(b[0])).max(0.0);
+    let h = ((a[1] + a[3]).min(b[1] + b[3]) - a[1].max(b[1])).max(0.0);
+    let inter = w * h;
+    let union = a[2] * a[3] + b[2] * b[3] - inter;
+    if union > 0.0 {
+        inter / union
+    } else {
+        0.0
+    }
+}
+
+/// The checked speaker's order of forms: the lower, the more natural.
+fn rank(f: Form) -> u8 {
+    match f {
+        Form::Type => 0,
+        Form::Relation => 1,
+        Form::Position => 2,
+        Form::Relations => 3,
+    }
+}
+
+/// The words of a camera-frame expression, as a listener hears them.
+fn words_of(e: &Expression, scene: &Scene) -> Option<Words> {
+    if !e.found {
+        return None;
+    }
+    Some(match (e.form, e.position, e.references.as_slice()) {
+        (Form::Position, Some(p), _) => Words::Position(p),
+        (_, _, []) => Words::Type,
+        (_, _, [v]) => Words::Clauses(vec![(e.relations.clone(), scene.label(*v).to_string())]),
+        (_, _, refs) => Words::Clauses(
+            e.relations
+                .iter()
+                .zip(refs)
+                .map(|(&r, &v)| (vec![r], scene.label(v).to_string()))
+                .collect(),
+        ),
+    })
+}
+
+/// The listener check of `words` for target `t` (soft lead above `opts.margin`, strict
+/// listener alone on `t`); when it passes, the expression of those words in `scene`, each
+/// clause grounded on the reference that fits `t` best.
+fn check(
+    model: &Model,
+    scene: &Scene,
+    t: usize,
+    words: &Words,
+    method: Method,
+    opts: &Options,
+) -> Option<Expression> {
+    let ct = scene.class(t);
+    let members: Vec<usize> = (0..scene.len()).filter(|&o| scene.class(o) == ct).collect();
+    let of_class = |name: &str| -> Vec<usize> {
+        (0..scene.len())
+            .filter(|&o| scene.label(o) == name)
+            .collect()
+    };
+    let heard = match words {
+        Words::Type => Heard::Type,
+        Words::Position(p) => Heard::Position(*p),
+        Words::Clauses(c) => Heard::Clauses(
+            c.iter()
+                .map(|(relations, name)| Clause {
+                    relations: relations.clone(),
+                    references: of_class(name),
+                })
+                .collect(),
+        ),
+    };
+    let soft = listen::soft_with(model, scene, &members, &heard, opts.sigma);
+    let strict = listen::scores(scene, &members, &heard, opts.sigma, true, |_, _| {
+        [0.0; crate::relation::COUNT]
+    });
+    let verdict = listen::decide(soft, opts.margin);
+    if verdict.referent != Some(t) || listen::decide(strict, 0.0).referent != Some(t) {
+        return None;
+    }
+    let mut e = match (words, &heard) {
+        (Words::Position(p), _) => Expression::position(scene, t, *p, method),
+        (Words::Clauses(c), Heard::Clauses(clauses)) => {
+            let ground: Vec<(usize, f32)> = listen::ground(model, scene, t, clauses, opts.sigma)
+                .into_iter()
+                .collect::<Option<_>>()?;
+            let presence = ground.iter().map(|g| g.1).fold(1.0f32, f32::min);
+            match (c.as_slice(), ground.as_slice()) {
+                ([(relations, _)], [(v, _)]) if relations.len() > 1 => Expression::relational(
+                    scene,
+                    t,
+                    relations.clone(),
+                    *v,
+                    presence,
+                    None,
+                    true,
+                    method,
+                ),
+                _ => {
+                    let said: Vec<(Relation, usize)> = c
+                        .iter()
+                        .zip(&ground)
+                        .filter_map(|((rels, _), g)| rels.first().map(|&r| (r, g.0)))
+                        .collect();
+                    Expression::clauses(scene, t, &said, presence, None, method)
+                }
+            }
+        }
+        _ => Expression::bare(scene, t, true, method),
+    };
+    e.unique = true;
+    e.margin = Some(verdict.lead);
+    Some(e)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn iou_of_boxes() {
+        let a = [0.0, 0.0, 0.2, 0.2];
+        assert!((iou(&a, &a) - 1.0).abs() < 1e-6);
+        assert_eq!(iou(&a, &[0.5, 0.5, 0.1, 0.1]), 0.0);
+        let half = iou(&a, &[0.1, 0.0, 0.2, 0.2]);
+        assert!((half - 1.0 / 3.0).abs() < 1e-6, "{half}");
+        assert_eq!(iou(&[0.1, 0.1, 0.0, 0.0], &[0.1, 0.1, 0.0, 0.0]), 0.0);
+    }
+
+    #[test]
+    fn options_are_checked() {
+        assert!(StreamOptions::default().checked().is_ok());
+        for bad in [
+            StreamOptions {
+                hold_margin: 1.0,
+                ..Default::default()
+            },
+            StreamOptions {
+                min_iou: 0.0,
+                ..Default::default()
+            },
+            StreamOptions {
+                switch_after: 0,
+                ..Default::default()
+            },
+            StreamOptions {
+                better_by: f32::NAN,
+                ..Default::default()
+            },
+        ] {
+            assert!(bad.checked().is_err(), "{bad:?}");
+        }
+    }
+}
