@@ -177,7 +177,7 @@ class Speaker:
         labels: Any,
         target: Any,
         say: _Say,
-        track_ids: list[int] | None = None,
+        track_ids: Any = None,
         image_size: Any = None,
         box_format: str = "xyxy",
         names: Any = None,

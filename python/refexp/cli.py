@@ -10,7 +10,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from ._convert import to_xyxy
-from .api import METHODS, describe, describe_all
+from .api import FRAMES, METHODS, describe, describe_all
 from .errors import InputError, RefexpError
 from .evaluate import METHODS as EVAL_METHODS
 from .model import Model
@@ -34,9 +34,13 @@ Points and boxes are in the scene's own coordinates (pixels for images).
 to the left of the book", "the cup on the left", "the second cup from the top", "... the book
 and behind the plate"), learned (the paper) or krreg (the baseline).
 
+--frame facing speaks for a listener facing the camera (left and right, in front of and
+behind swap); --personal says positions as "on your left". A scene file's per-object
+"depth" (metres) decides in front of / behind.
+
 JSON output (--json): one object per expression with the keys text, target, target_label,
 form, relation, relations, reference, references, reference_label, position, presence,
-informativeness, margin, unique, found, method; with --all a list of them.
+informativeness, margin, unique, found, method, frame, continuity; with --all a list.
 """
 
 EPILOG_DRAW = """\
@@ -88,6 +92,30 @@ the bundled model judges the authors' table. A judge whose weights equal the spe
 self-judged. Both listeners score every row; "correct" carries a 95% bootstrap interval.
 """
 
+EPILOG_CLARIFY = """\
+examples:
+  refexp clarify examples/ambiguous_scene.json "the banana"
+  refexp clarify scene.json "the cup to the left of the book" --frame facing --json
+
+Prints what the listener understood: the object's index when the words are clear, else a
+question that names each candidate by unambiguous words ("Do you mean the banana to the
+left of the apple or the banana to the right of the scissors?"). Exit code 0 when clear,
+1 when a question is asked.
+"""
+
+EPILOG_REPLAY = """\
+examples:
+  refexp replay examples/stream.jsonl --target-track 2
+  refexp replay frames.jsonl --target-track 7 --iou --frame facing --json
+
+FRAMES.jsonl holds one scene per line (the scene-file schema, see refexp.scene_file), each
+object with an integer "track" id and optionally a "depth" in metres. Every frame goes
+through one refexp.Speaker; the object with --target-track is described. Prints one line
+per frame (frame number, continuity, words; "*" marks a change of words) and a summary.
+--iou hands the speaker no track ids: it matches objects by IoU itself (the target is still
+found by its id in the file).
+"""
+
 EPILOG_CONVERT = """\
 example:
   refexp convert-keras RPN.hdf5 RIN.hdf5 -o dogan2019.safetensors
@@ -129,6 +157,33 @@ def _parser() -> argparse.ArgumentParser:
     x.add_argument("--detector", help="PATH.onnx or 'maskrcnn' (default: $REFEXP_DETECTOR)")
     x.add_argument("--score", type=float, default=None, help="score threshold (default 0.3)")
 
+    q = sub.add_parser(
+        "clarify",
+        help="what a person's words mean, or the question to ask back when they are unclear",
+        epilog=EPILOG_CLARIFY,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    q.add_argument("input", help="scene file (.json) or an image")
+    q.add_argument("words", help='what the person said, e.g. "the cup left of the book"')
+    q.add_argument("--detector", help="for images: PATH.onnx or 'maskrcnn' ($REFEXP_DETECTOR)")
+    q.add_argument("--score", type=float, default=None, help="detector score threshold (0.3)")
+    q.add_argument("--model", help="weights file (default: the bundled model)")
+    _view_args(q)
+    q.add_argument("--json", action="store_true", help="print JSON")
+    r = sub.add_parser(
+        "replay",
+        help="run a recorded stream of detections through refexp.Speaker",
+        epilog=EPILOG_REPLAY,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    r.add_argument("frames", help="JSON Lines file: one scene per frame")
+    r.add_argument("--target-track", type=int, required=True, help="track id of the object")
+    r.add_argument("--iou", action="store_true", help="match objects by IoU, not by track id")
+    r.add_argument("--method", choices=list(METHODS), default=METHODS[0])
+    r.add_argument("--model", help="weights file (default: the bundled model)")
+    r.add_argument("--switch-after", type=int, default=5, help="frames a better choice holds")
+    _view_args(r)
+    r.add_argument("--json", action="store_true", help="print one JSON object per frame")
     c = sub.add_parser(
         "convert-keras",
         help="convert the paper authors' Keras RPN/RIN into a refexp weights file",
@@ -332,6 +387,17 @@ def _scene_args(p: argparse.ArgumentParser, allow_all: bool) -> None:
     p.add_argument("--method", choices=list(METHODS), default=METHODS[0])
     p.add_argument("--model", help="weights file (default: the bundled model)")
     p.add_argument("--threshold", type=float, default=0.5, help="RPN presence threshold T")
+    _view_args(p)
+
+
+def _view_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--frame",
+        choices=list(FRAMES),
+        default="camera",
+        help="camera (image-left is left) or facing (a listener facing the camera)",
+    )
+    p.add_argument("--personal", action="store_true", help='positions say "on your left"')
 
 
 def _numbers(count: int) -> Any:
@@ -352,7 +418,8 @@ def _load(args: argparse.Namespace) -> tuple[Any, list[list[float]], list[str], 
     if str(args.input).lower().endswith(".json"):
         scene = load_scene(args.input)
         boxes = to_xyxy(scene.boxes, scene.box_format).tolist()
-        return None, boxes, scene.labels, {"image_size": scene.image_size, "box_format": "xyxy"}
+        kw = {"image_size": scene.image_size, "box_format": "xyxy", "depth": scene.depth}
+        return None, boxes, scene.labels, kw
     from .detect import detect, load_image
 
     image = load_image(args.input)
@@ -366,7 +433,7 @@ def _load(args: argparse.Namespace) -> tuple[Any, list[list[float]], list[str], 
         ),
         file=sys.stderr,
     )
-    kw = {"image_size": dets.image_size, "box_format": "xyxy"}
+    kw = {"image_size": dets.image_size, "box_format": "xyxy", "depth": None}
     return image, dets.boxes.tolist(), dets.labels, kw
 
 
@@ -381,7 +448,14 @@ def _target(args: argparse.Namespace, boxes: list[list[float]], labels: list[str
 def _describe(args: argparse.Namespace) -> int:
     _, boxes, labels, kw = _load(args)
     model = Model(args.model) if args.model else None
-    common = dict(method=args.method, model=model, threshold=args.threshold, **kw)
+    common = dict(
+        method=args.method,
+        model=model,
+        threshold=args.threshold,
+        frame=args.frame,
+        personal=args.personal,
+        **kw,
+    )
     if args.all:
         exprs = describe_all(boxes, labels, **common)
         if args.json:
@@ -413,6 +487,8 @@ def _draw(args: argparse.Namespace) -> int:
         method=args.method,
         model=model,
         threshold=args.threshold,
+        frame=args.frame,
+        personal=args.personal,
         **kw,
     )
     size = kw["image_size"]
@@ -511,6 +587,87 @@ def _eval(args: argparse.Namespace) -> int:
     return 0
 
 
+def _clarify(args: argparse.Namespace) -> int:
+    from .listen import clarify
+
+    _, boxes, labels, kw = _load(args)
+    model = Model(args.model) if args.model else None
+    c = clarify(
+        args.words, boxes, labels, model=model, frame=args.frame, personal=args.personal, **kw
+    )
+    if args.json:
+        doc = {
+            "question": c.question,
+            "candidates": list(c.candidates),
+            "expressions": [e.text for e in c.expressions],
+            "referent": c.resolution.referent,
+            "lead": c.resolution.lead,
+        }
+        print(json.dumps(doc, indent=2))
+    elif c.question is None:
+        print(f"{c.candidates[0]}\t{labels[c.candidates[0]]}")
+    else:
+        print(c.question)
+    return 0 if c.question is None else 1
+
+
+def _replay(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from .scene_file import parse_scene_text
+    from .stream import Speaker
+
+    model = Model(args.model) if args.model else None
+    speaker = Speaker(
+        model=model,
+        method=args.method,
+        frame=args.frame,
+        personal=args.personal,
+        switch_after=args.switch_after,
+    )
+    path = Path(args.frames)
+    try:
+        lines = path.read_text(encoding="utf-8").splitlines()
+    except (OSError, UnicodeDecodeError) as e:
+        raise InputError(f"cannot read {str(path)!r}: {e}") from e
+    frames = said = changes = 0
+    last = None
+    for number, line in enumerate(lines, 1):
+        if not line.strip():
+            continue
+        scene = parse_scene_text(line, f"{path}:{number}")
+        if scene.track_ids is None:
+            raise InputError(f"{path}:{number}: every object needs a 'track' id for replay")
+        frames += 1
+        if args.target_track not in scene.track_ids:
+            row: dict[str, Any] = {"frame": frames, "text": None, "continuity": "not in view"}
+        else:
+            e = speaker.describe(
+                scene.boxes,
+                scene.labels,
+                scene.track_ids.index(args.target_track),
+                track_ids=None if args.iou else scene.track_ids,
+                depth=scene.depth,
+                **scene.kwargs(),
+            )
+            said += 1
+            changed = last is not None and e.text != last
+            changes += changed
+            last = e.text
+            row = {"frame": frames, "text": e.text, "continuity": e.continuity, "changed": changed}
+        if args.json:
+            print(json.dumps(row))
+        else:
+            mark = "*" if row.get("changed") else " "
+            print(f"{row['frame']:>5} {mark} {row['continuity']:<12} {row['text'] or ''}")
+    if not args.json:
+        print(
+            f"{frames} frames, target in view in {said}, {changes} changes of words",
+            file=sys.stderr,
+        )
+    return 0
+
+
 def _convert(args: argparse.Namespace) -> int:
     from .keras import convert_keras
 
@@ -530,6 +687,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             "train": _train,
             "evaluate-model": _evaluate,
             "eval": _eval,
+            "clarify": _clarify,
+            "replay": _replay,
         }
         return commands[args.command](args)
     except RefexpError as e:

@@ -11,6 +11,12 @@ Schema (``examples/ambiguous_scene.json`` is one)::
       ]
     }
 
+Each object may also carry ``"track"`` (an integer track id, for a stream of frames) and
+``"depth"`` (its distance from the camera in metres), on every object of the scene or on none.
+
+A **stream** (``refexp replay``) is a JSON Lines file: one such scene per line, one line per
+frame, in order (``examples/stream.jsonl`` is one).
+
 Unknown top-level or object keys are errors (a typo must not pass silently), except keys
 starting with ``_`` (comments, provenance).
 """
@@ -27,7 +33,7 @@ from .errors import SceneFileError
 __all__ = ["SceneFile", "load_scene", "parse_scene", "parse_scene_text"]
 
 _TOP = {"image_size", "box_format", "objects"}
-_OBJ = {"label", "box"}
+_OBJ = {"label", "box", "track", "depth"}
 
 
 @dataclass(frozen=True)
@@ -38,6 +44,8 @@ class SceneFile:
     labels: list[str]
     image_size: tuple[float, float] | None
     box_format: str
+    track_ids: list[int] | None = None
+    depth: list[float] | None = None
 
     def kwargs(self) -> dict[str, Any]:
         return {"image_size": self.image_size, "box_format": self.box_format}
@@ -79,6 +87,7 @@ def parse_scene(doc: Any, source: str = "<scene>") -> SceneFile:
         raise fail(f"'box_format' must be 'xyxy', 'xywh' or 'cxcywh', got {fmt!r}")
     boxes: list[list[float]] = []
     labels: list[str] = []
+    extras: dict[str, list[Any]] = {"track": [], "depth": []}
     for i, o in enumerate(objects):
         if not isinstance(o, dict):
             raise fail(f"objects[{i}] must be an object with 'label' and 'box'")
@@ -92,7 +101,21 @@ def parse_scene(doc: Any, source: str = "<scene>") -> SceneFile:
             raise fail(f"objects[{i}].box must be a list of 4 numbers")
         boxes.append([float(v) for v in box])
         labels.append(label)
-    return SceneFile(boxes, labels, image_size, fmt)
+        track = o.get("track")
+        if track is not None and (isinstance(track, bool) or not isinstance(track, int)):
+            raise fail(f"objects[{i}].track must be an integer track id")
+        depth = o.get("depth")
+        if depth is not None and not _num(depth):
+            raise fail(f"objects[{i}].depth must be a number (metres)")
+        extras["track"].append(track)
+        extras["depth"].append(None if depth is None else float(depth))
+    given = {}
+    for key, values in extras.items():
+        have = [v is not None for v in values]
+        if any(have) and not all(have):
+            raise fail(f"'{key}' must be given on every object or on none")
+        given[key] = values if all(have) else None
+    return SceneFile(boxes, labels, image_size, fmt, given["track"], given["depth"])
 
 
 def load_scene(path: str | Path) -> SceneFile:

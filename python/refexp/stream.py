@@ -26,8 +26,6 @@ from __future__ import annotations
 
 from typing import Any
 
-import numpy as np
-
 from . import _refexp
 from ._convert import as_array
 from ._refexp import DEFAULT_CHECK_MARGIN, DEFAULT_SIGMA, Expression
@@ -114,7 +112,7 @@ class Speaker:
         say = self._say
         if options:
             say = tuple(options.get(k, v) for k, v in zip(_SAY, say))
-        ids = None if track_ids is None else _track_ids(track_ids)
+        ids = None if track_ids is None else as_array(track_ids)
         return self._core.describe(
             _core(self._model),
             as_array(boxes),
@@ -139,12 +137,3 @@ class Speaker:
 
 
 _SAY = ("method", "threshold", "sigma", "margin", "frame", "personal")
-
-
-def _track_ids(value: Any) -> list[int]:
-    ids = np.asarray(as_array(value))
-    if ids.ndim != 1 or (ids.size and not np.issubdtype(ids.dtype, np.integer)):
-        raise InputError(
-            f"track_ids must be N integers (one per object), got shape {ids.shape} of {ids.dtype}"
-        )
-    return [int(v) for v in ids.tolist()]

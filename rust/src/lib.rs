@@ -60,7 +60,8 @@ pub fn describe(
     method: Method,
     opts: &Options,
 ) -> Result<Expression> {
-    describe_in_camera_frame(model, scene, target, method, opts).map(|e| e.seen_from(scene, opts.view))
+    describe_in_camera_frame(model, scene, target, method, opts)
+        .map(|e| e.seen_from(scene, opts.view))
 }
 
 /// Describes `target` of each `(scene, target)`, spread over refexp's thread pool when

@@ -17,9 +17,9 @@ use crate::mlp::{Activation, Dense, Mlp};
 use crate::model::Model;
 use crate::realise::{Continuity, Expression, Form, Method, View};
 use crate::relation::{Frame, Relation};
-use crate::stream::{Speaker, StreamOptions};
 use crate::scene::{encode_boxes, BoxFormat, BoxXywh, Scene, MAX_OBJECTS};
 use crate::select::{Options, DEFAULT_CHECK_MARGIN, DEFAULT_SIGMA};
+use crate::stream::{Speaker, StreamOptions};
 
 pyo3::import_exception!(refexp.errors, InputError);
 pyo3::import_exception!(refexp.errors, ModelError);
@@ -723,6 +723,16 @@ fn build_scene(
     }
 }
 
+/// N integer track ids: a sequence of ints or an integer array (floats are refused, not
+/// rounded).
+fn extract_track_ids(obj: &Bound<'_, PyAny>) -> PyResult<Vec<i64>> {
+    if obj.is_instance_of::<PyString>() {
+        return Err(input("track_ids must be N integers, not a string".into()));
+    }
+    obj.extract::<Vec<i64>>()
+        .map_err(|_| input("track_ids must be N integers, one per object".into()))
+}
+
 /// Any array-like of shape (N,): the depth per object.
 fn extract_depth(obj: &Bound<'_, PyAny>) -> PyResult<Vec<f32>> {
     let arr: PyArrayLikeDyn<'_, f32, AllowTypeChange> = obj.extract().map_err(|e: PyErr| {
@@ -889,7 +899,7 @@ impl PySpeaker {
         labels: &Bound<'_, PyAny>,
         target: &Bound<'_, PyAny>,
         say: Say,
-        track_ids: Option<Vec<i64>>,
+        track_ids: Option<&Bound<'_, PyAny>>,
         image_size: Option<&Bound<'_, PyAny>>,
         box_format: &str,
         names: Option<&Bound<'_, PyAny>>,
@@ -898,6 +908,10 @@ impl PySpeaker {
         let (method, opts) = say_options(&say)?;
         let scene = build_scene(boxes, labels, names, image_size, box_format, depth)?;
         let t = extract_index(target, "target")?;
+        let track_ids = match track_ids.filter(|v| !v.is_none()) {
+            None => None,
+            Some(v) => Some(extract_track_ids(v)?),
+        };
         let m = &model.inner;
         let inner = &self.inner;
         py.detach(|| {

@@ -296,7 +296,11 @@ impl Expression {
             // KRREG's "behind and to the left of the book": several relations, one reference.
             [v] => {
                 let phrase: Vec<&str> = self.relations.iter().map(|r| r.phrase()).collect();
-                format!("the {label} {} the {}", phrase.join(" and "), scene.label(*v))
+                format!(
+                    "the {label} {} the {}",
+                    phrase.join(" and "),
+                    scene.label(*v)
+                )
             }
             refs => {
                 let words: Vec<String> = self

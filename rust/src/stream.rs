@@ -80,7 +80,10 @@ impl StreamOptions {
             ));
         }
         if !(unit(self.min_iou) && self.min_iou > 0.0) {
-            return Err(input_err!("min_iou must be in (0, 1], got {}", self.min_iou));
+            return Err(input_err!(
+                "min_iou must be in (0, 1], got {}",
+                self.min_iou
+            ));
         }
         if self.switch_after == 0 {
             return Err(input_err!("switch_after must be at least 1 frame"));
@@ -202,15 +205,18 @@ impl Speaker {
         let mut challenger = None;
         let (mut e, continuity) = match held {
             None => (fresh, Continuity::New),
-            Some(h) => match check(model, work, t, &h.words, method, &hold) {
-                None => (fresh, Continuity::Replaced),
+            Some(h) => match check(model, work, t, &h.words, method, &hold, true) {
+                // The old words fail: new ones, unless the fresh ones fail as well (nothing
+                // is unambiguous now; changing words would not help the listener).
+                Some((kept, false)) if !fresh.unique => (kept, Continuity::Kept),
+                None | Some((_, false)) => (fresh, Continuity::Replaced),
                 Some(_) if fresh_words.as_ref() == Some(&h.words) => (fresh, Continuity::Kept),
-                Some(kept) => {
-                    let better = fresh_words.as_ref().and_then(|w| {
-                        let f = check(model, work, t, w, method, opts)?;
+                Some((kept, true)) => {
+                    let better = fresh_words.as_ref().filter(|_| fresh.unique).and_then(|w| {
+                        let (f, passes) = check(model, work, t, w, method, opts, false)?;
                         let (lf, lk) = (f.margin.unwrap_or(0.0), kept.margin.unwrap_or(0.0));
-                        (rank(f.form) < rank(kept.form) || lf - lk >= self.opts.better_by)
-                            .then_some(w)
+                        let much = rank(f.form) < rank(kept.form) || lf - lk >= self.opts.better_by;
+                        (passes && much).then_some(w)
                     });
                     match better {
                         Some(w) => {
@@ -413,9 +419,13 @@ fn words_of(e: &Expression, scene: &Scene) -> Option<Words> {
     })
 }
 
-/// The listener check of `words` for target `t` (soft lead above `opts.margin`, strict
-/// listener alone on `t`); when it passes, the expression of those words in `scene`, each
-/// clause grounded on the reference that fits `t` best.
+/// The listener check of `words` for target `t`: the soft listener picks `t` with a lead
+/// above `opts.margin`, and the strict listener picks `t` alone, or, when `holding` words
+/// already said, still finds that `t` fits them by rule (a relation at a boundary or a
+/// position beside a close neighbour should not flip the words on one frame's jitter).
+/// Returns the expression of those words in `scene` (each clause grounded on the reference
+/// that fits `t` best, `unique` when the check passes) and whether it passes; None when a
+/// clause has no reference that fits at all.
 fn check(
     model: &Model,
     scene: &Scene,
@@ -423,7 +433,8 @@ fn check(
     words: &Words,
     method: Method,
     opts: &Options,
-) -> Option<Expression> {
+    holding: bool,
+) -> Option<(Expression, bool)> {
     let ct = scene.class(t);
     let members: Vec<usize> = (0..scene.len()).filter(|&o| scene.class(o) == ct).collect();
     let of_class = |name: &str| -> Vec<usize> {
@@ -448,9 +459,16 @@ fn check(
         [0.0; crate::relation::COUNT]
     });
     let verdict = listen::decide(soft, opts.margin);
-    if verdict.referent != Some(t) || listen::decide(strict, 0.0).referent != Some(t) {
-        return None;
-    }
+    let strict_ok = if holding {
+        match words {
+            // The ordering by centres is what the words say; the strict gap is for new words.
+            Words::Position(_) => true,
+            _ => strict.iter().any(|&(o, v)| o == t && v > 0.0),
+        }
+    } else {
+        listen::decide(strict, 0.0).referent == Some(t)
+    };
+    let passes = verdict.referent == Some(t) && strict_ok;
     let mut e = match (words, &heard) {
         (Words::Position(p), _) => Expression::position(scene, t, *p, method),
         (Words::Clauses(c), Heard::Clauses(clauses)) => {
@@ -481,9 +499,13 @@ fn check(
         }
         _ => Expression::bare(scene, t, true, method),
     };
-    e.unique = true;
-    e.margin = Some(verdict.lead);
-    Some(e)
+    e.unique = passes;
+    e.margin = Some(if verdict.referent == Some(t) {
+        verdict.lead
+    } else {
+        0.0
+    });
+    Some((e, passes))
 }
 
 #[cfg(test)]
