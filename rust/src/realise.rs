@@ -265,6 +265,7 @@ impl Expression {
     /// are the camera's until then): relations and sides are turned, the words rebuilt.
     pub fn seen_from(mut self, scene: &Scene, view: View) -> Expression {
         if view == self.view || !self.found {
+            self.view = view;
             return self;
         }
         // Back to the camera's frame, then into the new one (each map is its own inverse).
