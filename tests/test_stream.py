@@ -275,7 +275,7 @@ def test_one_speaker_shared_by_threads_stays_consistent() -> None:
             for b in frames:
                 e = speaker.describe(b, TABLE_LABELS, 0)
                 assert e.target == 0 and e.found
-        except BaseException as ex:  # noqa: BLE001 - reported below
+        except BaseException as ex:
             errors.append(ex)
 
     threads = [threading.Thread(target=work) for _ in range(4)]
