@@ -642,7 +642,7 @@ def _replay(args: argparse.Namespace) -> int:
         if args.target_track not in scene.track_ids:
             row: dict[str, Any] = {"frame": frames, "text": None, "continuity": "not in view"}
         else:
-            e = speaker.describe(
+            said_now = speaker.describe(
                 scene.boxes,
                 scene.labels,
                 scene.track_ids.index(args.target_track),
@@ -651,10 +651,15 @@ def _replay(args: argparse.Namespace) -> int:
                 **scene.kwargs(),
             )
             said += 1
-            changed = last is not None and e.text != last
+            changed = last is not None and said_now.text != last
             changes += changed
-            last = e.text
-            row = {"frame": frames, "text": e.text, "continuity": e.continuity, "changed": changed}
+            last = said_now.text
+            row = {
+                "frame": frames,
+                "text": said_now.text,
+                "continuity": said_now.continuity,
+                "changed": changed,
+            }
         if args.json:
             print(json.dumps(row))
         else:
