@@ -19,11 +19,13 @@ __all__ = [
     "Model",
     "Speaker",
     "_expression",
+    "annotate_lines",
     "decide",
     "describe",
     "describe_all",
     "describe_batch",
     "listen",
+    "parse_scene",
     "num_threads",
     "parallel_enabled",
     "rule_relations",
@@ -187,6 +189,21 @@ class Speaker:
     def reset(self) -> None: ...
 
 def _expression(state: Any) -> Expression: ...
+def parse_scene(
+    text: str,
+) -> tuple[
+    list[tuple[float, float, float, float]],
+    list[str],
+    tuple[float, float] | None,
+    str,
+    list[int] | None,
+    list[float] | None,
+    str | None,
+    str | None,
+]: ...
+def annotate_lines(
+    model: Model, lines: list[str], say: _Say, targets: str
+) -> tuple[dict[str, Any], list[tuple[int, str]]]: ...
 def listen(
     model: Model | None,
     boxes: Any,

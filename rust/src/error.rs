@@ -10,6 +10,9 @@ pub enum Error {
     /// A weights file is corrupt, of another format or version, or inconsistent.
     #[error("{0}")]
     Model(String),
+    /// A scene file (JSON) does not follow the documented schema.
+    #[error("{0}")]
+    Scene(String),
 }
 
 /// Result alias used across the crate.

@@ -11,10 +11,12 @@
 //! * [`select`]: the learned method, KRREG and the checked speaker;
 //! * [`listen`]: the listeners, shared by the checked speaker and `refexp.resolve`;
 //! * [`realise`]: the resulting [`realise::Expression`];
-//! * [`stream`]: the stateful speaker for a stream of frames.
+//! * [`stream`]: the stateful speaker for a stream of frames;
+//! * [`scene_file`] and [`annotate`]: scene files, and annotating a dataset of them.
 //!
 //! Nothing here knows Python; the bindings live in `py.rs` behind the `python` feature.
 
+pub mod annotate;
 pub mod error;
 pub mod kernel;
 pub mod listen;
@@ -24,6 +26,7 @@ pub mod parallel;
 pub mod realise;
 pub mod relation;
 pub mod scene;
+pub mod scene_file;
 pub mod select;
 pub mod stream;
 

@@ -23,11 +23,13 @@ use crate::stream::{Speaker, StreamOptions};
 
 pyo3::import_exception!(refexp.errors, InputError);
 pyo3::import_exception!(refexp.errors, ModelError);
+pyo3::import_exception!(refexp.errors, SceneFileError);
 
 fn to_py(e: Error) -> PyErr {
     match e {
         Error::Input(m) => InputError::new_err(m),
         Error::Model(m) => ModelError::new_err(m),
+        Error::Scene(m) => SceneFileError::new_err(m),
     }
 }
 
@@ -860,6 +862,102 @@ fn describe_batch(
         .collect()
 }
 
+/// A scene file's fields: (boxes, labels, image_size, box_format, track_ids, depth, id, image);
+/// see `refexp.scene_file`.
+type SceneFields = (
+    Vec<[f32; 4]>,
+    Vec<String>,
+    Option<(f32, f32)>,
+    &'static str,
+    Option<Vec<i64>>,
+    Option<Vec<f32>>,
+    Option<String>,
+    Option<String>,
+);
+
+/// Parses and checks the text of a scene file; see `refexp.scene_file`.
+#[pyfunction]
+fn parse_scene(text: &str) -> PyResult<SceneFields> {
+    let d = crate::scene_file::parse(text).map_err(to_py)?;
+    Ok((
+        d.boxes,
+        d.labels,
+        d.image_size,
+        d.format_name,
+        d.track_ids,
+        d.depth,
+        d.id,
+        d.image,
+    ))
+}
+
+/// Annotates lines of scene JSON: (columns, errors). Columns are lists, one entry per
+/// described object: scene_id, object, label, box, text, form, relations, reference,
+/// unique, margin, method. Errors are (line index, message). See `refexp.annotate`.
+#[pyfunction]
+fn annotate_lines<'py>(
+    py: Python<'py>,
+    model: &PyModel,
+    lines: Vec<String>,
+    say: Say,
+    targets: &str,
+) -> PyResult<(Bound<'py, PyDict>, Vec<(usize, String)>)> {
+    let (method, opts) = say_options(&say)?;
+    let targets = crate::annotate::Targets::parse(targets).ok_or_else(|| {
+        input(format!("targets must be 'ambiguous' or 'all', got {targets:?}"))
+    })?;
+    let m = &model.inner;
+    let results =
+        py.detach(|| crate::annotate::annotate_lines(m, &lines, method, &opts, targets));
+    let rows: usize = results
+        .iter()
+        .map(|r| r.as_ref().map_or(0, |a| a.expressions.len()))
+        .sum();
+    let mut scene_id = Vec::with_capacity(rows);
+    let mut object = Vec::with_capacity(rows);
+    let mut label = Vec::with_capacity(rows);
+    let mut boxes = Vec::with_capacity(rows);
+    let mut text = Vec::with_capacity(rows);
+    let mut form = Vec::with_capacity(rows);
+    let mut relations = Vec::with_capacity(rows);
+    let mut reference = Vec::with_capacity(rows);
+    let mut unique = Vec::with_capacity(rows);
+    let mut margin = Vec::with_capacity(rows);
+    let mut errors = Vec::new();
+    for (k, r) in results.into_iter().enumerate() {
+        match r {
+            Err(e) => errors.push((k, e.to_string())),
+            Ok(a) => {
+                for e in a.expressions {
+                    scene_id.push(a.id.clone());
+                    object.push(e.target);
+                    label.push(a.scene.label(e.target).to_string());
+                    boxes.push(a.boxes[e.target]);
+                    relations.push(e.relations.iter().map(|r| r.key()).collect::<Vec<_>>());
+                    form.push(e.form.name());
+                    reference.push(e.reference);
+                    unique.push(e.unique);
+                    margin.push(e.margin);
+                    text.push(e.text);
+                }
+            }
+        }
+    }
+    let d = PyDict::new(py);
+    d.set_item("scene_id", scene_id)?;
+    d.set_item("object", object)?;
+    d.set_item("label", label)?;
+    d.set_item("box", boxes)?;
+    d.set_item("text", text)?;
+    d.set_item("form", form)?;
+    d.set_item("relations", relations)?;
+    d.set_item("reference", reference)?;
+    d.set_item("unique", unique)?;
+    d.set_item("margin", margin)?;
+    d.set_item("method", method.name())?;
+    Ok((d, errors))
+}
+
 /// The stateful speaker's core; see `refexp.Speaker`. Thread-safe: calls take a lock.
 #[pyclass(frozen, name = "Speaker", module = "refexp._refexp")]
 pub struct PySpeaker {
@@ -1104,6 +1202,8 @@ fn refexp_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(listen, m)?)?;
     m.add_function(wrap_pyfunction!(decide, m)?)?;
     m.add_function(wrap_pyfunction!(_expression, m)?)?;
+    m.add_function(wrap_pyfunction!(parse_scene, m)?)?;
+    m.add_function(wrap_pyfunction!(annotate_lines, m)?)?;
     m.add_function(wrap_pyfunction!(num_threads, m)?)?;
     m.add_function(wrap_pyfunction!(set_parallel, m)?)?;
     m.add_function(wrap_pyfunction!(parallel_enabled, m)?)?;
