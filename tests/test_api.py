@@ -231,3 +231,17 @@ def test_expressions_and_models_pickle_and_hash(toy_model: refexp.Model) -> None
     t = pickle.loads(pickle.dumps(toy_model))
     assert t.content_hash == toy_model.content_hash and t.path is None
     assert refexp.describe(B, L, 2, image_size=SIZE, model=t) == said[2]
+
+
+@pytest.mark.parametrize("method", ["checked", "learned", "krreg"])
+def test_describe_all_says_what_describe_says_for_each_target(method: str) -> None:
+    # describe_all shares work between targets (per class for the checked speaker, all
+    # pairs for the learned method): the words must not change.
+    rng = np.random.default_rng(0)
+    for _ in range(60):
+        n = int(rng.integers(2, 25))
+        xy = rng.random((n, 2)) * 0.8
+        boxes = np.hstack([xy, xy + 0.02 + rng.random((n, 2)) * 0.18])
+        labels = [["cup", "book", "plate"][int(k)] for k in rng.integers(0, 3, n)]
+        every = refexp.describe_all(boxes, labels, method=method)
+        assert every == [refexp.describe(boxes, labels, t, method=method) for t in range(n)]

@@ -15,6 +15,7 @@ from .errors import InputError, RefexpError
 from .evaluate import METHODS as EVAL_METHODS
 from .model import Model
 from .scene_file import load_scene
+from .scenes import SOURCES
 
 EPILOG_DESCRIBE = """\
 examples:
@@ -116,6 +117,31 @@ per frame (frame number, continuity, words; "*" marks a change of words) and a s
 found by its id in the file).
 """
 
+EPILOG_SCENES = """\
+examples:
+  refexp scenes --from coco annotations/instances_val2017.json -o coco-val.jsonl
+  refexp scenes --from vrd ../shared/data/vrd --split test -o vrd-test.jsonl
+  refexp scenes --from 25vrd ../shared/data/25vrd -o 25vrd/ --shard-size 5000
+  refexp scenes --from openimages validation_objects.csv --classes class_names.csv -o oi.jsonl
+  refexp scenes --from folder my_scenes/ -o -
+
+Writes one scene per line (the scene-file schema plus "id", and "image" where known): to a
+.jsonl file, to stdout (-), or into a folder as shards part-00000.jsonl, ... COCO is read
+by the engine as a stream of records (the document is never held in memory).
+"""
+
+EPILOG_ANNOTATE = """\
+examples:
+  refexp annotate coco-val.jsonl -o coco-val.parquet
+  refexp annotate scenes/ -o out.jsonl --targets all --method learned --resume
+  refexp annotate scenes/ -o out.parquet --ray auto          # on a Ray cluster
+
+Writes OUT/part-00000.parquet, ... (or .jsonl, by OUT's suffix): one row per described
+object with scene_id, object, label, box, text, form, relations, reference, unique,
+margin, method, model; OUT/_errors.jsonl lists bad scenes by file and line, and
+OUT/_summary.json the counts (pyarrow and Ray read OUT as one table). Parquet needs the 'annotate' extra, --ray the 'scale' extra.
+"""
+
 EPILOG_CONVERT = """\
 example:
   refexp convert-keras RPN.hdf5 RIN.hdf5 -o dogan2019.safetensors
@@ -184,6 +210,36 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--switch-after", type=int, default=5, help="frames a better choice holds")
     _view_args(r)
     r.add_argument("--json", action="store_true", help="print one JSON object per frame")
+    sc = sub.add_parser(
+        "scenes",
+        help="convert a dataset into a scene set (JSON Lines, one scene per line)",
+        epilog=EPILOG_SCENES,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    sc.add_argument("input", help="the dataset: a file or a folder")
+    sc.add_argument("--from", dest="source", required=True, choices=list(SOURCES))
+    sc.add_argument("-o", "--out", required=True, help="FILE.jsonl, a folder for shards, or -")
+    sc.add_argument("--split", default="all", help="for vrd (train/test), vg and 25vrd")
+    sc.add_argument("--classes", help="openimages: a MID,name CSV of class names")
+    sc.add_argument("--shard-size", type=int, default=100_000, help="scenes per shard")
+    an = sub.add_parser(
+        "annotate",
+        help="a referring expression for every ambiguous object of a scene set",
+        epilog=EPILOG_ANNOTATE,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    an.add_argument("scenes", help="a .jsonl scene set or a folder of .jsonl shards")
+    an.add_argument("-o", "--out", required=True, help="output folder: NAME.parquet or NAME.jsonl")
+    an.add_argument("--targets", choices=["ambiguous", "all"], default="ambiguous")
+    an.add_argument("--method", choices=list(METHODS), default=METHODS[0])
+    an.add_argument("--model", help="weights file (default: the bundled model)")
+    an.add_argument("--threshold", type=float, default=0.5, help="RPN presence threshold T")
+    an.add_argument("--chunk-size", type=int, default=10_000, help="scenes per output file")
+    an.add_argument("--resume", action="store_true", help="skip the chunks already written")
+    an.add_argument("--ray", help="Ray cluster address, 'auto', or 'local'")
+    an.add_argument("--workers", type=int, help="Ray workers (default: the cluster's CPUs)")
+    an.add_argument("--no-progress", action="store_true", help="no progress bar")
+    _view_args(an)
     c = sub.add_parser(
         "convert-keras",
         help="convert the paper authors' Keras RPN/RIN into a refexp weights file",
@@ -673,6 +729,42 @@ def _replay(args: argparse.Namespace) -> int:
     return 0
 
 
+def _scenes(args: argparse.Namespace) -> int:
+    from .scenes import iter_lines, write_scenes
+
+    docs = iter_lines(args.input, args.source, split=args.split, classes=args.classes)
+    done = write_scenes(docs, args.out, shard_size=args.shard_size)
+    print(f"{done['scenes']} scenes in {len(done['files'])} file(s)", file=sys.stderr)
+    return 0
+
+
+def _annotate(args: argparse.Namespace) -> int:
+    from .annotate import annotate
+
+    s = annotate(
+        args.scenes,
+        args.out,
+        targets=args.targets,
+        method=args.method,
+        model=Model(args.model) if args.model else None,
+        threshold=args.threshold,
+        frame=args.frame,
+        personal=args.personal,
+        chunk_size=args.chunk_size,
+        resume=args.resume,
+        progress=not args.no_progress and sys.stderr.isatty(),
+        ray=args.ray,
+        workers=args.workers,
+    )
+    print(
+        f"{s.scenes} scenes, {s.rows} rows, {s.errors} bad scenes (see {args.out}/_errors.jsonl), "
+        f"{s.chunks} chunks written, {s.skipped_chunks} skipped, "
+        f"{s.seconds:.1f} s ({s.scenes_per_second:,.0f} scenes/s)",
+        file=sys.stderr,
+    )
+    return 0
+
+
 def _convert(args: argparse.Namespace) -> int:
     from .keras import convert_keras
 
@@ -694,6 +786,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             "eval": _eval,
             "clarify": _clarify,
             "replay": _replay,
+            "scenes": _scenes,
+            "annotate": _annotate,
         }
         return commands[args.command](args)
     except RefexpError as e:

@@ -9,6 +9,7 @@ from __future__ import annotations
 __all__ = [
     "DetectorError",
     "InputError",
+    "MissingExtraError",
     "ModelError",
     "ModelNotFoundError",
     "RefexpError",
@@ -40,3 +41,12 @@ class ModelNotFoundError(RefexpError, FileNotFoundError):
 class DetectorError(RefexpError, RuntimeError):
     """A detector cannot run: its optional extra is missing, or its output has an unexpected
     layout."""
+
+
+class MissingExtraError(RefexpError, ImportError):
+    """An optional part of refexp needs a package that is not installed; the message names
+    the extra that provides it (``pip install 'refexp[EXTRA]'``), also in ``.extra``."""
+
+    def __init__(self, what: str, extra: str) -> None:
+        self.extra = extra
+        super().__init__(f"{what} needs the '{extra}' extra: pip install 'refexp[{extra}]'")

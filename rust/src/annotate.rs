@@ -66,12 +66,12 @@ pub fn annotate_line(
     for &c in scene.classes() {
         count[c as usize] += 1;
     }
-    let wanted =
-        |o: usize| targets == Targets::All || count[scene.class(o) as usize] > 1;
-    let expressions = (0..scene.len())
-        .filter(|&o| wanted(o))
-        .map(|o| crate::describe(model, &scene, o, method, opts))
-        .collect::<Result<Vec<_>>>()?;
+    let wanted = |o: usize| targets == Targets::All || count[scene.class(o) as usize] > 1;
+    // describe_all shares the work between targets (per class, or all pairs).
+    let expressions = crate::describe_all(model, &scene, method, opts)
+        .into_iter()
+        .filter(|e| wanted(e.target))
+        .collect();
     Ok(Annotated {
         id,
         scene,

@@ -17,6 +17,7 @@
 //! Nothing here knows Python; the bindings live in `py.rs` behind the `python` feature.
 
 pub mod annotate;
+pub mod coco;
 pub mod error;
 pub mod kernel;
 pub mod listen;

@@ -891,9 +891,40 @@ fn parse_scene(text: &str) -> PyResult<SceneFields> {
     ))
 }
 
-/// Annotates lines of scene JSON: (columns, errors). Columns are lists, one entry per
-/// described object: scene_id, object, label, box, text, form, relations, reference,
-/// unique, margin, method. Errors are (line index, message). See `refexp.annotate`.
+/// Strings laid out as Arrow lays them out: UTF-8 bytes and `len + 1` offsets.
+#[derive(Default)]
+struct StrColumn {
+    data: Vec<u8>,
+    offsets: Vec<i32>,
+}
+
+impl StrColumn {
+    fn push(&mut self, s: &str) {
+        if self.offsets.is_empty() {
+            self.offsets.push(0);
+        }
+        self.data.extend_from_slice(s.as_bytes());
+        self.offsets
+            .push(i32::try_from(self.data.len()).unwrap_or(i32::MAX));
+    }
+
+    /// (data bytes, offsets int32 array) for `pyarrow.StringArray.from_buffers`.
+    fn into_py<'py>(mut self, py: Python<'py>) -> (Bound<'py, PyBytes>, Bound<'py, PyArray1<i32>>) {
+        if self.offsets.is_empty() {
+            self.offsets.push(0);
+        }
+        (
+            PyBytes::new(py, &self.data),
+            PyArray1::from_vec(py, self.offsets),
+        )
+    }
+}
+
+/// Annotates lines of scene JSON: (columns, errors). Columns come as Arrow-ready buffers:
+/// strings (scene_id, label, text, form, relation_values) as (bytes, offsets),
+/// relation_offsets (int32, per row into relation_values), object (int32), box (M x 4
+/// float32), reference (int64, -1 for none), unique (bool), margin (float32, NaN for none),
+/// and method (one string). Errors are (line index, message). See `refexp.annotate`.
 #[pyfunction]
 fn annotate_lines<'py>(
     py: Python<'py>,
@@ -904,58 +935,120 @@ fn annotate_lines<'py>(
 ) -> PyResult<(Bound<'py, PyDict>, Vec<(usize, String)>)> {
     let (method, opts) = say_options(&say)?;
     let targets = crate::annotate::Targets::parse(targets).ok_or_else(|| {
-        input(format!("targets must be 'ambiguous' or 'all', got {targets:?}"))
+        input(format!(
+            "targets must be 'ambiguous' or 'all', got {targets:?}"
+        ))
     })?;
     let m = &model.inner;
-    let results =
-        py.detach(|| crate::annotate::annotate_lines(m, &lines, method, &opts, targets));
-    let rows: usize = results
-        .iter()
-        .map(|r| r.as_ref().map_or(0, |a| a.expressions.len()))
-        .sum();
-    let mut scene_id = Vec::with_capacity(rows);
-    let mut object = Vec::with_capacity(rows);
-    let mut label = Vec::with_capacity(rows);
-    let mut boxes = Vec::with_capacity(rows);
-    let mut text = Vec::with_capacity(rows);
-    let mut form = Vec::with_capacity(rows);
-    let mut relations = Vec::with_capacity(rows);
-    let mut reference = Vec::with_capacity(rows);
-    let mut unique = Vec::with_capacity(rows);
-    let mut margin = Vec::with_capacity(rows);
-    let mut errors = Vec::new();
-    for (k, r) in results.into_iter().enumerate() {
-        match r {
-            Err(e) => errors.push((k, e.to_string())),
-            Ok(a) => {
-                for e in a.expressions {
-                    scene_id.push(a.id.clone());
-                    object.push(e.target);
-                    label.push(a.scene.label(e.target).to_string());
-                    boxes.push(a.boxes[e.target]);
-                    relations.push(e.relations.iter().map(|r| r.key()).collect::<Vec<_>>());
-                    form.push(e.form.name());
-                    reference.push(e.reference);
-                    unique.push(e.unique);
-                    margin.push(e.margin);
-                    text.push(e.text);
-                }
+    let (cols, errors) = py.detach(|| {
+        let results = crate::annotate::annotate_lines(m, &lines, method, &opts, targets);
+        let mut c = Columns::default();
+        let mut errors = Vec::new();
+        for (k, r) in results.into_iter().enumerate() {
+            match r {
+                Err(e) => errors.push((k, e.to_string())),
+                Ok(a) => c.add(&a),
             }
         }
-    }
+        (c, errors)
+    });
     let d = PyDict::new(py);
-    d.set_item("scene_id", scene_id)?;
-    d.set_item("object", object)?;
-    d.set_item("label", label)?;
-    d.set_item("box", boxes)?;
-    d.set_item("text", text)?;
-    d.set_item("form", form)?;
-    d.set_item("relations", relations)?;
-    d.set_item("reference", reference)?;
-    d.set_item("unique", unique)?;
-    d.set_item("margin", margin)?;
+    let rows = cols.object.len();
+    d.set_item("rows", rows)?;
+    d.set_item("scene_id", cols.scene_id.into_py(py))?;
+    d.set_item("label", cols.label.into_py(py))?;
+    d.set_item("text", cols.text.into_py(py))?;
+    d.set_item("form", cols.form.into_py(py))?;
+    d.set_item("relation_values", cols.relation_values.into_py(py))?;
+    d.set_item(
+        "relation_offsets",
+        PyArray1::from_vec(py, cols.relation_offsets),
+    )?;
+    d.set_item("object", PyArray1::from_vec(py, cols.object))?;
+    d.set_item(
+        "box",
+        PyArray1::from_vec(py, cols.boxes).reshape([rows, 4])?,
+    )?;
+    d.set_item("reference", PyArray1::from_vec(py, cols.reference))?;
+    d.set_item("unique", PyArray1::from_vec(py, cols.unique))?;
+    d.set_item("margin", PyArray1::from_vec(py, cols.margin))?;
     d.set_item("method", method.name())?;
     Ok((d, errors))
+}
+
+/// The rows of annotated scenes, column by column.
+#[derive(Default)]
+struct Columns {
+    scene_id: StrColumn,
+    label: StrColumn,
+    text: StrColumn,
+    form: StrColumn,
+    relation_values: StrColumn,
+    relation_offsets: Vec<i32>,
+    object: Vec<i32>,
+    boxes: Vec<f32>,
+    reference: Vec<i64>,
+    unique: Vec<bool>,
+    margin: Vec<f32>,
+}
+
+impl Columns {
+    fn add(&mut self, a: &crate::annotate::Annotated) {
+        if self.relation_offsets.is_empty() {
+            self.relation_offsets.push(0);
+        }
+        for e in &a.expressions {
+            self.scene_id.push(&a.id);
+            self.label.push(a.scene.label(e.target));
+            self.text.push(&e.text);
+            self.form.push(e.form.name());
+            for r in &e.relations {
+                self.relation_values.push(r.key());
+            }
+            let said = self.relation_values.offsets.len().saturating_sub(1);
+            self.relation_offsets
+                .push(i32::try_from(said).unwrap_or(i32::MAX));
+            self.object
+                .push(i32::try_from(e.target).unwrap_or(i32::MAX));
+            self.boxes.extend_from_slice(&a.boxes[e.target]);
+            self.reference
+                .push(e.reference.map_or(-1, |r| i64::try_from(r).unwrap_or(-1)));
+            self.unique.push(e.unique);
+            self.margin.push(e.margin.unwrap_or(f32::NAN));
+        }
+    }
+}
+
+/// A COCO instances file, read; see `refexp.scenes`.
+#[pyclass(frozen, name = "Coco", module = "refexp._refexp")]
+pub struct PyCoco {
+    inner: crate::coco::Coco,
+}
+
+#[pymethods]
+impl PyCoco {
+    #[new]
+    fn new(py: Python<'_>, path: PathBuf) -> PyResult<PyCoco> {
+        let inner = py
+            .detach(|| crate::coco::Coco::read(&path))
+            .map_err(to_py)?;
+        Ok(PyCoco { inner })
+    }
+
+    fn __len__(&self) -> usize {
+        self.inner.len()
+    }
+
+    /// Scene-file lines of images `start .. start + count` (images without annotations are
+    /// left out).
+    fn lines(&self, py: Python<'_>, start: usize, count: usize) -> Vec<String> {
+        let c = &self.inner;
+        py.detach(|| {
+            (start..start.saturating_add(count).min(c.len()))
+                .filter_map(|k| c.line(k))
+                .collect()
+        })
+    }
 }
 
 /// The stateful speaker's core; see `refexp.Speaker`. Thread-safe: calls take a lock.
@@ -1194,6 +1287,7 @@ fn refexp_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyModel>()?;
     m.add_class::<PyExpression>()?;
     m.add_class::<PySpeaker>()?;
+    m.add_class::<PyCoco>()?;
     m.add_function(wrap_pyfunction!(describe, m)?)?;
     m.add_function(wrap_pyfunction!(describe_all, m)?)?;
     m.add_function(wrap_pyfunction!(describe_batch, m)?)?;

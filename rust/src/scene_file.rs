@@ -65,7 +65,8 @@ fn unknown(map: &Map<String, Value>, known: &[&str]) -> Vec<String> {
 
 /// Parses and checks the text of one scene.
 pub fn parse(text: &str) -> Result<SceneDoc> {
-    let doc: Value = serde_json::from_str(text).map_err(|e| fail(format!("not valid JSON: {e}")))?;
+    let doc: Value =
+        serde_json::from_str(text).map_err(|e| fail(format!("not valid JSON: {e}")))?;
     let Value::Object(doc) = doc else {
         return Err(fail(
             "the top level must be a JSON object with an 'objects' list",
@@ -160,9 +161,11 @@ pub fn parse(text: &str) -> Result<SceneDoc> {
         boxes.push(b.ok_or_else(|| fail(format!("objects[{i}].box must be a list of 4 numbers")))?);
         tracks.push(match o.get("track") {
             None | Some(Value::Null) => None,
-            Some(v) => Some(v.as_i64().ok_or_else(|| {
-                fail(format!("objects[{i}].track must be an integer track id"))
-            })?),
+            Some(v) => {
+                Some(v.as_i64().ok_or_else(|| {
+                    fail(format!("objects[{i}].track must be an integer track id"))
+                })?)
+            }
         });
         depths.push(match o.get("depth") {
             None | Some(Value::Null) => None,
@@ -229,17 +232,22 @@ mod tests {
         assert!(err("[]").contains("top level"));
         assert!(err("{").contains("not valid JSON"));
         assert!(err(r#"{"objects": []}"#).contains("non-empty"));
-        assert!(err(r#"{"objects": [{"label": "a", "box": [0,0,1,1]}], "imagesize": 1}"#)
-            .contains("unknown keys"));
+        assert!(
+            err(r#"{"objects": [{"label": "a", "box": [0,0,1,1]}], "imagesize": 1}"#)
+                .contains("unknown keys")
+        );
         assert!(err(r#"{"objects": [{"label": "a", "box": [0,0,1e39,1]}]}"#).contains("box"));
-        assert!(err(r#"{"objects": [{"label": "a", "box": [0,0,1,1], "track": 1.5}]}"#)
-            .contains("track"));
+        assert!(
+            err(r#"{"objects": [{"label": "a", "box": [0,0,1,1], "track": 1.5}]}"#)
+                .contains("track")
+        );
         assert!(err(
             r#"{"objects": [{"label": "a", "box": [0,0,1,1], "depth": 1},
                             {"label": "b", "box": [0,0,1,1]}]}"#
         )
         .contains("every object or on none"));
-        assert!(err(r#"{"id": [1], "objects": [{"label": "a", "box": [0,0,1,1]}]}"#)
-            .contains("'id'"));
+        assert!(
+            err(r#"{"id": [1], "objects": [{"label": "a", "box": [0,0,1,1]}]}"#).contains("'id'")
+        );
     }
 }

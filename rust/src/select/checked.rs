@@ -96,7 +96,77 @@ pub fn describe<N: Networks>(
         e.margin = Some(1.0);
         return Ok(e);
     }
-    Ok(nets.with_work(scene, |w| speak(nets, w, scene, t, &members, opts)))
+    Ok(nets.with_work(scene, |w| {
+        let tables = Tables::new(nets, w, scene, &members, opts);
+        speak(nets, w, scene, t, &tables, opts)
+    }))
+}
+
+/// What the listeners need about one class: RPN on every (member, other object) pair, the
+/// soft clause scores per (member, class, relation) (max over the references of the class
+/// of `p * exp(-d / sigma)`) with the reference that gives it, and the strict rule per
+/// (member, class, relation). The same for every target of the class, so `describe_all`
+/// computes it once per class.
+struct Tables {
+    members: Vec<usize>,
+    classes: usize,
+    n: usize,
+    p: Vec<[f32; COUNT]>,
+    soft: Vec<f32>,
+    best_ref: Vec<usize>,
+    rule: Vec<bool>,
+}
+
+impl Tables {
+    fn new<N: Networks>(
+        nets: &N,
+        w: &mut N::Work,
+        scene: &Scene,
+        members: &[usize],
+        opts: &Options,
+    ) -> Tables {
+        let n = scene.len();
+        let classes = scene.names().len();
+        let pairs: Vec<(usize, usize)> = members
+            .iter()
+            .flat_map(|&o| (0..n).filter(move |&v| v != o).map(move |v| (o, v)))
+            .collect();
+        let mut p = Vec::with_capacity(pairs.len());
+        nets.presence(w, scene, &pairs, &mut p);
+        let size = members.len() * classes * COUNT;
+        let mut t = Tables {
+            members: members.to_vec(),
+            classes,
+            n,
+            p,
+            soft: vec![0.0f32; size],
+            best_ref: vec![usize::MAX; size],
+            rule: vec![false; size],
+        };
+        for (m, &o) in members.iter().enumerate() {
+            for v in (0..n).filter(|&v| v != o) {
+                let c = scene.class(v) as usize;
+                let near =
+                    (-nalgebra::distance(&scene.centre(o), &scene.centre(v)) / opts.sigma).exp();
+                let pv = t.p[t.row(m, v)];
+                for r in Relation::ALL {
+                    let k = (m * classes + c) * COUNT + r.index();
+                    let s = pv[r.index()] * near;
+                    if s > t.soft[k] {
+                        t.soft[k] = s;
+                        t.best_ref[k] = v;
+                    }
+                    t.rule[k] |= scene.rule_holds(r, o, v);
+                }
+            }
+        }
+        t
+    }
+
+    /// Row of the pair (member `m`, object `v`) in `p`.
+    fn row(&self, m: usize, v: usize) -> usize {
+        m * (self.n - 1) + if v > self.members[m] { v - 1 } else { v }
+    }
 }
 
 fn speak<N: Networks>(
@@ -104,43 +174,23 @@ fn speak<N: Networks>(
     w: &mut N::Work,
     scene: &Scene,
     t: usize,
-    members: &[usize],
+    tables: &Tables,
     opts: &Options,
 ) -> Expression {
     let n = scene.len();
-    let classes = scene.names().len();
-    // RPN on every (member, other object) pair, once.
-    let pairs: Vec<(usize, usize)> = members
-        .iter()
-        .flat_map(|&o| (0..n).filter(move |&v| v != o).map(move |v| (o, v)))
-        .collect();
-    let mut p = Vec::with_capacity(pairs.len());
-    nets.presence(w, scene, &pairs, &mut p);
-    let row = |m: usize, v: usize| m * (n - 1) + if v > members[m] { v - 1 } else { v };
-    // Soft clause scores per (member, class, relation): max over references of the class of
-    // p * exp(-d / sigma), with the best reference; the strict rule per (member, class, rel).
-    let mut soft = vec![0.0f32; members.len() * classes * COUNT];
-    let mut best_ref = vec![usize::MAX; classes * COUNT];
-    let mut rule = vec![false; members.len() * classes * COUNT];
+    let Tables {
+        members,
+        classes,
+        p,
+        soft,
+        best_ref,
+        rule,
+        ..
+    } = tables;
+    let (members, classes) = (members.as_slice(), *classes);
+    let row = |m: usize, v: usize| tables.row(m, v);
     let tm = members.iter().position(|&o| o == t).unwrap_or(0);
-    for (m, &o) in members.iter().enumerate() {
-        for v in (0..n).filter(|&v| v != o) {
-            let c = scene.class(v) as usize;
-            let near = (-nalgebra::distance(&scene.centre(o), &scene.centre(v)) / opts.sigma).exp();
-            let pv = &p[row(m, v)];
-            for r in Relation::ALL {
-                let k = (m * classes + c) * COUNT + r.index();
-                let s = pv[r.index()] * near;
-                if s > soft[k] {
-                    soft[k] = s;
-                    if m == tm {
-                        best_ref[c * COUNT + r.index()] = v;
-                    }
-                }
-                rule[k] |= scene.rule_holds(r, o, v);
-            }
-        }
-    }
+    let best_ref = |c: usize, r: usize| best_ref[(tm * classes + c) * COUNT + r];
     let column = |c: usize, r: Relation, strict: bool| -> Vec<(usize, f32)> {
         members
             .iter()
@@ -165,7 +215,7 @@ fn speak<N: Networks>(
             let present = (0..n)
                 .filter(|&v| v != t && scene.class(v) as usize == c)
                 .find(|&v| p[row(tm, v)][r.index()] > opts.threshold);
-            let (Some(_), reference) = (present, best_ref[c * COUNT + r.index()]) else {
+            let (Some(_), reference) = (present, best_ref(c, r.index())) else {
                 continue;
             };
             if reference == usize::MAX {
@@ -370,12 +420,28 @@ fn rank_of(scene: &Scene, members: &[usize], t: usize, p: Position) -> usize {
         .count()
 }
 
-/// Every object described by the checked speaker.
+/// Every object described by the checked speaker: the listeners' tables are computed once
+/// per class and the working memory prepared once; `result[t] == describe(t)`.
 pub fn describe_all<N: Networks>(nets: &N, scene: &Scene, opts: &Options) -> Vec<Expression> {
-    (0..scene.len())
-        .map(|t| {
-            describe(nets, scene, t, opts).unwrap_or_else(|_| Expression::none(t, Method::Checked))
-        })
+    let mut out: Vec<Option<Expression>> = vec![None; scene.len()];
+    nets.with_work(scene, |w| {
+        for c in 0..scene.names().len() as u32 {
+            let members: Vec<usize> = (0..scene.len()).filter(|&o| scene.class(o) == c).collect();
+            if let [only] = members.as_slice() {
+                let mut e = Expression::bare(scene, *only, true, Method::Checked);
+                e.margin = Some(1.0);
+                out[*only] = Some(e);
+                continue;
+            }
+            let tables = Tables::new(nets, w, scene, &members, opts);
+            for &t in &members {
+                out[t] = Some(speak(nets, w, scene, t, &tables, opts));
+            }
+        }
+    });
+    out.into_iter()
+        .enumerate()
+        .map(|(t, e)| e.unwrap_or_else(|| Expression::none(t, Method::Checked)))
         .collect()
 }
 
