@@ -10,7 +10,9 @@ in a child process, timed, with its peak RSS (``wait4``):
   method, ambiguous targets);
 * ``end to end``: the two together, in scenes per second;
 * ``annotate x10``: the same on a 10x larger scene set (the RSS must not grow);
-* ``ray``: the same job on a local Ray instance with 1 and 2 workers.
+* ``ray``: the same job on a local Ray instance with 1 and 2 workers. The instance is
+  started first and its start-up reported apart, as a cluster is running before a job is
+  sent to it; the job's time includes starting the workers and loading the model in each.
 
     python benches/annotate.py                       # 10^5 images, 10^6 for the RSS check
     python benches/annotate.py --images 20000 --no-ray --json out.json
@@ -115,15 +117,36 @@ def run(images: int, ray: bool, big: int) -> dict[str, Any]:
             big_run["scenes_per_s"] = images * big / big_run["seconds"]
             out["annotate_big"] = big_run
         if ray:
+            report = d / "ray.json"
+            child = [sys.executable, __file__, "--ray-child", str(scenes), str(d), str(report)]
+            usage = measured(child)
+            times = json.loads(report.read_text())
+            out["ray_init_seconds"] = times["init"]
             for workers in (1, 2):
-                r = measured([*ann, "-o", str(d / f"ray{workers}.parquet"), "--ray", "local",
-                              "--workers", str(workers)])  # fmt: skip
+                r = {"seconds": times[str(workers)], "peak_rss_mb": usage["peak_rss_mb"]}
                 r["scenes_per_s"] = images / r["seconds"]
                 r["vs_local"] = r["scenes_per_s"] / out["annotate"]["scenes_per_s"]
+                r["rows_identical"] = _same(d / "a.parquet", d / f"ray{workers}.parquet")
                 out[f"ray_{workers}"] = r
-                same = _same(d / "a.parquet", d / f"ray{workers}.parquet")
-                out[f"ray_{workers}"]["rows_identical"] = same
     return out
+
+
+def ray_child(scenes: str, folder: str, report: str) -> None:
+    """Starts a local Ray instance, then times the job with 1 and 2 workers."""
+    import ray
+
+    t0 = time.perf_counter()
+    ray.init(num_cpus=os.cpu_count(), include_dashboard=False, log_to_driver=False)
+    times: dict[str, float] = {"init": time.perf_counter() - t0}
+    import refexp
+
+    for workers in (1, 2):
+        t0 = time.perf_counter()
+        refexp.annotate(scenes, Path(folder) / f"ray{workers}.parquet", ray="local",
+                        workers=workers)  # fmt: skip
+        times[str(workers)] = time.perf_counter() - t0
+    ray.shutdown()
+    Path(report).write_text(json.dumps(times))
 
 
 def _same(a: Path, b: Path) -> bool:
@@ -155,6 +178,10 @@ def format_report(r: dict[str, Any]) -> str:
             f"| refexp annotate, {b['scenes']:,} scenes | {b['seconds']:.1f} | "
             f"{b['scenes_per_s']:,.0f} | {b['peak_rss_mb']:.0f} |"
         )
+    if "ray_init_seconds" in r:
+        lines.append(
+            f"| starting the local Ray instance (once) | {r['ray_init_seconds']:.1f} | – | – |"
+        )
     for w in (1, 2):
         if f"ray_{w}" in r:
             x = r[f"ray_{w}"]
@@ -173,7 +200,11 @@ def main() -> None:
     ap.add_argument("--big", type=int, default=10, help="the RSS check's size, x --images")
     ap.add_argument("--no-ray", action="store_true")
     ap.add_argument("--json", help="write the report here")
+    ap.add_argument("--ray-child", nargs=3, help=argparse.SUPPRESS)
     args = ap.parse_args()
+    if args.ray_child:
+        ray_child(*args.ray_child)
+        return
     report = run(args.images, not args.no_ray, args.big)
     print(format_report(report))
     if args.json:

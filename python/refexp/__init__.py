@@ -34,6 +34,7 @@ from ._refexp import (
 )
 from ._version import __version__
 from .api import FRAMES, METHODS, describe, describe_all, describe_batch
+from .dataset import annotate
 from .detect import Detections
 from .errors import (
     DetectorError,
@@ -71,6 +72,7 @@ __all__ = [
     "SceneFileError",
     "Speaker",
     "__version__",
+    "annotate",
     "clarify",
     "convert_keras",
     "describe",

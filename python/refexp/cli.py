@@ -139,7 +139,8 @@ examples:
 Writes OUT/part-00000.parquet, ... (or .jsonl, by OUT's suffix): one row per described
 object with scene_id, object, label, box, text, form, relations, reference, unique,
 margin, method, model; OUT/_errors.jsonl lists bad scenes by file and line, and
-OUT/_summary.json the counts (pyarrow and Ray read OUT as one table). Parquet needs the 'annotate' extra, --ray the 'scale' extra.
+OUT/_summary.json the counts (pyarrow and Ray read OUT as one table). Parquet needs
+the 'annotate' extra, --ray the 'scale' extra.
 """
 
 EPILOG_CONVERT = """\
@@ -739,7 +740,7 @@ def _scenes(args: argparse.Namespace) -> int:
 
 
 def _annotate(args: argparse.Namespace) -> int:
-    from .annotate import annotate
+    from .dataset import annotate
 
     s = annotate(
         args.scenes,

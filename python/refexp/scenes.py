@@ -172,9 +172,9 @@ def _folder(path: Path) -> Iterator[dict[str, Any]]:
 def write_scenes(
     scenes: Iterable[str | dict[str, Any]], out: str | Path, *, shard_size: int = 100_000
 ) -> dict[str, Any]:
-    """Writes scenes (JSON lines or documents) as JSON Lines: to ``out`` when it ends in ``.jsonl`` (or is
-    ``-``, stdout), else into the folder ``out`` as ``part-00000.jsonl``, ... of
-    ``shard_size`` scenes each. Returns a summary (scenes, files)."""
+    """Writes scenes (JSON lines or documents) as JSON Lines: to ``out`` when it ends in
+    ``.jsonl`` (or is ``-``, stdout), else into the folder ``out`` as ``part-00000.jsonl``,
+    ... of ``shard_size`` scenes each. Returns a summary (scenes, files)."""
     if shard_size < 1:
         raise InputError(f"shard_size must be >= 1, got {shard_size}")
     target = str(out)

@@ -920,6 +920,9 @@ impl StrColumn {
     }
 }
 
+/// What `annotate_lines` returns: the columns, and (line index, message) per bad line.
+type Annotations<'py> = (Bound<'py, PyDict>, Vec<(usize, String)>);
+
 /// Annotates lines of scene JSON: (columns, errors). Columns come as Arrow-ready buffers:
 /// strings (scene_id, label, text, form, relation_values) as (bytes, offsets),
 /// relation_offsets (int32, per row into relation_values), object (int32), box (M x 4
@@ -932,7 +935,7 @@ fn annotate_lines<'py>(
     lines: Vec<String>,
     say: Say,
     targets: &str,
-) -> PyResult<(Bound<'py, PyDict>, Vec<(usize, String)>)> {
+) -> PyResult<Annotations<'py>> {
     let (method, opts) = say_options(&say)?;
     let targets = crate::annotate::Targets::parse(targets).ok_or_else(|| {
         input(format!(
@@ -942,7 +945,10 @@ fn annotate_lines<'py>(
     let m = &model.inner;
     let (cols, errors) = py.detach(|| {
         let results = crate::annotate::annotate_lines(m, &lines, method, &opts, targets);
-        let mut c = Columns::default();
+        let mut c = Columns {
+            relation_offsets: vec![0],
+            ..Columns::default()
+        };
         let mut errors = Vec::new();
         for (k, r) in results.into_iter().enumerate() {
             match r {
@@ -993,10 +999,8 @@ struct Columns {
 }
 
 impl Columns {
+    /// Appends a scene's rows (`relation_offsets` starts with its leading 0).
     fn add(&mut self, a: &crate::annotate::Annotated) {
-        if self.relation_offsets.is_empty() {
-            self.relation_offsets.push(0);
-        }
         for e in &a.expressions {
             self.scene_id.push(&a.id);
             self.label.push(a.scene.label(e.target));
