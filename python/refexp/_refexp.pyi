@@ -7,6 +7,7 @@ import numpy.typing as npt
 
 __all__ = [
     "COORD_TOLERANCE",
+    "Coco",
     "DEFAULT_CHECK_MARGIN",
     "DEFAULT_SIGMA",
     "DEPTH_GAP",
@@ -161,6 +162,12 @@ def describe_batch(
     box_format: str = "xyxy",
     names: Any = None,
 ) -> list[Expression]: ...
+
+@final
+class Coco:
+    def __new__(cls, path: Any) -> Coco: ...
+    def __len__(self) -> int: ...
+    def lines(self, start: int, count: int) -> list[str]: ...
 
 @final
 class Speaker:

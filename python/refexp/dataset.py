@@ -173,7 +173,8 @@ class _Job:
         meta = self.out / "_chunks" / f"{chunk.name}.json"
         part = self.out / f"{chunk.name}.{self.kind}"
         if part.exists() and meta.exists():
-            return json.loads(meta.read_text(encoding="utf-8"))
+            done: dict[str, Any] = json.loads(meta.read_text(encoding="utf-8"))
+            return done
         return None
 
     def describe(self, chunk: Chunk, lines: list[str], numbers: list[int]) -> Any:
