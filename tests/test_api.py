@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -245,3 +246,28 @@ def test_describe_all_says_what_describe_says_for_each_target(method: str) -> No
         labels = [["cup", "book", "plate"][int(k)] for k in rng.integers(0, 3, n)]
         every = refexp.describe_all(boxes, labels, method=method)
         assert every == [refexp.describe(boxes, labels, t, method=method) for t in range(n)]
+
+
+def test_a_missing_extra_is_one_error_that_names_it(
+    monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
+    import sys
+
+    from refexp.detect import load_image
+    from refexp.draw import draw_expression
+    from refexp.evaluate import plot_report
+
+    for module in ("PIL", "PIL.Image", "matplotlib", "pyarrow", "pyarrow.parquet"):
+        monkeypatch.setitem(sys.modules, module, None)  # import raises ImportError
+    cases = [
+        (lambda: load_image("x.jpg"), "detect"),
+        (lambda: draw_expression(None, [[0, 0, 1, 1]], ["cup"], None, None), "viz"),
+        (lambda: plot_report({"tables": {}}, tmp_path / "p.png"), "viz"),
+        (lambda: refexp.annotate(tmp_path / "s.jsonl", tmp_path / "o.parquet"), "annotate"),
+    ]
+    (tmp_path / "s.jsonl").write_text("")
+    for call, extra in cases:
+        wanted = rf"pip install 'refexp\[{extra}\]'"
+        with pytest.raises(refexp.MissingExtraError, match=wanted) as e:
+            call()
+        assert e.value.extra == extra and isinstance(e.value, ImportError)

@@ -39,6 +39,7 @@ from .detect import Detections
 from .errors import (
     DetectorError,
     InputError,
+    MissingExtraError,
     ModelError,
     ModelNotFoundError,
     RefexpError,
@@ -64,6 +65,7 @@ __all__ = [
     "DetectorError",
     "Expression",
     "InputError",
+    "MissingExtraError",
     "Model",
     "ModelError",
     "ModelNotFoundError",

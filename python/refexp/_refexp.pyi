@@ -7,7 +7,6 @@ import numpy.typing as npt
 
 __all__ = [
     "COORD_TOLERANCE",
-    "Coco",
     "DEFAULT_CHECK_MARGIN",
     "DEFAULT_SIGMA",
     "DEPTH_GAP",
@@ -16,6 +15,7 @@ __all__ = [
     "PHRASES",
     "POSITION_GAP",
     "RELATIONS",
+    "Coco",
     "Expression",
     "Model",
     "Speaker",

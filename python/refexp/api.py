@@ -9,7 +9,7 @@ from typing import Any, Union
 from . import _refexp
 from ._convert import as_array
 from ._refexp import DEFAULT_CHECK_MARGIN, DEFAULT_SIGMA, Expression
-from .detect import Detections
+from .detect.types import Detections
 from .errors import InputError
 from .model import Model
 

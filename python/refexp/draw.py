@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from .errors import DetectorError, InputError
+from .errors import InputError, MissingExtraError
 
 __all__ = ["PEER_COLOUR", "REFERENCE_COLOUR", "TARGET_COLOUR", "draw_expression"]
 
@@ -37,7 +37,7 @@ def draw_expression(
     try:
         from PIL import Image, ImageDraw, ImageFont
     except ImportError as e:
-        raise DetectorError("drawing needs Pillow: pip install 'refexp[viz]'") from e
+        raise MissingExtraError("drawing", "viz") from e
     from .detect import load_image
 
     if image is None:

@@ -33,7 +33,7 @@ import numpy as np
 
 from ._convert import ious, to_xyxy
 from ._refexp import DEFAULT_CHECK_MARGIN, PHRASES, RELATIONS
-from .errors import InputError
+from .errors import InputError, MissingExtraError
 from .listen import DEFAULT_MARGIN, DEFAULT_SIGMA, decide, resolve, resolve_strict
 from .model import Model
 
@@ -657,7 +657,7 @@ def plot_report(report: dict[str, Any], path: str | Path) -> Path:
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
     except ImportError as e:
-        raise InputError("--plot needs matplotlib: pip install 'refexp[viz]'") from e
+        raise MissingExtraError("plotting", "viz") from e
     colours = {"correct": "#2e7d32", "unclear": "#f9a825", "wrong": "#c62828", "none": "#9e9e9e"}
     tables = report["tables"]
     fig, axes = plt.subplots(
