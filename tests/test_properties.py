@@ -180,11 +180,13 @@ def test_mirroring_swaps_left_and_right_in_the_rules(raw: np.ndarray) -> None:
     t, r = np.repeat(boxes, 5, 0), np.tile(boxes, (5, 1))
     mt, mr = np.repeat(mirrored, 5, 0), np.tile(mirrored, (5, 1))
     a, b = refexp.rule_relations(t, r), refexp.rule_relations(mt, mr)
-    swap = [
-        refexp.RELATIONS.index(k)
-        for k in ("left_of", "right_of", "on_top_of", "at_bottom_of", "in_front_of", "behind")
-    ]
+    # The engine's mirror table, checked against the rules themselves.
+    swap = [refexp.RELATIONS.index(k) for k in refexp.MIRRORED]
     assert np.array_equal(a[:, swap], b)
+    held = [set(np.flatnonzero(row)) for row in a]
+    for opposite in (("left_of", "right_of"), ("in_front_of", "behind")):
+        both = {refexp.RELATIONS.index(k) for k in opposite}
+        assert not any(both <= h for h in held)
 
 
 def test_labels_unicode_and_whitespace(toy_model: refexp.Model) -> None:

@@ -24,7 +24,7 @@ from refexp.train import (
     rpn_set,
     split_by_image,
 )
-from refexp.train.datasets import rule_holds
+from refexp.train.datasets import rules_of
 
 from conftest import need_module, need_shared
 
@@ -39,27 +39,8 @@ def toy_images() -> list[AnnotatedImage]:
             [[0.05, 0.5, 0.1, 0.1], [0.4, 0.5, 0.3, 0.2], [0.2, 0.05, 0.1, 0.1]], np.float32
         )
         rels = {(0, 1, R["left_of"]), (2, 1, R["behind"]), (1, 0, R["right_of"])}
-        ims.append(
-            AnnotatedImage(
-                f"im{n}", 100, 100, boxes, ["cup", "book", "lamp"], rels, {(0, 1), (2, 1), (1, 0)}
-            )
-        )
+        ims.append(AnnotatedImage(f"im{n}", 100, 100, boxes, ["cup", "book", "lamp"], rels))
     return ims
-
-
-def test_rule_matches_the_core() -> None:
-    rng = np.random.default_rng(0)
-    a = rng.uniform(0, 0.5, (2000, 4)).astype(np.float32)
-    b = rng.uniform(0, 0.5, (2000, 4)).astype(np.float32)
-    b[::7] = a[::7]  # identical boxes: no strict rule holds
-    b[1::7, 0] = a[1::7, 0]  # shared edges
-    core = refexp.rule_relations(a, b, box_format="xywh")
-    for k, (t, r) in enumerate(zip(a, b)):
-        assert [rule_holds(i, t, r) for i in range(6)] == core[k].tolist(), k
-        held = {i for i in range(6) if core[k, i]}
-        # opposite relations never hold together
-        assert not ({R["left_of"], R["right_of"]} <= held)
-        assert not ({R["in_front_of"], R["behind"]} <= held)
 
 
 def test_mirroring_swaps_left_and_right_only() -> None:
@@ -68,8 +49,9 @@ def test_mirroring_swaps_left_and_right_only() -> None:
     assert np.allclose(m.boxes[:, 0], 1 - im.boxes[:, 0] - im.boxes[:, 2])
     assert np.array_equal(m.boxes[:, 1:], im.boxes[:, 1:])
     assert m.relations == {(0, 1, R["right_of"]), (2, 1, R["behind"]), (1, 0, R["left_of"])}
+    holds = rules_of(m.boxes)
     for s, o, r in m.relations:
-        assert rule_holds(r, m.boxes[s], m.boxes[o])
+        assert holds[s, o, r]
 
 
 def test_rpn_set_counts_and_balance() -> None:
@@ -97,13 +79,14 @@ def test_rin_set_uninformative_rule() -> None:
     assert len(pos) == 3
     boxes = ims[0].boxes
     annotated = ims[0].relations
+    holds = rules_of(boxes)
     expected = {
         (i, j, r)
         for i in range(3)
         for j in range(3)
         if i != j
         for r in range(6)
-        if rule_holds(r, boxes[i], boxes[j]) and (i, j, r) not in annotated
+        if holds[i, j, r] and (i, j, r) not in annotated
     }
     assert len(neg) == len(expected) > 0
     got = {
@@ -124,15 +107,16 @@ def test_rin_set_balances_per_relation() -> None:
     for n in range(30):  # random scenes, every relation annotated where its rule holds
         b = np.concatenate([rng.uniform(0, 0.6, (6, 2)), rng.uniform(0.05, 0.4, (6, 2))], 1)
         b = b.astype(np.float32)
+        holds = rules_of(b)
         rels = {
             (i, j, r)
             for i in range(6)
             for j in range(6)
             if i != j
             for r in range(6)
-            if rule_holds(r, b[i], b[j]) and rng.random() < 0.3
+            if holds[i, j, r] and rng.random() < 0.3
         }
-        ims.append(AnnotatedImage(f"s{n}", 1, 1, b, ["x"] * 6, rels, set()))
+        ims.append(AnnotatedImage(f"s{n}", 1, 1, b, ["x"] * 6, rels))
     s = rin_set(ims, seed=3)
     counts = s.counts()
     assert len(set(counts.values())) == 1
@@ -217,7 +201,6 @@ def test_vg_loader_on_a_fixture(tmp_path: Path) -> None:
     assert im.labels == ["cup", "book", "pen"]
     assert np.allclose(im.boxes[0], [0.1, 0.5, 0.2, 0.2])
     assert im.relations == {(0, 1, R["left_of"]), (2, 0, R["behind"])}  # plain "on" unmapped
-    assert im.annotated_pairs == {(0, 1), (2, 1), (2, 0)}
 
 
 def vg_fixture(root: Path, images: int) -> None:

@@ -12,6 +12,7 @@ __all__ = [
     "DEPTH_GAP",
     "FORMAT_VERSION",
     "MAX_OBJECTS",
+    "MIRRORED",
     "PHRASES",
     "POSITION_GAP",
     "RELATIONS",
@@ -36,6 +37,8 @@ __all__ = [
 
 RELATIONS: tuple[str, ...]
 PHRASES: tuple[str, ...]
+#: The relation each of RELATIONS becomes in a horizontally mirrored scene.
+MIRRORED: tuple[str, ...]
 FORMAT_VERSION: str
 MAX_OBJECTS: int
 COORD_TOLERANCE: float

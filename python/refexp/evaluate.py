@@ -32,7 +32,7 @@ from typing import Any
 import numpy as np
 
 from ._convert import ious, to_xyxy
-from ._refexp import DEFAULT_CHECK_MARGIN, PHRASES, RELATIONS
+from ._refexp import DEFAULT_CHECK_MARGIN, MIRRORED, PHRASES, RELATIONS
 from .errors import InputError, MissingExtraError
 from .listen import DEFAULT_MARGIN, DEFAULT_SIGMA, decide, resolve, resolve_strict
 from .model import Model
@@ -55,7 +55,8 @@ __all__ = [
 METHODS = ("checked", "learned", "krreg", "nearest", "random")
 OUTCOMES = ("correct", "unclear", "wrong", "none")
 FORMS = ("type", "relation", "relations", "position")
-MIRROR = {"right_of": "left_of", "left_of": "right_of"}
+#: What each relation becomes in a mirrored scene, where it changes (the engine's table).
+MIRROR = {k: m for k, m in zip(RELATIONS, MIRRORED) if k != m}
 SIGMAS = (0.1, 0.3, 1.0)
 MARGINS = (0.05, 0.1, 0.2)
 

@@ -1310,6 +1310,10 @@ fn refexp_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
         PyTuple::new(py, Relation::ALL.map(Relation::key))?,
     )?;
     m.add(
+        "MIRRORED",
+        PyTuple::new(py, Relation::ALL.map(|r| r.mirrored().key()))?,
+    )?;
+    m.add(
         "PHRASES",
         PyTuple::new(py, Relation::ALL.map(Relation::phrase))?,
     )?;

@@ -94,7 +94,6 @@ class AnnotatedImage:
     boxes: np.ndarray  # (K, 4) float32, normalised (x, y, w, h)
     labels: list[str]
     relations: set[tuple[int, int, int]] = field(default_factory=set)  # (subject, object, rel)
-    annotated_pairs: set[tuple[int, int]] = field(default_factory=set)  # any predicate
     #: (subject, object, rel) that people judged false (2.5VRD's "about the same distance").
     negatives: set[tuple[int, int, int]] = field(default_factory=set)
     #: The relations this image's annotators were asked about (None: all six). A relation
@@ -119,11 +118,9 @@ class _Objects:
             self.labels.append(label)
         return self.index[key]
 
-    def image(
-        self, name: str, rels: set[tuple[int, int, int]], pairs: set[tuple[int, int]]
-    ) -> AnnotatedImage:
+    def image(self, name: str, rels: set[tuple[int, int, int]]) -> AnnotatedImage:
         boxes = np.asarray(self.boxes, dtype=np.float32).reshape(-1, 4)
-        return AnnotatedImage(name, self.w, self.h, boxes, self.labels, rels, pairs)
+        return AnnotatedImage(name, self.w, self.h, boxes, self.labels, rels)
 
 
 def _valid(x: float, y: float, w: float, h: float, W: float, H: float) -> bool:
@@ -149,7 +146,6 @@ def load_vrd(
         W, H = float(meta[name]["width"]), float(meta[name]["height"])
         objs = _Objects(W, H)
         rels: set[tuple[int, int, int]] = set()
-        pairs: set[tuple[int, int]] = set()
         for a in ann[name]:
             ids = []
             for role in ("subject", "object"):
@@ -160,7 +156,6 @@ def load_vrd(
                 ids.append(objs.add(objects[a[role]["category"]], *box))
             if len(ids) != 2 or ids[0] == ids[1]:
                 continue
-            pairs.add((ids[0], ids[1]))
             pred = predicates[a["predicate"]]
             r = mapping.relation_of(pred)
             if r is None and mapping.side_by_side:
@@ -168,7 +163,7 @@ def load_vrd(
             if r is not None:
                 rels.add((ids[0], ids[1], r))
         if objs.boxes:
-            images.append(objs.image(name, rels, pairs))
+            images.append(objs.image(name, rels))
     return images
 
 
@@ -212,7 +207,6 @@ def load_vg(root: Any, mapping: Mapping | None = None, split: str = "all") -> li
         W, H = meta[iid]
         objs = _Objects(W, H)
         rels: set[tuple[int, int, int]] = set()
-        pairs: set[tuple[int, int]] = set()
         for rel in entry.get("relationships", []):
             ids = []
             for role in ("subject", "object"):
@@ -224,12 +218,11 @@ def load_vg(root: Any, mapping: Mapping | None = None, split: str = "all") -> li
                 ids.append(objs.add(_norm(label), *box))
             if len(ids) != 2 or ids[0] == ids[1]:
                 continue
-            pairs.add((ids[0], ids[1]))
             r = mapping.relation_of(rel.get("predicate", ""))
             if r is not None:
                 rels.add((ids[0], ids[1], r))
         if objs.boxes:
-            images.append(objs.image(str(iid), rels, pairs))
+            images.append(objs.image(str(iid), rels))
     return images
 
 
@@ -314,7 +307,7 @@ def load_25vrd(
                 elif d == 3:
                     negs |= {(i, j, closer), (i, j, farther), (j, i, closer), (j, i, farther)}
             if rels or negs:
-                im = objs.image(f"{part}/{iid}", rels, {(s, o) for s, o, _ in rels | negs})
+                im = objs.image(f"{part}/{iid}", rels)
                 im.negatives = negs
                 im.covers = frozenset({closer, farther})
                 images.append(im)

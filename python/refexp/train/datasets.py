@@ -16,13 +16,12 @@ from typing import Any
 
 import numpy as np
 
+from .._refexp import MIRRORED, rule_relations
 from ..errors import InputError
 from .data import RELATIONS, AnnotatedImage
 
-MIRROR = [
-    RELATIONS.index(k)
-    for k in ("left_of", "right_of", "on_top_of", "at_bottom_of", "in_front_of", "behind")
-]
+#: The relation each relation index becomes in a mirrored image (the engine's table).
+MIRROR = [RELATIONS.index(k) for k in MIRRORED]
 #: The converse of each relation: "A left of B" is "B right of A".
 CONVERSE = [
     RELATIONS.index(k)
@@ -30,23 +29,12 @@ CONVERSE = [
 ]
 
 
-def rule_holds(r: int, t: np.ndarray, ref: np.ndarray) -> bool:
-    """The paper's rule for relation index ``r`` on ``(x, y, w, h)`` boxes (Fig. "Simple
-    logical rules for relations")."""
-    xt, yt, wt, ht = (float(v) for v in t)
-    xr, yr, wr, hr = (float(v) for v in ref)
-    key = RELATIONS[r]
-    if key == "right_of":
-        return xt > xr and xt + wt > xr + wr
-    if key == "left_of":
-        return xt < xr and xt + wt < xr + wr
-    if key == "on_top_of":
-        return xt > xr and xt + wt < xr + wr
-    if key == "at_bottom_of":
-        return xt < xr and xt + wt > xr + wr
-    if key == "in_front_of":
-        return yt > yr and yt + ht > yr + hr
-    return yt < yr and yt + ht < yr + hr  # behind
+def rules_of(boxes: np.ndarray) -> np.ndarray:
+    """The paper's geometric rules (the engine's, ``refexp.rule_relations``) for every ordered
+    pair of an image's ``(x, y, w, h)`` boxes: ``out[i, j, r]``."""
+    k = len(boxes)
+    t, ref = np.repeat(boxes, k, 0), np.tile(boxes, (k, 1))
+    return np.asarray(rule_relations(t, ref, box_format="xywh")).reshape(k, k, 6)
 
 
 def mirror_images(images: list[AnnotatedImage]) -> list[AnnotatedImage]:
@@ -66,7 +54,6 @@ def mirror_images(images: list[AnnotatedImage]) -> list[AnnotatedImage]:
                 b,
                 im.labels,
                 rels,
-                set(im.annotated_pairs),
                 negs,
                 covers,
             )
@@ -160,6 +147,7 @@ def rin_set(
             neg[r].append((np.concatenate([im.boxes[s], im.boxes[o], eye[r]]), 0, img))
         k = len(im.boxes)
         asked = range(6) if im.covers is None else sorted(im.covers)
+        holds = rules_of(im.boxes)
         for i in range(k):
             for j in range(k):
                 if i == j:
@@ -167,7 +155,7 @@ def rin_set(
                 for r in asked:
                     if (i, j, r) in im.relations or (i, j, r) in im.negatives:
                         continue
-                    if rule_holds(r, im.boxes[i], im.boxes[j]):
+                    if holds[i, j, r]:
                         neg[r].append((np.concatenate([im.boxes[i], im.boxes[j], eye[r]]), 0, img))
     rows: list[Any] = []
     if balance:
