@@ -29,7 +29,7 @@ use crate::error::{model_err, Result};
 use crate::mlp::{Activation, Mlp};
 use crate::relation::{Relation, COUNT};
 use crate::scene::BoxXywh;
-use crate::select::Candidate;
+use crate::select::{Candidate, Query};
 
 /// Calls `$f` of the path's module with its token; every path's functions are compiled from
 /// the same generic bodies.
@@ -646,6 +646,9 @@ pub struct Work {
     lane_targets: Vec<f32>,
     scratch: Vec<f32>,
     isa: Option<Isa>,
+    /// The boxes this memory was prepared for: every entry point checks them, so a stale or
+    /// foreign `Work` is prepared again instead of giving wrong numbers.
+    boxes: Vec<BoxXywh>,
 }
 
 impl Engine {
@@ -678,6 +681,8 @@ impl Engine {
             isa = Isa::Avx2;
         }
         w.isa = Some(isa);
+        w.boxes.clear();
+        w.boxes.extend_from_slice(boxes);
         let (a, b) = (self.rpn.width, self.rin.width);
         w.rpn_ref.resize(boxes.len() * a, 0.0);
         w.padded = boxes.len().div_ceil(MAX_LANES) * MAX_LANES;
@@ -692,35 +697,46 @@ impl Engine {
         dispatch!(isa, references(self, boxes, w));
     }
 
-    /// Eq. 1 for subject `i` of the boxes `w` was prepared for: every (r, j) with r in `mask`
-    /// (bit per relation index) and presence above `threshold`, appended to `out` in order of
-    /// j, then r; with their informativeness when `scored` (else NaN: see [`Engine::score`]).
-    #[allow(clippy::too_many_arguments)]
-    pub fn candidates(
-        &self,
-        boxes: &[BoxXywh],
-        w: &mut Work,
-        i: usize,
-        threshold: f32,
-        mask: u8,
-        scored: bool,
-        out: &mut Vec<Candidate>,
-    ) {
-        let isa = w.isa.unwrap_or(Isa::Portable);
-        dispatch!(
-            isa,
-            candidates(self, boxes, w, i, threshold, mask, scored, out)
-        );
+    /// `w` ready for `boxes`, on the path it was prepared for: prepared again when it was
+    /// made for other boxes (never the case through [`crate::select::Networks::with_work`],
+    /// but then no caller can get numbers of another scene).
+    fn ready(&self, boxes: &[BoxXywh], w: &mut Work) -> Isa {
+        match w.isa {
+            Some(isa) if w.boxes == boxes => isa,
+            isa => {
+                self.prepare(isa.unwrap_or_else(Isa::current), boxes, w);
+                w.isa.unwrap_or(Isa::Portable)
+            }
+        }
+    }
+
+    /// Eq. 1 for subject `q.subject`: every (r, j) with r in `q.mask` and presence above
+    /// `q.threshold`, appended to `out` in order of j, then r; with their informativeness
+    /// when `q.scored` (else NaN: see [`Engine::score`]). `q.subject` must index `boxes`.
+    pub fn candidates(&self, boxes: &[BoxXywh], w: &mut Work, q: Query, out: &mut Vec<Candidate>) {
+        debug_assert!(q.subject < boxes.len());
+        if q.mask == 0 || q.subject >= boxes.len() {
+            return;
+        }
+        let isa = self.ready(boxes, w);
+        dispatch!(isa, candidates(self, boxes, w, q, out));
     }
 
     /// Fills the informativeness of candidates of subject `i` (the same numbers `candidates`
-    /// gives with `scored`).
+    /// gives with `scored`). Every index must be one of `boxes`.
     pub fn score(&self, boxes: &[BoxXywh], w: &mut Work, i: usize, cands: &mut [Candidate]) {
-        let isa = w.isa.unwrap_or(Isa::Portable);
+        let n = boxes.len();
+        debug_assert!(i < n && cands.iter().all(|c| c.reference < n));
+        if i >= n || cands.iter().any(|c| c.reference >= n) {
+            cands.iter_mut().for_each(|c| c.informativeness = f32::NAN);
+            return;
+        }
+        let isa = self.ready(boxes, w);
         dispatch!(isa, score(self, boxes, w, i, cands));
     }
 
-    /// RPN on pairs `(a, b)` of the boxes `w` was prepared for: `out` gets one row per pair.
+    /// RPN on pairs `(a, b)` of `boxes`: `out` gets one row per pair (every index must be
+    /// one of `boxes`).
     pub fn presence_of(
         &self,
         boxes: &[BoxXywh],
@@ -728,7 +744,13 @@ impl Engine {
         pairs: &[(usize, usize)],
         out: &mut Vec<[f32; COUNT]>,
     ) {
-        let isa = w.isa.unwrap_or(Isa::Portable);
+        let n = boxes.len();
+        debug_assert!(pairs.iter().all(|&(i, j)| i < n && j < n));
+        if pairs.iter().any(|&(i, j)| i >= n || j >= n) {
+            out.extend(pairs.iter().map(|_| [f32::NAN; COUNT]));
+            return;
+        }
+        let isa = self.ready(boxes, w);
         dispatch!(isa, presence_of(self, boxes, w, pairs, out));
     }
 
@@ -801,24 +823,25 @@ mod body {
         }
     }
 
+    /// Called through [`Engine::candidates`], which has checked the subject and prepared
+    /// `w` for `boxes`.
     #[inline(always)]
-    #[allow(clippy::too_many_arguments)]
     pub fn candidates<S: Simd>(
         s: S,
         e: &Engine,
         boxes: &[BoxXywh],
         w: &mut Work,
-        i: usize,
-        threshold: f32,
-        mask: u8,
-        scored: bool,
+        q: Query,
         out: &mut Vec<Candidate>,
     ) {
+        let Query {
+            subject: i,
+            threshold,
+            mask,
+            scored,
+        } = q;
         let n = boxes.len();
         let lanes = S::LANES;
-        if mask == 0 || i >= n || w.rpn_ref_t.len() < w.padded * e.rpn.width || w.padded < n {
-            return;
-        }
         let b = e.rin.width;
         e.rpn.target_with(s, &boxes[i], 0, &mut w.rpn_target);
         for r in Relation::ALL {
@@ -894,10 +917,6 @@ mod body {
         i: usize,
         cands: &mut [Candidate],
     ) {
-        let n = boxes.len();
-        if i >= n || w.rin_ref.len() != n * e.rin.width || cands.iter().any(|c| c.reference >= n) {
-            return;
-        }
         let b = e.rin.width;
         let mask = cands.iter().fold(0u8, |m, c| m | (1 << c.relation.index()));
         for r in Relation::ALL {
@@ -918,11 +937,7 @@ mod body {
         pairs: &[(usize, usize)],
         out: &mut Vec<[f32; COUNT]>,
     ) {
-        let n = boxes.len();
         let (a, lanes) = (e.rpn.width, S::LANES);
-        if w.rpn_ref.len() != n * a || pairs.iter().any(|&(i, j)| i >= n || j >= n) {
-            return;
-        }
         let own: [usize; MAX_LANES] = std::array::from_fn(|l| l);
         for block in pairs.chunks(lanes) {
             let used = block.len();
@@ -1048,19 +1063,15 @@ macro_rules! path {
             }
 
             $(#[target_feature(enable = $feature)])?
-            #[allow(clippy::too_many_arguments)]
             pub fn candidates(
                 s: $token,
                 e: &Engine,
                 boxes: &[BoxXywh],
                 w: &mut Work,
-                i: usize,
-                threshold: f32,
-                mask: u8,
-                scored: bool,
+                q: Query,
                 out: &mut Vec<Candidate>,
             ) {
-                body::candidates(s, e, boxes, w, i, threshold, mask, scored, out)
+                body::candidates(s, e, boxes, w, q, out)
             }
 
             $(#[target_feature(enable = $feature)])?
@@ -1154,6 +1165,36 @@ mod tests {
             if let Some(t) = x86::Avx512::new() {
                 check_exp(t);
             }
+        }
+    }
+
+    #[test]
+    fn memory_of_another_scene_gives_this_scenes_numbers() {
+        let model = crate::model::tests::toy_model();
+        let e = model.engine();
+        let a: Vec<BoxXywh> = (0..7)
+            .map(|k| [0.1 * k as f32, 0.3, 0.08, 0.1 + 0.02 * k as f32])
+            .collect();
+        let b: Vec<BoxXywh> = (0..7)
+            .map(|k| [0.05 + 0.11 * k as f32, 0.5, 0.09, 0.2])
+            .collect();
+        let q = Query::all(2, 0.0, true);
+        let fresh = |boxes: &[BoxXywh]| {
+            let mut w = e.work(boxes);
+            let mut out = Vec::new();
+            e.candidates(boxes, &mut w, q, &mut out);
+            let mut p = Vec::new();
+            e.presence_of(boxes, &mut w, &[(0, 1), (3, 2)], &mut p);
+            (out, p)
+        };
+        // Memory prepared for `a`, asked about `b` (same size) and about a smaller scene.
+        for other in [&b[..], &b[..4]] {
+            let mut w = e.work(&a);
+            let mut out = Vec::new();
+            e.candidates(other, &mut w, q, &mut out);
+            let mut p = Vec::new();
+            e.presence_of(other, &mut w, &[(0, 1), (3, 2)], &mut p);
+            assert_eq!((out, p), fresh(other));
         }
     }
 

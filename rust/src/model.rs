@@ -33,7 +33,7 @@ use crate::kernel::{Engine, Isa, Work};
 use crate::mlp::{Activation, Dense, Mlp};
 use crate::relation::{self, Relation, COUNT};
 use crate::scene::{BoxXywh, Scene};
-use crate::select::{Candidate, Networks};
+use crate::select::{Candidate, Networks, Query};
 
 /// Value of the `format` metadata key.
 pub const FORMAT: &str = "refexp-weights";
@@ -384,21 +384,17 @@ impl Networks for Model {
         }
     }
 
-    fn candidates(
-        &self,
-        w: &mut Work,
-        scene: &Scene,
-        i: usize,
-        threshold: f32,
-        mask: u8,
-        scored: bool,
-        out: &mut Vec<Candidate>,
-    ) {
+    fn candidates(&self, w: &mut Work, scene: &Scene, q: Query, out: &mut Vec<Candidate>) {
         if scene.depth().is_none() {
-            self.engine
-                .candidates(scene.boxes(), w, i, threshold, mask, scored, out);
+            self.engine.candidates(scene.boxes(), w, q, out);
             return;
         }
+        let Query {
+            subject: i,
+            threshold,
+            mask,
+            scored,
+        } = q;
         // With depth, presence first (with the depth rule in place), then the same filter
         // and order as the fused kernel: by reference, then relation.
         let pairs: Vec<(usize, usize)> = (0..scene.len())

@@ -34,7 +34,7 @@ use crate::error::Result;
 use crate::realise::{Expression, Method};
 use crate::relation::COUNT;
 use crate::scene::Scene;
-use crate::select::{Candidate, Networks, Options, ALL_RELATIONS};
+use crate::select::{Candidate, Networks, Options, Query};
 
 /// Eq. 2: for each relation, the candidate with the highest informativeness (first on ties).
 pub fn kept(cands: &[Candidate]) -> [Option<Candidate>; COUNT] {
@@ -129,7 +129,7 @@ pub fn describe<N: Networks>(
     let th = opts.threshold;
     Ok(net.with_work(scene, |w| {
         let mut cands = Vec::new();
-        net.candidates(w, scene, t, th, ALL_RELATIONS, true, &mut cands);
+        net.candidates(w, scene, Query::all(t, th, true), &mut cands);
         let mask = cands.iter().fold(0u8, |m, c| m | (1 << c.relation.index()));
         let ct = scene.class(t);
         let distractors: Vec<usize> = (0..scene.len())
@@ -139,7 +139,11 @@ pub fn describe<N: Networks>(
         if mask != 0 {
             for &u in &distractors {
                 let mut c = Vec::new();
-                net.candidates(w, scene, u, th, mask, false, &mut c);
+                let q = Query {
+                    mask,
+                    ..Query::all(u, th, false)
+                };
+                net.candidates(w, scene, q, &mut c);
                 theirs.push(c);
             }
         }
@@ -205,7 +209,7 @@ pub fn describe_all<N: Networks>(net: &N, scene: &Scene, opts: &Options) -> Vec<
     let work = net.work(scene);
     let per_object = |w: &mut N::Work, i: usize| {
         let mut c = Vec::new();
-        net.candidates(w, scene, i, opts.threshold, ALL_RELATIONS, true, &mut c);
+        net.candidates(w, scene, Query::all(i, opts.threshold, true), &mut c);
         let k = kept(&c);
         (reduced(scene, c), k)
     };

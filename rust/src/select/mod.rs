@@ -18,8 +18,33 @@ pub struct Candidate {
     pub informativeness: f32,
 }
 
+/// What [`Networks::candidates`] is asked: Eq. 1 for one subject.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Query {
+    /// The subject object.
+    pub subject: usize,
+    /// A relation is a candidate when its presence is strictly above this.
+    pub threshold: f32,
+    /// The relations asked about, a bit per relation index.
+    pub mask: u8,
+    /// Whether to score the candidates with RIN (otherwise their informativeness is NaN).
+    pub scored: bool,
+}
+
 /// Bit mask with every relation set.
 pub const ALL_RELATIONS: u8 = (1 << COUNT) - 1;
+
+impl Query {
+    /// Every relation, for `subject`.
+    pub fn all(subject: usize, threshold: f32, scored: bool) -> Query {
+        Query {
+            subject,
+            threshold,
+            mask: ALL_RELATIONS,
+            scored,
+        }
+    }
+}
 
 /// Where relation presence and informativeness come from. [`crate::model::Model`] is the real
 /// one (batched kernels); tests plug in others.
@@ -42,20 +67,10 @@ pub trait Networks: Sync {
         pairs: &[(usize, usize)],
         out: &mut Vec<[f32; COUNT]>,
     );
-    /// Eq. 1 for subject `i`: every (r, j) with r in `mask` (a bit per relation index) and
-    /// p(r) > `threshold`, appended to `out` in order of j, then r. Scored by RIN when
-    /// `scored`; otherwise their informativeness is NaN until [`Networks::score`].
-    #[allow(clippy::too_many_arguments)]
-    fn candidates(
-        &self,
-        w: &mut Self::Work,
-        scene: &Scene,
-        i: usize,
-        threshold: f32,
-        mask: u8,
-        scored: bool,
-        out: &mut Vec<Candidate>,
-    );
+    /// Eq. 1 for subject `q.subject`: every (r, j) with r in `q.mask` and p(r) >
+    /// `q.threshold`, appended to `out` in order of j, then r. Scored by RIN when `q.scored`;
+    /// otherwise their informativeness is NaN until [`Networks::score`].
+    fn candidates(&self, w: &mut Self::Work, scene: &Scene, q: Query, out: &mut Vec<Candidate>);
     /// RIN scores of candidates of subject `i` (the numbers `candidates` gives when scored).
     fn score(&self, w: &mut Self::Work, scene: &Scene, i: usize, cands: &mut [Candidate]);
 }
@@ -165,16 +180,13 @@ pub(crate) mod testnet {
         ) {
             out.extend(pairs.iter().map(|&(i, j)| presence_of(scene, i, j)));
         }
-        fn candidates(
-            &self,
-            _: &mut (),
-            scene: &Scene,
-            i: usize,
-            threshold: f32,
-            mask: u8,
-            scored: bool,
-            out: &mut Vec<Candidate>,
-        ) {
+        fn candidates(&self, _: &mut (), scene: &Scene, q: Query, out: &mut Vec<Candidate>) {
+            let Query {
+                subject: i,
+                threshold,
+                mask,
+                scored,
+            } = q;
             let b = scene.boxes();
             for j in (0..scene.len()).filter(|&j| j != i) {
                 let p = presence_of(scene, i, j);
