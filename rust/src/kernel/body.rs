@@ -1,0 +1,264 @@
+//! The generic bodies of the kernels, instantiated per path by `path!` in `mod.rs`.
+
+use super::*;
+
+#[inline(always)]
+pub fn references<S: Simd>(s: S, e: &Engine, boxes: &[BoxXywh], w: &mut Work) {
+    let (a, b) = (e.rpn.width, e.rin.width);
+    for (k, bx) in boxes.iter().enumerate() {
+        e.rpn
+            .reference_with(s, bx, &mut w.rpn_ref[k * a..(k + 1) * a]);
+        e.rin
+            .reference_with(s, bx, &mut w.rin_ref[k * b..(k + 1) * b]);
+    }
+    for (k, row) in w.rpn_ref.chunks_exact(a).enumerate() {
+        for (u, v) in row.iter().enumerate() {
+            w.rpn_ref_t[u * w.padded + k] = *v;
+        }
+    }
+}
+
+/// Writes `pre[unit][lane] = t_rows[t_idx[lane]][unit] + r_rows[r_idx[lane]][unit]`.
+#[inline(always)]
+fn fill_pairs(
+    pre: &mut [f32],
+    lanes: usize,
+    width: usize,
+    t_idx: &[usize; MAX_LANES],
+    t_rows: &[f32],
+    r_idx: &[usize; MAX_LANES],
+    r_rows: &[f32],
+) {
+    for l in 0..lanes {
+        let t = &t_rows[t_idx[l] * width..][..width];
+        let r = &r_rows[r_idx[l] * width..][..width];
+        for (k, (tv, rv)) in t.iter().zip(r).enumerate() {
+            pre[k * lanes + l] = tv + rv;
+        }
+    }
+}
+
+/// Called through [`Engine::candidates`], which has checked the subject and prepared
+/// `w` for `boxes`.
+#[inline(always)]
+pub fn candidates<S: Simd>(
+    s: S,
+    e: &Engine,
+    boxes: &[BoxXywh],
+    w: &mut Work,
+    q: Query,
+    out: &mut Vec<Candidate>,
+) {
+    let Query {
+        subject: i,
+        threshold,
+        mask,
+        scored,
+    } = q;
+    let n = boxes.len();
+    let lanes = S::LANES;
+    let b = e.rin.width;
+    e.rpn.target_with(s, &boxes[i], 0, &mut w.rpn_target);
+    for r in Relation::ALL {
+        if mask & (1 << r.index()) != 0 {
+            let dst = &mut w.rin_target[r.index() * b..(r.index() + 1) * b];
+            e.rin.target_with(s, &boxes[i], r.index(), dst);
+        }
+    }
+    let start = out.len();
+    // Blocks of consecutive references j0..j0 + LANES (the pair (i, i) and the padding are
+    // computed and dropped): the first layer is one vector add per unit.
+    let mut j0 = 0;
+    while j0 < n {
+        let pre = &mut w.scratch[..e.rpn.width * lanes];
+        for (u, (row, t)) in pre.chunks_exact_mut(lanes).zip(&w.rpn_target).enumerate() {
+            let r = s.load(&w.rpn_ref_t[u * w.padded + j0..]);
+            s.store(s.add(s.splat(*t), r), row);
+        }
+        let p = e.rpn.eval_filled(s, &mut w.scratch);
+        for l in 0..lanes.min(n - j0) {
+            let ref_j = j0 + l;
+            if ref_j == i {
+                continue;
+            }
+            for r in Relation::ALL {
+                let pr = p[r.index() * lanes + l];
+                if mask & (1 << r.index()) != 0 && pr > threshold {
+                    out.push(Candidate {
+                        relation: r,
+                        reference: ref_j,
+                        presence: pr,
+                        informativeness: f32::NAN,
+                    });
+                }
+            }
+        }
+        j0 += lanes;
+    }
+    if scored {
+        score_packed(s, e, w, &mut out[start..]);
+    }
+}
+
+/// RIN for `cands` of the subject whose `rin_target` rows `w` holds, in packed blocks.
+#[inline(always)]
+fn score_packed<S: Simd>(s: S, e: &Engine, w: &mut Work, cands: &mut [Candidate]) {
+    let (b, lanes) = (e.rin.width, S::LANES);
+    for block in cands.chunks_mut(lanes) {
+        let used = block.len();
+        let mut rel = [0usize; MAX_LANES];
+        let mut refs = [0usize; MAX_LANES];
+        for l in 0..lanes {
+            let c = &block[if l < used { l } else { 0 }];
+            rel[l] = c.relation.index();
+            refs[l] = c.reference;
+        }
+        let pre = &mut w.scratch[..b * lanes];
+        fill_pairs(pre, lanes, b, &rel, &w.rin_target, &refs, &w.rin_ref);
+        let c = e.rin.eval_filled(s, &mut w.scratch);
+        for (cand, v) in block.iter_mut().zip(c) {
+            cand.informativeness = *v;
+        }
+    }
+}
+
+/// RIN for candidates of subject `i` listed earlier without scores.
+#[inline(always)]
+pub fn score<S: Simd>(
+    s: S,
+    e: &Engine,
+    boxes: &[BoxXywh],
+    w: &mut Work,
+    i: usize,
+    cands: &mut [Candidate],
+) {
+    let b = e.rin.width;
+    let mask = cands.iter().fold(0u8, |m, c| m | (1 << c.relation.index()));
+    for r in Relation::ALL {
+        if mask & (1 << r.index()) != 0 {
+            let dst = &mut w.rin_target[r.index() * b..(r.index() + 1) * b];
+            e.rin.target_with(s, &boxes[i], r.index(), dst);
+        }
+    }
+    score_packed(s, e, w, cands);
+}
+
+#[inline(always)]
+pub fn presence_of<S: Simd>(
+    s: S,
+    e: &Engine,
+    boxes: &[BoxXywh],
+    w: &mut Work,
+    pairs: &[(usize, usize)],
+    out: &mut Vec<[f32; COUNT]>,
+) {
+    let (a, lanes) = (e.rpn.width, S::LANES);
+    let own: [usize; MAX_LANES] = std::array::from_fn(|l| l);
+    for block in pairs.chunks(lanes) {
+        let used = block.len();
+        let mut refs = [0usize; MAX_LANES];
+        for l in 0..lanes {
+            let (i, j) = block[if l < used { l } else { 0 }];
+            refs[l] = j;
+            let dst = &mut w.lane_targets[l * a..(l + 1) * a];
+            e.rpn.target_with(s, &boxes[i], 0, dst);
+        }
+        let pre = &mut w.scratch[..a * lanes];
+        fill_pairs(pre, lanes, a, &own, &w.lane_targets, &refs, &w.rpn_ref);
+        let p = e.rpn.eval_filled(s, &mut w.scratch);
+        for l in 0..used {
+            out.push(std::array::from_fn(|r| p[r * lanes + l]));
+        }
+    }
+}
+
+/// Target parts (row per pair, bias `which(k)`) and reference parts for arbitrary pairs.
+#[inline(always)]
+fn pair_parts<S: Simd>(
+    s: S,
+    net: &Net,
+    targets: &[BoxXywh],
+    references: &[BoxXywh],
+    which: impl Fn(usize) -> usize,
+) -> (Vec<f32>, Vec<f32>) {
+    let wd = net.width;
+    let mut t = vec![0.0; targets.len() * wd];
+    let mut r = vec![0.0; references.len() * wd];
+    for (k, bx) in targets.iter().enumerate() {
+        net.target_with(s, bx, which(k), &mut t[k * wd..(k + 1) * wd]);
+    }
+    for (k, bx) in references.iter().enumerate() {
+        net.reference_with(s, bx, &mut r[k * wd..(k + 1) * wd]);
+    }
+    (t, r)
+}
+
+#[inline(always)]
+fn run_pairs<S: Simd>(
+    s: S,
+    net: &Net,
+    count: usize,
+    t: &[f32],
+    r: &[f32],
+    mut emit: impl FnMut(usize, &[f32], usize),
+) {
+    let lanes = S::LANES;
+    let mut scratch = vec![0.0; net.scratch_len()];
+    let mut k0 = 0;
+    while k0 < count {
+        let used = (count - k0).min(lanes);
+        let idx: [usize; MAX_LANES] = std::array::from_fn(|l| k0 + if l < used { l } else { 0 });
+        fill_pairs(
+            &mut scratch[..net.width * lanes],
+            lanes,
+            net.width,
+            &idx,
+            t,
+            &idx,
+            r,
+        );
+        let y = net.eval_filled(s, &mut scratch);
+        for l in 0..used {
+            emit(k0 + l, y, l);
+        }
+        k0 += used;
+    }
+}
+
+#[inline(always)]
+pub fn presence_pairs<S: Simd>(
+    s: S,
+    e: &Engine,
+    targets: &[BoxXywh],
+    references: &[BoxXywh],
+    out: &mut [[f32; COUNT]],
+) {
+    let count = targets.len().min(references.len()).min(out.len());
+    let (t, r) = pair_parts(s, &e.rpn, &targets[..count], &references[..count], |_| 0);
+    let lanes = S::LANES;
+    run_pairs(s, &e.rpn, count, &t, &r, |k, y, l| {
+        for (o, v) in out[k].iter_mut().enumerate() {
+            *v = y[o * lanes + l];
+        }
+    });
+}
+
+#[inline(always)]
+pub fn informativeness_pairs<S: Simd>(
+    s: S,
+    e: &Engine,
+    targets: &[BoxXywh],
+    references: &[BoxXywh],
+    rels: &[Relation],
+    out: &mut [f32],
+) {
+    let count = targets
+        .len()
+        .min(references.len())
+        .min(rels.len())
+        .min(out.len());
+    let (t, r) = pair_parts(s, &e.rin, &targets[..count], &references[..count], |k| {
+        rels[k].index()
+    });
+    run_pairs(s, &e.rin, count, &t, &r, |k, y, l| out[k] = y[l]);
+}
