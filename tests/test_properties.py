@@ -217,3 +217,65 @@ def test_resolve_any_input(
             assert isinstance(res, refexp.Resolution)
             assert res.unclear == (res.referent is None)
             assert res.referent is None or res.referent in res.scores
+
+
+# ---- valid scenes: the answer's invariants ---------------------------------------------------
+
+
+@st.composite
+def valid_scenes(draw: Any) -> tuple[np.ndarray, list[str], int, str, tuple[float, float] | None]:
+    """A scene every describe accepts: 1-12 boxes inside the image, in any box format and in
+    pixels or normalised, labels from a small vocabulary (so classes repeat), and a target."""
+    n = draw(st.integers(1, 12))
+    unit = st.floats(0.0, 0.95, allow_nan=False)
+    corners = []
+    for _ in range(n):
+        x, y = draw(unit), draw(unit)
+        w = draw(st.floats(0.0, 1.0 - x, allow_nan=False))
+        h = draw(st.floats(0.0, 1.0 - y, allow_nan=False))
+        corners.append([x, y, x + w, y + h])
+    xyxy = np.clip(np.asarray(corners, dtype=np.float64), 0.0, 1.0)
+    labels = draw(st.lists(st.sampled_from(["cup", "book", "sports_ball"]), min_size=n, max_size=n))
+    fmt = draw(st.sampled_from(["xyxy", "xywh", "cxcywh"]))
+    size = draw(st.sampled_from([None, (640.0, 480.0)]))
+    boxes = xyxy.copy()
+    if fmt == "xywh":
+        boxes[:, 2:] -= boxes[:, :2]
+    elif fmt == "cxcywh":
+        boxes = np.hstack([(xyxy[:, :2] + xyxy[:, 2:]) / 2, xyxy[:, 2:] - xyxy[:, :2]])
+    if size is not None:
+        boxes = boxes * [size[0], size[1], size[0], size[1]]
+    return boxes, labels, draw(st.integers(0, n - 1)), fmt, size
+
+
+@SETTINGS
+@given(valid_scenes(), st.sampled_from(["checked", "learned", "krreg"]), st.booleans())
+def test_valid_scenes_give_answers_with_their_invariants(
+    scene: Any, method: str, facing: bool
+) -> None:
+    boxes, labels, t, fmt, size = scene
+    frame = "facing" if facing else "camera"
+    kw: dict[str, Any] = {"box_format": fmt, "image_size": size, "method": method}
+    e = refexp.describe(boxes, labels, t, frame=frame, **kw)
+    n = len(labels)
+    well_formed(e, n)
+    assert e.method == method and e.frame == frame
+    assert e.found or method == "krreg"  # only KRREG may be silent
+    shown = labels[t].replace("_", " ")
+    assert e.target_label == shown
+    if e.found:
+        assert e.text.startswith(f"the {shown}") or e.form == "position"
+        assert len(e.references) == len(e.relations) or e.method == "krreg"
+    # Same input, same output; and describe_all agrees.
+    assert refexp.describe(boxes, labels, t, frame=frame, **kw) == e
+    assert refexp.describe_all(boxes, labels, frame=frame, **kw)[t] == e
+    # A unique class is said by its type (checked), and what checked marks unique the strict
+    # listener (in the same frame) resolves to the target.
+    if method == "checked":
+        if labels.count(labels[t]) == 1:
+            assert (e.form, e.unique) == ("type", True)
+        if e.unique:
+            heard = refexp.resolve_strict(
+                e, boxes, labels, frame=frame, box_format=fmt, image_size=size
+            )
+            assert heard.referent == t, e.text

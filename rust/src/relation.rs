@@ -140,9 +140,12 @@ impl Relation {
     }
 
     /// The paper's geometric rule for "target `self` reference", on `(x, y, w, h)` boxes.
+    ///
+    /// Edges are summed in f64, so that `x + w` of two boxes compares exactly (an f32 sum
+    /// rounds, and would decide ties at shared edges by rounding).
     pub fn rule_holds(self, t: &BoxXywh, r: &BoxXywh) -> bool {
-        let (xt, yt, wt, ht) = (t[0], t[1], t[2], t[3]);
-        let (xr, yr, wr, hr) = (r[0], r[1], r[2], r[3]);
+        let [xt, yt, wt, ht] = t.map(f64::from);
+        let [xr, yr, wr, hr] = r.map(f64::from);
         match self {
             Relation::RightOf => xt > xr && xt + wt > xr + wr,
             Relation::LeftOf => xt < xr && xt + wt < xr + wr,
