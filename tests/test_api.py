@@ -271,3 +271,30 @@ def test_a_missing_extra_is_one_error_that_names_it(
         with pytest.raises(refexp.MissingExtraError, match=wanted) as e:
             call()
         assert e.value.extra == extra and isinstance(e.value, ImportError)
+
+
+def test_a_prepared_scene_answers_as_the_functions_do() -> None:
+    rng = np.random.default_rng(4)
+    for _ in range(30):
+        n = int(rng.integers(1, 15))
+        xy = rng.random((n, 2)) * 600
+        boxes = np.hstack([xy, xy + 10 + rng.random((n, 2)) * 30])
+        labels = [["cup", "book", "plate"][int(k)] for k in rng.integers(0, 3, n)]
+        kw = {"image_size": (640.0, 640.0)}
+        scene = refexp.Scene(boxes, labels, **kw)
+        assert len(scene) == n and scene.labels == labels
+        for method in ("checked", "learned", "krreg"):
+            every = refexp.describe_all(boxes, labels, method=method, **kw)
+            assert scene.describe_all(method=method) == every
+            for t in range(n):
+                assert scene.describe(t, method=method) == every[t]
+        e = scene.describe(0, frame="facing")
+        assert e == refexp.describe(boxes, labels, 0, frame="facing", **kw)
+        if e.found:
+            assert scene.resolve(e, frame="facing") == refexp.resolve(
+                e, boxes, labels, frame="facing", **kw
+            )
+    with pytest.raises(InputError, match="NaN"):
+        refexp.Scene([[0, 0, math.nan, 1]], ["cup"])
+    with pytest.raises(InputError, match="out of range"):
+        refexp.Scene([[0, 0, 0.5, 0.5]], ["cup"]).describe(3)

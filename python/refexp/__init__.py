@@ -48,6 +48,7 @@ from .errors import (
 )
 from .listen import Clarification, Resolution, clarify, resolve, resolve_strict
 from .model import Model
+from .prepared import Scene
 from .stream import Speaker
 
 __all__ = [
@@ -73,6 +74,7 @@ __all__ = [
     "ModelNotFoundError",
     "RefexpError",
     "Resolution",
+    "Scene",
     "SceneFileError",
     "Speaker",
     "__version__",

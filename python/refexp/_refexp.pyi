@@ -19,6 +19,7 @@ __all__ = [
     "Coco",
     "Expression",
     "Model",
+    "Scene",
     "Speaker",
     "_expression",
     "annotate_lines",
@@ -171,6 +172,33 @@ class Coco:
     def __new__(cls, path: Any) -> Coco: ...
     def __len__(self) -> int: ...
     def lines(self, start: int, count: int) -> list[str]: ...
+
+@final
+class Scene:
+    def __new__(
+        cls,
+        boxes: Any,
+        labels: Any,
+        image_size: Any = None,
+        box_format: str = "xyxy",
+        names: Any = None,
+        depth: Any = None,
+    ) -> Scene: ...
+    def __len__(self) -> int: ...
+    @property
+    def labels(self) -> list[str]: ...
+    def describe(self, model: Model, target: Any, say: _Say) -> Expression: ...
+    def describe_all(self, model: Model, say: _Say) -> list[Expression]: ...
+    def listen(
+        self,
+        model: Model | None,
+        candidates: list[int],
+        clauses: list[tuple[list[str], list[int]]],
+        position: tuple[str, int] | None,
+        sigma: float,
+        margin: float,
+        frame: str,
+    ) -> tuple[int | None, float, float, list[tuple[int, float]]]: ...
 
 @final
 class Speaker:

@@ -57,6 +57,7 @@ __all__ = [
     "Resolution",
     "clarify",
     "decide",
+    "hear_prepared",
     "parse",
     "resolve",
     "resolve_strict",
@@ -257,6 +258,34 @@ def _hear(
         box_format,
         frame,
         None if depth is None else as_array(depth),
+    )
+    return said, Resolution(referent, score, referent is None, dict(scores), lead)
+
+
+def hear_prepared(
+    expression: Any,
+    scene: _refexp.Scene,
+    model: Model | None,
+    sigma: float,
+    margin: float,
+    frame: str,
+) -> tuple[Parsed, Resolution]:
+    """What a listener makes of ``expression`` in a prepared scene (`refexp.Scene`)."""
+    shown = [_norm(v) for v in scene.labels]
+    said = parse(expression, shown)
+
+    def members(name: str) -> list[int]:
+        return [i for i, v in enumerate(shown) if v == name]
+
+    clauses = [(list(rels), members(ref)) for rels, ref in said.clauses]
+    referent, score, lead, scores = scene.listen(
+        None if model is None else model._core,
+        members(said.target_label),
+        clauses,
+        said.position,
+        sigma,
+        margin,
+        frame,
     )
     return said, Resolution(referent, score, referent is None, dict(scores), lead)
 

@@ -1055,6 +1055,82 @@ impl PyCoco {
     }
 }
 
+/// A scene checked and prepared once, for many calls; see `refexp.Scene`.
+#[pyclass(frozen, name = "Scene", module = "refexp._refexp")]
+pub struct PyScene {
+    inner: Scene,
+}
+
+#[pymethods]
+impl PyScene {
+    #[new]
+    #[pyo3(signature = (boxes, labels, image_size=None, box_format="xyxy", names=None, depth=None))]
+    fn new(
+        boxes: &Bound<'_, PyAny>,
+        labels: &Bound<'_, PyAny>,
+        image_size: Option<&Bound<'_, PyAny>>,
+        box_format: &str,
+        names: Option<&Bound<'_, PyAny>>,
+        depth: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<PyScene> {
+        let inner = build_scene(boxes, labels, names, image_size, box_format, depth)?;
+        Ok(PyScene { inner })
+    }
+
+    fn __len__(&self) -> usize {
+        self.inner.len()
+    }
+
+    /// The display label of every object.
+    #[getter]
+    fn labels(&self) -> Vec<String> {
+        (0..self.inner.len())
+            .map(|i| self.inner.label(i).to_string())
+            .collect()
+    }
+
+    /// Describes object `target`; see `refexp.Scene.describe`.
+    fn describe(
+        &self,
+        py: Python<'_>,
+        model: &PyModel,
+        target: &Bound<'_, PyAny>,
+        say: Say,
+    ) -> PyResult<PyExpression> {
+        let (method, opts) = say_options(&say)?;
+        let t = extract_index(target, "target")?;
+        let (m, scene) = (&model.inner, &self.inner);
+        let e = py
+            .detach(|| crate::describe(m, scene, t, method, &opts))
+            .map_err(to_py)?;
+        Ok(PyExpression::new(e, scene))
+    }
+
+    /// Describes every object; see `refexp.Scene.describe_all`.
+    fn describe_all(&self, py: Python<'_>, model: &PyModel, say: Say) -> PyResult<Vec<PyExpression>> {
+        let (method, opts) = say_options(&say)?;
+        let (m, scene) = (&model.inner, &self.inner);
+        let all = py.detach(|| crate::describe_all(m, scene, method, &opts));
+        Ok(all.into_iter().map(|e| PyExpression::new(e, scene)).collect())
+    }
+
+    /// What a listener makes of words; see `listen`.
+    #[allow(clippy::too_many_arguments)]
+    fn listen(
+        &self,
+        py: Python<'_>,
+        model: Option<&PyModel>,
+        candidates: Vec<usize>,
+        clauses: Vec<(Vec<String>, Vec<usize>)>,
+        position: Option<(String, usize)>,
+        sigma: f32,
+        margin: f32,
+        frame: &str,
+    ) -> PyResult<ListenResult> {
+        hear(py, model, &self.inner, candidates, clauses, position, sigma, margin, frame)
+    }
+}
+
 /// The stateful speaker's core; see `refexp.Speaker`. Thread-safe: calls take a lock.
 #[pyclass(frozen, name = "Speaker", module = "refexp._refexp")]
 pub struct PySpeaker {
@@ -1153,12 +1229,28 @@ fn listen(
     frame: &str,
     depth: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<ListenResult> {
+    let scene = build_scene(boxes, labels, None, image_size, box_format, depth)?;
+    hear(py, model, &scene, candidates, clauses, position, sigma, margin, frame)
+}
+
+/// What a listener in `frame` makes of words already looked up in `scene` (see `listen`).
+#[allow(clippy::too_many_arguments)]
+fn hear(
+    py: Python<'_>,
+    model: Option<&PyModel>,
+    scene: &Scene,
+    candidates: Vec<usize>,
+    clauses: Vec<(Vec<String>, Vec<usize>)>,
+    position: Option<(String, usize)>,
+    sigma: f32,
+    margin: f32,
+    frame: &str,
+) -> PyResult<ListenResult> {
     Options::default()
         .with_listener(sigma, margin)
         .map_err(to_py)?;
     // The words are the listener's; the scene is the camera's.
     let frame = parse_frame(frame)?;
-    let scene = build_scene(boxes, labels, None, image_size, box_format, depth)?;
     let n = scene.len();
     if let Some(&bad) = candidates
         .iter()
@@ -1214,8 +1306,8 @@ fn listen(
     };
     let r = py.detach(|| {
         let scores = match model {
-            Some(m) => listeners::soft_with(&m.inner, &scene, &candidates, &heard, sigma),
-            None => listeners::scores(&scene, &candidates, &heard, sigma, true, |_, _| {
+            Some(m) => listeners::soft_with(&m.inner, scene, &candidates, &heard, sigma),
+            None => listeners::scores(scene, &candidates, &heard, sigma, true, |_, _| {
                 [0.0; crate::relation::COUNT]
             }),
         };
@@ -1292,6 +1384,7 @@ fn refexp_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyExpression>()?;
     m.add_class::<PySpeaker>()?;
     m.add_class::<PyCoco>()?;
+    m.add_class::<PyScene>()?;
     m.add_function(wrap_pyfunction!(describe, m)?)?;
     m.add_function(wrap_pyfunction!(describe_all, m)?)?;
     m.add_function(wrap_pyfunction!(describe_batch, m)?)?;
