@@ -5,7 +5,11 @@ use refexp::{BoxFormat, Method, Model, Options, Scene};
 
 fn main() {
     let scene = Scene::new(
-        &[[0.1, 0.1, 0.2, 0.2], [0.5, 0.1, 0.2, 0.2], [0.3, 0.5, 0.3, 0.3]],
+        &[
+            [0.1, 0.1, 0.2, 0.2],
+            [0.5, 0.1, 0.2, 0.2],
+            [0.3, 0.5, 0.3, 0.3],
+        ],
         BoxFormat::Xywh,
         None,
         &["cup", "cup", "book"],
