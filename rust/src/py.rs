@@ -1107,11 +1107,19 @@ impl PyScene {
     }
 
     /// Describes every object; see `refexp.Scene.describe_all`.
-    fn describe_all(&self, py: Python<'_>, model: &PyModel, say: Say) -> PyResult<Vec<PyExpression>> {
+    fn describe_all(
+        &self,
+        py: Python<'_>,
+        model: &PyModel,
+        say: Say,
+    ) -> PyResult<Vec<PyExpression>> {
         let (method, opts) = say_options(&say)?;
         let (m, scene) = (&model.inner, &self.inner);
         let all = py.detach(|| crate::describe_all(m, scene, method, &opts));
-        Ok(all.into_iter().map(|e| PyExpression::new(e, scene)).collect())
+        Ok(all
+            .into_iter()
+            .map(|e| PyExpression::new(e, scene))
+            .collect())
     }
 
     /// What a listener makes of words; see `listen`.
@@ -1127,7 +1135,17 @@ impl PyScene {
         margin: f32,
         frame: &str,
     ) -> PyResult<ListenResult> {
-        hear(py, model, &self.inner, candidates, clauses, position, sigma, margin, frame)
+        hear(
+            py,
+            model,
+            &self.inner,
+            candidates,
+            clauses,
+            position,
+            sigma,
+            margin,
+            frame,
+        )
     }
 }
 
@@ -1230,7 +1248,9 @@ fn listen(
     depth: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<ListenResult> {
     let scene = build_scene(boxes, labels, None, image_size, box_format, depth)?;
-    hear(py, model, &scene, candidates, clauses, position, sigma, margin, frame)
+    hear(
+        py, model, &scene, candidates, clauses, position, sigma, margin, frame,
+    )
 }
 
 /// What a listener in `frame` makes of words already looked up in `scene` (see `listen`).

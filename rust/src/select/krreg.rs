@@ -98,13 +98,24 @@ pub fn describe<N: Networks>(
     let distractors: Vec<usize> = (0..scene.len())
         .filter(|&u| u != t && scene.class(u) == ct)
         .collect();
-    let mut w = net.work(scene);
+    Ok(net.with_work(scene, |w| search(net, w, scene, t, &distractors, th)))
+}
+
+/// The search for `t`'s distinctive relation set, on working memory prepared for `scene`.
+fn search<N: Networks>(
+    net: &N,
+    w: &mut N::Work,
+    scene: &Scene,
+    t: usize,
+    distractors: &[usize],
+    th: f32,
+) -> Expression {
     // Relation masks from every distractor to every object of a class, computed once per class.
     let mut by_class: Vec<Option<Vec<u8>>> = vec![None; scene.names().len()];
     let landmarks = ranked_landmarks(scene, t);
     let pairs: Vec<(usize, usize)> = landmarks.iter().map(|&l| (t, l)).collect();
     let mut to_landmarks = Vec::with_capacity(pairs.len());
-    net.presence(&mut w, scene, &pairs, &mut to_landmarks);
+    net.presence(w, scene, &pairs, &mut to_landmarks);
     let mut rows = Vec::new();
     for (&l, p) in landmarks.iter().zip(&to_landmarks) {
         let held: Vec<Relation> = PRIORITY.into_iter().filter(|r| p[r.index()] > th).collect();
@@ -122,7 +133,7 @@ pub fn describe<N: Networks>(
                 })
                 .collect();
             rows.clear();
-            net.presence(&mut w, scene, &pairs, &mut rows);
+            net.presence(w, scene, &pairs, &mut rows);
             by_class[cl] = Some(rows.iter().map(|p| mask_of(p, th)).collect());
         }
         let masks = by_class[cl].as_deref().unwrap_or_default();
@@ -133,7 +144,7 @@ pub fn describe<N: Networks>(
                     .iter()
                     .map(|r| p[r.index()])
                     .fold(f32::INFINITY, f32::min);
-                return Ok(Expression::relational(
+                return Expression::relational(
                     scene,
                     t,
                     set,
@@ -142,14 +153,14 @@ pub fn describe<N: Networks>(
                     None,
                     true,
                     Method::Krreg,
-                ));
+                );
             }
         }
     }
     if distractors.is_empty() {
-        Ok(Expression::bare(scene, t, true, Method::Krreg))
+        Expression::bare(scene, t, true, Method::Krreg)
     } else {
-        Ok(Expression::none(t, Method::Krreg))
+        Expression::none(t, Method::Krreg)
     }
 }
 

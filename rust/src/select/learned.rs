@@ -206,7 +206,6 @@ fn said(scene: &Scene, t: usize, c: Candidate, unique: bool) -> Expression {
 /// Describes every object, sharing the all-pairs work; equals `describe(t)` for each t.
 pub fn describe_all<N: Networks>(net: &N, scene: &Scene, opts: &Options) -> Vec<Expression> {
     let n = scene.len();
-    let work = net.work(scene);
     let per_object = |w: &mut N::Work, i: usize| {
         let mut c = Vec::new();
         net.candidates(w, scene, Query::all(i, opts.threshold, true), &mut c);
@@ -218,12 +217,13 @@ pub fn describe_all<N: Networks>(net: &N, scene: &Scene, opts: &Options) -> Vec<
             crate::parallel::install(|| {
                 (0..n)
                     .into_par_iter()
-                    .map_init(|| work.clone(), per_object)
+                    // One working memory per worker thread and call.
+                    .map_init(|| net.work(scene), per_object)
                     .collect()
             })
         } else {
-            let mut w = work.clone();
-            (0..n).map(|i| per_object(&mut w, i)).collect()
+            // The calling thread's own working memory, as `describe` uses it.
+            net.with_work(scene, |w| (0..n).map(|i| per_object(w, i)).collect())
         };
     let mut blocked = vec![0u8; scene.names().len()];
     (0..n)
