@@ -114,6 +114,33 @@ fn benches(c: &mut Criterion) {
     }
     g.finish();
     // The kernels alone, on 1,024 pairs, per instruction-set path this CPU has.
+    // Where the time of one describe goes at N = 20: building the scene (checks, encoding,
+    // interning the labels), preparing the networks' per-object parts, and the whole call.
+    let mut g = c.benchmark_group("stages_n20");
+    let s = scene(20, 20);
+    let raw: Vec<[f32; 4]> = s.boxes().to_vec();
+    let labels: Vec<String> = (0..20).map(|i| s.label(i).to_string()).collect();
+    g.bench_function("scene_new", |b| {
+        b.iter(|| Scene::new(black_box(&raw), BoxFormat::Xywh, None, &labels))
+    });
+    let mut w = m.engine().work(s.boxes());
+    g.bench_function("prepare", |b| {
+        b.iter(|| {
+            m.engine()
+                .prepare(Isa::current(), black_box(s.boxes()), &mut w)
+        })
+    });
+    for (name, method) in [("learned", Method::Learned), ("checked", Method::Checked)] {
+        let mut t = 0;
+        g.bench_function(format!("{name}_with_scene_new"), |b| {
+            b.iter(|| {
+                t = (t + 1) % 20;
+                let s = Scene::new(black_box(&raw), BoxFormat::Xywh, None, &labels)?;
+                describe(&m, &s, t, method, &opts)
+            })
+        });
+    }
+    g.finish();
     let mut g = c.benchmark_group("kernels_1024_pairs");
     let s = scene(2048, 7);
     let (t, r) = s.boxes().split_at(1024);

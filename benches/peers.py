@@ -7,7 +7,8 @@ model's weights):
 * ``torch batched``: every needed pair in one RPN forward, every candidate in one RIN forward;
 * ``numpy batched``: the same with numpy;
 * ``refexp``: ``refexp.describe(method="learned")`` with numpy input, and with plain lists;
-* ``refexp checked``: the default method (the checked speaker), held to 2x the learned one.
+* ``refexp checked``: the default method (the checked speaker), held to 2x the learned one;
+* ``refexp Scene``: a scene prepared once (``refexp.Scene``), then ``scene.describe(t)``.
 
 All peers are single-threaded (torch gets ``set_num_threads(1)``). Scenes have a realistic class
 mix: about N/3 classes, so most objects share their class with others. The numbers are medians
@@ -193,6 +194,17 @@ def main(argv: list[str] | None = None) -> int:
     peers["refexp (lists)"] = lambda b, lab, t: refexp.describe(b.tolist(), lab, t, **learned)
     # The default method, which checks its words with both listeners (its budget: 2x learned).
     peers["refexp checked"] = lambda b, lab, t: refexp.describe(b, lab, t, model=model)
+    # A scene prepared once (refexp.Scene), then described target after target.
+    prepared: dict[int, Any] = {}
+
+    def on_scene(b: np.ndarray, lab: list[str], t: int, method: str) -> Any:
+        key = id(b)
+        if key not in prepared:
+            prepared[key] = (b, refexp.Scene(b, lab))  # keeps b alive: ids stay unique
+        return prepared[key][1].describe(t, method=method, model=model)
+
+    peers["refexp Scene, learned"] = lambda b, lab, t: on_scene(b, lab, t, "learned")
+    peers["refexp Scene, checked"] = lambda b, lab, t: on_scene(b, lab, t, "checked")
 
     results: dict[str, dict[int, float]] = {name: {} for name in peers}
     agree: dict[int, str] = {}
