@@ -27,7 +27,6 @@ __all__ = [
     "describe",
     "describe_all",
     "describe_batch",
-    "listen",
     "num_threads",
     "parallel_enabled",
     "parse_scene",
@@ -242,20 +241,6 @@ def parse_scene(
 def annotate_lines(
     model: Model, lines: list[str], say: _Say, targets: str
 ) -> tuple[dict[str, Any], list[tuple[int, str]]]: ...
-def listen(
-    model: Model | None,
-    boxes: Any,
-    labels: Any,
-    candidates: list[int],
-    clauses: list[tuple[list[str], list[int]]],
-    position: tuple[str, int] | None,
-    sigma: float,
-    margin: float,
-    image_size: Any = None,
-    box_format: str = "xyxy",
-    frame: str = "camera",
-    depth: Any = None,
-) -> tuple[int | None, float, float, list[tuple[int, float]]]: ...
 def decide(
     scores: list[tuple[int, float]], margin: float
 ) -> tuple[int | None, float, float, list[tuple[int, float]]]: ...

@@ -238,28 +238,16 @@ def _hear(
     frame: str,
     depth: Any,
 ) -> tuple[Parsed, Resolution]:
-    raw, shown = _labels(labels)
-    said = parse(expression, shown)
-
-    def members(name: str) -> list[int]:
-        return [i for i, v in enumerate(shown) if v == name]
-
-    clauses = [(list(rels), members(ref)) for rels, ref in said.clauses]
-    referent, score, lead, scores = _refexp.listen(
-        None if model is None else model._core,
+    raw, _ = _labels(labels)
+    scene = _refexp.Scene(
         as_array(boxes),
         raw,
-        members(said.target_label),
-        clauses,
-        said.position,
-        sigma,
-        margin,
         image_size,
         box_format,
-        frame,
+        None,
         None if depth is None else as_array(depth),
     )
-    return said, Resolution(referent, score, referent is None, dict(scores), lead)
+    return hear_prepared(expression, scene, model, sigma, margin, frame)
 
 
 def hear_prepared(

@@ -768,14 +768,41 @@ fn describe(
     names: Option<&Bound<'_, PyAny>>,
     depth: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<PyExpression> {
-    let (method, opts) = say_options(&say)?;
     let scene = build_scene(boxes, labels, names, image_size, box_format, depth)?;
+    describe_in(py, model, &scene, target, &say)
+}
+
+/// `describe` on a built scene: the one place a single target is described.
+fn describe_in(
+    py: Python<'_>,
+    model: &PyModel,
+    scene: &Scene,
+    target: &Bound<'_, PyAny>,
+    say: &Say,
+) -> PyResult<PyExpression> {
+    let (method, opts) = say_options(say)?;
     let t = extract_index(target, "target")?;
     let m = &model.inner;
     let e = py
-        .detach(|| crate::describe(m, &scene, t, method, &opts))
+        .detach(|| crate::describe(m, scene, t, method, &opts))
         .map_err(to_py)?;
-    Ok(PyExpression::new(e, &scene))
+    Ok(PyExpression::new(e, scene))
+}
+
+/// `describe_all` on a built scene.
+fn describe_all_in(
+    py: Python<'_>,
+    model: &PyModel,
+    scene: &Scene,
+    say: &Say,
+) -> PyResult<Vec<PyExpression>> {
+    let (method, opts) = say_options(say)?;
+    let m = &model.inner;
+    let all = py.detach(|| crate::describe_all(m, scene, method, &opts));
+    Ok(all
+        .into_iter()
+        .map(|e| PyExpression::new(e, scene))
+        .collect())
 }
 
 /// Describes every object; see `refexp.describe_all`.
@@ -793,14 +820,8 @@ fn describe_all(
     names: Option<&Bound<'_, PyAny>>,
     depth: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<Vec<PyExpression>> {
-    let (method, opts) = say_options(&say)?;
     let scene = build_scene(boxes, labels, names, image_size, box_format, depth)?;
-    let m = &model.inner;
-    let all = py.detach(|| crate::describe_all(m, &scene, method, &opts));
-    Ok(all
-        .into_iter()
-        .map(|e| PyExpression::new(e, &scene))
-        .collect())
+    describe_all_in(py, model, &scene, &say)
 }
 
 /// Describes many scenes in one call, in parallel; see `refexp.describe_batch`. Each item is
@@ -1097,13 +1118,7 @@ impl PyScene {
         target: &Bound<'_, PyAny>,
         say: Say,
     ) -> PyResult<PyExpression> {
-        let (method, opts) = say_options(&say)?;
-        let t = extract_index(target, "target")?;
-        let (m, scene) = (&model.inner, &self.inner);
-        let e = py
-            .detach(|| crate::describe(m, scene, t, method, &opts))
-            .map_err(to_py)?;
-        Ok(PyExpression::new(e, scene))
+        describe_in(py, model, &self.inner, target, &say)
     }
 
     /// Describes every object; see `refexp.Scene.describe_all`.
@@ -1113,16 +1128,10 @@ impl PyScene {
         model: &PyModel,
         say: Say,
     ) -> PyResult<Vec<PyExpression>> {
-        let (method, opts) = say_options(&say)?;
-        let (m, scene) = (&model.inner, &self.inner);
-        let all = py.detach(|| crate::describe_all(m, scene, method, &opts));
-        Ok(all
-            .into_iter()
-            .map(|e| PyExpression::new(e, scene))
-            .collect())
+        describe_all_in(py, model, &self.inner, &say)
     }
 
-    /// What a listener makes of words; see `listen`.
+    /// What a listener makes of words; see `hear`.
     #[allow(clippy::too_many_arguments)]
     fn listen(
         &self,
@@ -1225,35 +1234,11 @@ impl PySpeaker {
     }
 }
 
-/// What a listener makes of an expression's parts: `candidates` (the objects of the class
-/// said), `clauses` (relation keys and the objects of the reference class, per clause) or a
-/// `position` (side, rank); with the soft listener (`model` given) or the strict one. Returns
-/// (referent or None, best score, lead, scores per candidate).
-#[pyfunction]
-#[pyo3(signature = (model, boxes, labels, candidates, clauses, position, sigma, margin, image_size=None, box_format="xyxy", frame="camera", depth=None))]
-#[allow(clippy::too_many_arguments)]
-fn listen(
-    py: Python<'_>,
-    model: Option<&PyModel>,
-    boxes: &Bound<'_, PyAny>,
-    labels: &Bound<'_, PyAny>,
-    candidates: Vec<usize>,
-    clauses: Vec<(Vec<String>, Vec<usize>)>,
-    position: Option<(String, usize)>,
-    sigma: f32,
-    margin: f32,
-    image_size: Option<&Bound<'_, PyAny>>,
-    box_format: &str,
-    frame: &str,
-    depth: Option<&Bound<'_, PyAny>>,
-) -> PyResult<ListenResult> {
-    let scene = build_scene(boxes, labels, None, image_size, box_format, depth)?;
-    hear(
-        py, model, &scene, candidates, clauses, position, sigma, margin, frame,
-    )
-}
-
-/// What a listener in `frame` makes of words already looked up in `scene` (see `listen`).
+/// What a listener in `frame` makes of an expression's parts, looked up in `scene`:
+/// `candidates` (the objects of the class said), `clauses` (relation keys and the objects of
+/// the reference class, per clause) or a `position` (side, rank); with the soft listener
+/// (`model` given) or the strict one. Returns (referent or None, best score, lead, scores
+/// per candidate).
 #[allow(clippy::too_many_arguments)]
 fn hear(
     py: Python<'_>,
@@ -1410,7 +1395,6 @@ fn refexp_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(describe_batch, m)?)?;
     m.add_function(wrap_pyfunction!(simd_path, m)?)?;
     m.add_function(wrap_pyfunction!(rule_relations, m)?)?;
-    m.add_function(wrap_pyfunction!(listen, m)?)?;
     m.add_function(wrap_pyfunction!(decide, m)?)?;
     m.add_function(wrap_pyfunction!(_expression, m)?)?;
     m.add_function(wrap_pyfunction!(parse_scene, m)?)?;
