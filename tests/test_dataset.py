@@ -194,6 +194,9 @@ def test_annotate_errors(tmp_path: Path) -> None:
         refexp.annotate(src, tmp_path / "o.jsonl", method="best")
     with pytest.raises(refexp.InputError, match="does not exist"):
         refexp.annotate(tmp_path / "missing.jsonl", tmp_path / "o.jsonl")
+    (tmp_path / "file.jsonl").write_text("")
+    with pytest.raises(refexp.InputError, match="is a file"):
+        refexp.annotate(src, tmp_path / "file.jsonl")
 
 
 def test_cli_scenes_and_annotate(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

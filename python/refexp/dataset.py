@@ -374,6 +374,8 @@ def annotate(
     # Check the settings once, before any work (the engine raises on bad ones).
     _refexp.annotate_lines(job.model._core, [], job.say, job.targets)
     chunks = plan_chunks(scenes, chunk_size)
+    if job.out.exists() and not job.out.is_dir():
+        raise InputError(f"{str(job.out)!r} is a file; the output is a folder of chunked files")
     job.out.mkdir(parents=True, exist_ok=True)
     summary = Summary()
     metas: list[dict[str, Any]] = []
