@@ -67,14 +67,12 @@ def repeat_scenes(src: Path, dst: Path, times: int) -> None:
     """A larger scene set: every scene again under new ids."""
     lines = src.read_text(encoding="utf-8").splitlines()
     with dst.open("w", encoding="utf-8") as f:
-        for k in range(times):
+        f.writelines(line + "\n" for line in lines)
+        for k in range(1, times):
             for line in lines:
-                doc = json.loads(line) if k else None
-                if doc is None:
-                    f.write(line + "\n")
-                else:
-                    doc["id"] = f"{doc['id']}-{k}"
-                    f.write(json.dumps(doc, separators=(",", ":")) + "\n")
+                doc = json.loads(line)
+                doc["id"] = f"{doc['id']}-{k}"
+                f.write(json.dumps(doc, separators=(",", ":")) + "\n")
 
 
 def measured(args: list[str], env: dict[str, str] | None = None) -> dict[str, float]:

@@ -91,13 +91,17 @@ def test_depth_overrides_the_image_y_proxy() -> None:
     assert refexp.resolve_strict("the cup behind the book", b, lab, depth=DEPTH).referent == 0
     # The soft listener's RPN is replaced too: presence 1 or 0 by the depth rule.
     assert refexp.resolve("the cup behind the book", b, lab, depth=DEPTH).referent == 0
-    for t in (0, 1):
-        e = refexp.describe(b, lab, t, depth=DEPTH)
-        assert e.unique
-        assert refexp.resolve_strict(e, b, lab, depth=DEPTH).referent == t
-        assert ("in front of" in e.text) == (t == 1) or "behind" not in e.text
-    said = refexp.describe(b, lab, 0, depth=DEPTH, method="learned").relations
-    assert "in_front_of" not in said
+    # The speakers say what depth says: cup 0 behind the book, cup 1 in front of it.
+    for method in ("checked", "krreg"):
+        said = [refexp.describe(b, lab, t, depth=DEPTH, method=method) for t in (0, 1)]
+        assert [e.text for e in said] == [
+            "the cup behind the book",
+            "the cup in front of the book",
+        ], method
+        for t, e in enumerate(said):
+            assert e.unique and refexp.resolve_strict(e, b, lab, depth=DEPTH).referent == t
+    for t, wrong in ((0, "in_front_of"), (1, "behind")):
+        assert wrong not in refexp.describe(b, lab, t, depth=DEPTH, method="learned").relations
     # Without depth nothing changes.
     assert refexp.describe(b, lab, 0) == refexp.describe(b, lab, 0, depth=None)
 

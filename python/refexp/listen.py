@@ -214,8 +214,9 @@ def parse(expression: Any, labels: Sequence[str] | None = None) -> Parsed:
     return Parsed(target, tuple(clauses), None)
 
 
-def _labels(labels: Any) -> tuple[list[Any], list[str]]:
-    """The labels as given (for the engine) and in display form (for matching)."""
+def _labels(labels: Any) -> list[str]:
+    """The labels as given, checked to be non-empty strings (the listener matches words
+    against class names, so integer ids are not accepted here)."""
     labels = as_array(labels)
     if hasattr(labels, "tolist"):
         labels = labels.tolist()
@@ -223,7 +224,7 @@ def _labels(labels: Any) -> tuple[list[Any], list[str]]:
         raise InputError("labels must be a sequence of N strings")
     if not all(isinstance(v, str) and v.strip() for v in labels):
         raise InputError("labels must be non-empty strings")
-    return list(labels), [_norm(v) for v in labels]
+    return list(labels)
 
 
 def _hear(
@@ -238,7 +239,7 @@ def _hear(
     frame: str,
     depth: Any,
 ) -> tuple[Parsed, Resolution]:
-    raw, _ = _labels(labels)
+    raw = _labels(labels)
     scene = _refexp.Scene(
         as_array(boxes),
         raw,
