@@ -19,7 +19,9 @@
 pub mod annotate;
 pub mod coco;
 pub mod error;
+pub mod io;
 pub mod kernel;
+pub mod label;
 pub mod listen;
 pub mod mlp;
 pub mod model;
@@ -41,6 +43,35 @@ pub use relation::Relation;
 pub use scene::{BoxFormat, Scene};
 pub use select::Options;
 
+/// The most box pairs one call may evaluate (each through RPN, and the listeners' tables):
+/// describing object `t` needs (objects of its class) x (N - 1) pairs, `describe_all`
+/// N x (N - 1). A call that needs more is refused at once with an [`Error::Input`] that says
+/// so, rather than run for seconds and gigabytes (a one-class scene of 1,415 objects, or
+/// `describe_all` on one). Two million pairs are about 0.3 s and 100 MB of work.
+pub const MAX_PAIRS: usize = 2_000_000;
+
+/// Refuses a call whose work exceeds [`MAX_PAIRS`]: `target` for `describe`, None for
+/// `describe_all`.
+pub fn check_budget(scene: &Scene, target: Option<usize>) -> Result<()> {
+    let n = scene.len();
+    let (subjects, what) = match target {
+        Some(t) => {
+            let c = scene.class(t);
+            let m = scene.classes().iter().filter(|&&k| k == c).count();
+            (m, format!("describing object {t} ({m} objects of its class x {} others)", n - 1))
+        }
+        None => (n, format!("describing all {n} objects ({n} x {})", n - 1)),
+    };
+    let pairs = subjects.saturating_mul(n - 1);
+    if pairs > MAX_PAIRS {
+        return Err(error::input_err!(
+            "{what} needs {pairs} box pairs, more than refexp's budget of {MAX_PAIRS} per call \
+             (refexp.MAX_PAIRS): pass fewer objects (e.g. those near the target)"
+        ));
+    }
+    Ok(())
+}
+
 /// Describes `target` in `scene` with `method`, in the camera's frame.
 pub fn describe_in_camera_frame(
     model: &Model,
@@ -49,6 +80,8 @@ pub fn describe_in_camera_frame(
     method: Method,
     opts: &Options,
 ) -> Result<Expression> {
+    scene.check_target(target)?;
+    check_budget(scene, Some(target))?;
     match method {
         Method::Learned => select::learned::describe(model, scene, target, opts),
         Method::Krreg => select::krreg::describe(model, scene, target, opts),
@@ -85,13 +118,14 @@ pub fn describe_batch(
     }
 }
 
-/// Describes every object of `scene` with `method`.
+/// Describes every object of `scene` with `method` (refused beyond [`MAX_PAIRS`]).
 pub fn describe_all(
     model: &Model,
     scene: &Scene,
     method: Method,
     opts: &Options,
-) -> Vec<Expression> {
+) -> Result<Vec<Expression>> {
+    check_budget(scene, None)?;
     let all = match method {
         Method::Learned => select::learned::describe_all(model, scene, opts),
         Method::Checked => select::checked::describe_all(model, scene, opts),
@@ -102,7 +136,8 @@ pub fn describe_all(
             })
             .collect(),
     };
-    all.into_iter()
+    Ok(all
+        .into_iter()
         .map(|e| e.seen_from(scene, opts.view))
-        .collect()
+        .collect())
 }

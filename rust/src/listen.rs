@@ -20,8 +20,10 @@
 //!   the axis are at least [`POSITION_GAP`] extents away (a clear ordering), else 0 for all.
 //!
 //! [`decide`] turns scores into a referent: the best object, unless the runner-up reaches
-//! `(1 - margin)` of its score (then it is unclear). The lead `(best - second) / best` is the
-//! margin an expression wins by.
+//! `(1 - margin)` of its score (then it is unclear), or the best score is below the floor
+//! (then nothing fits the words: with relations, [`MIN_FIT`] per clause, so that words no
+//! object fits never pick one). The lead `(best - second) / best` is the margin an
+//! expression wins by.
 
 use crate::relation::{Frame, Relation, COUNT};
 use crate::scene::Scene;
@@ -30,6 +32,26 @@ use crate::select::Networks;
 /// Smallest gap between centres, in mean box extents along the axis, that the strict
 /// listener accepts as a clear ordering.
 pub const POSITION_GAP: f32 = 0.5;
+
+/// The smallest soft score, per clause, that counts as fitting the words: a clause scores
+/// `P(r | o, v) * exp(-d / sigma)`, so 0.05 is, for example, a presence of 0.5 to a reference
+/// 0.7 image widths away, or of 0.14 to one beside the object. Below it, nothing fits.
+pub const MIN_FIT: f32 = 0.05;
+
+/// The floor [`decide`] applies to the soft scores of `heard`: [`MIN_FIT`] for each clause
+/// (clause scores multiply); 0 for the class alone and for positions (the ranked object
+/// scores 1).
+pub fn floor(heard: &Heard) -> f32 {
+    match heard {
+        Heard::Clauses(c) => floor_of(c.len()),
+        _ => 0.0,
+    }
+}
+
+/// The floor for words of `clauses` clauses.
+pub fn floor_of(clauses: usize) -> f32 {
+    MIN_FIT.powi(i32::try_from(clauses).unwrap_or(i32::MAX))
+}
 
 /// An axis of the image.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -130,6 +152,8 @@ pub struct Resolution {
     pub lead: f32,
     /// Every candidate's score, in the order of the candidates given.
     pub scores: Vec<(usize, f32)>,
+    /// False when no candidate reaches the floor: nothing fits the words.
+    pub fits: bool,
 }
 
 impl Resolution {
@@ -140,8 +164,9 @@ impl Resolution {
 }
 
 /// The best candidate, unless the runner-up scores at least `(1 - margin)` times as much, or
-/// nothing scores above 0. Ties between equal scores go to the earlier candidate.
-pub fn decide(scores: Vec<(usize, f32)>, margin: f32) -> Resolution {
+/// the best scores nothing or less than `floor` (nothing fits). Ties between equal scores go
+/// to the earlier candidate.
+pub fn decide(scores: Vec<(usize, f32)>, margin: f32, floor: f32) -> Resolution {
     let mut best: Option<(usize, f32)> = None;
     let mut second = 0.0f32;
     for &(i, s) in &scores {
@@ -160,15 +185,18 @@ pub fn decide(scores: Vec<(usize, f32)>, margin: f32) -> Resolution {
             score: 0.0,
             lead: 0.0,
             scores,
+            fits: false,
         };
     };
     let lead = (s1 - second) / s1;
-    let clear = second < (1.0 - margin) * s1;
+    let fits = s1 >= floor;
+    let clear = fits && second < (1.0 - margin) * s1;
     Resolution {
         referent: clear.then_some(i),
         score: s1,
         lead,
         scores,
+        fits,
     }
 }
 
@@ -407,14 +435,21 @@ mod tests {
 
     #[test]
     fn decide_needs_a_lead() {
-        let r = decide(vec![(0, 0.5), (1, 1.0)], 0.1);
+        let r = decide(vec![(0, 0.5), (1, 1.0)], 0.1, 0.0);
         assert_eq!(r.referent, Some(1));
         assert!((r.lead - 0.5).abs() < 1e-6);
-        assert!(decide(vec![(0, 0.95), (1, 1.0)], 0.1).unclear());
-        assert!(decide(vec![(0, 0.0), (1, 0.0)], 0.1).unclear());
-        assert_eq!(decide(vec![(3, 1.0)], 0.1).referent, Some(3));
+        assert!(decide(vec![(0, 0.95), (1, 1.0)], 0.1, 0.0).unclear());
+        assert!(decide(vec![(0, 0.0), (1, 0.0)], 0.1, 0.0).unclear());
+        assert_eq!(decide(vec![(3, 1.0)], 0.1, 0.0).referent, Some(3));
         // Equal scores: unclear, whatever the margin.
-        assert!(decide(vec![(0, 1.0), (1, 1.0)], 0.0).unclear());
+        assert!(decide(vec![(0, 1.0), (1, 1.0)], 0.0, 0.0).unclear());
+        // A clear lead on scores nobody fits: unclear, and said so.
+        let weak = decide(vec![(0, 0.020), (1, 0.014), (3, 0.022)], 0.1, MIN_FIT);
+        assert!(weak.unclear() && !weak.fits);
+        let lone = decide(vec![(0, 0.001), (1, 0.0)], 0.1, MIN_FIT);
+        assert!(lone.unclear() && !lone.fits);
+        assert!(decide(vec![(0, 0.3), (1, 0.0)], 0.1, MIN_FIT).fits);
+        assert!((floor_of(2) - MIN_FIT * MIN_FIT).abs() < 1e-9);
     }
 
     #[test]
@@ -430,13 +465,13 @@ mod tests {
         // The soft one prefers the nearer cup.
         let soft = soft_with(&RuleNet, &s, &[0, 1], &left_of_book, 0.3);
         assert!(soft[1].1 > soft[0].1 && soft[0].1 > 0.0);
-        assert_eq!(decide(soft, 0.1).referent, Some(1));
+        assert_eq!(decide(soft, 0.1, 0.0).referent, Some(1));
         // Nothing of the class said: nobody fits.
         let none = Heard::Clauses(vec![Clause {
             relations: vec![Relation::LeftOf],
             references: vec![],
         }]);
-        assert!(decide(soft_with(&RuleNet, &s, &[0, 1], &none, 0.3), 0.1).unclear());
+        assert!(decide(soft_with(&RuleNet, &s, &[0, 1], &none, 0.3), 0.1, 0.0).unclear());
     }
 
     #[test]
@@ -448,11 +483,11 @@ mod tests {
             rank: 0,
         });
         assert_eq!(
-            decide(scores(&s, &[0, 1], &left, 0.3, true, |_, _| [0.0; 6]), 0.1).referent,
+            decide(scores(&s, &[0, 1], &left, 0.3, true, |_, _| [0.0; 6]), 0.1, 0.0).referent,
             Some(0)
         );
         assert_eq!(
-            decide(scores(&s, &[0, 1], &left, 0.3, false, |_, _| [0.0; 6]), 0.1).referent,
+            decide(scores(&s, &[0, 1], &left, 0.3, false, |_, _| [0.0; 6]), 0.1, 0.0).referent,
             Some(0)
         );
         let second = Heard::Position(Position {
@@ -463,7 +498,8 @@ mod tests {
         assert_eq!(
             decide(
                 scores(&s, &[0, 1], &second, 0.3, true, |_, _| [0.0; 6]),
-                0.1
+                0.1,
+            0.0
             )
             .referent,
             Some(1)
@@ -474,8 +510,8 @@ mod tests {
             from_end: false,
             rank: 0,
         });
-        assert!(decide(scores(&s, &[0, 1], &top, 0.3, true, |_, _| [0.0; 6]), 0.1).unclear());
-        assert!(decide(scores(&s, &[0, 1], &top, 0.3, false, |_, _| [0.0; 6]), 0.1).unclear());
+        assert!(decide(scores(&s, &[0, 1], &top, 0.3, true, |_, _| [0.0; 6]), 0.1, 0.0).unclear());
+        assert!(decide(scores(&s, &[0, 1], &top, 0.3, false, |_, _| [0.0; 6]), 0.1, 0.0).unclear());
         // A rank past the class: nobody.
         let third = Heard::Position(Position {
             axis: Axis::X,
@@ -484,7 +520,8 @@ mod tests {
         });
         assert!(decide(
             scores(&s, &[0, 1], &third, 0.3, false, |_, _| [0.0; 6]),
-            0.1
+            0.1,
+            0.0
         )
         .unclear());
         assert_eq!(

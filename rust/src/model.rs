@@ -171,28 +171,10 @@ impl Model {
     /// Only regular files are read, and never more than [`MAX_FILE_BYTES`] (a device or a
     /// FIFO could otherwise stream forever).
     pub fn load(path: &Path) -> Result<Model> {
-        use std::io::Read;
-        let cannot =
-            |e: std::io::Error| model_err!("cannot read weights file {}: {e}", path.display());
-        let meta = std::fs::metadata(path).map_err(cannot)?;
-        if !meta.is_file() {
-            return Err(model_err!(
-                "weights file {} is not a regular file",
-                path.display()
-            ));
-        }
-        let mut bytes = Vec::new();
-        std::fs::File::open(path)
-            .map_err(cannot)?
-            .take(MAX_FILE_BYTES + 1)
-            .read_to_end(&mut bytes)
-            .map_err(cannot)?;
-        if bytes.len() as u64 > MAX_FILE_BYTES {
-            return Err(model_err!(
-                "weights file {} is over {MAX_FILE_BYTES} bytes; at most {MAX_FILE_BYTES} are accepted",
-                path.display()
-            ));
-        }
+        let bytes = crate::io::read_bounded(path, MAX_FILE_BYTES).map_err(|e| match e {
+            Error::Input(m) => model_err!("weights file: {m}"),
+            other => other,
+        })?;
         Model::from_bytes(&bytes).map_err(|e| match e {
             Error::Model(m) => model_err!("{}: {m}", path.display()),
             other => other,

@@ -9,6 +9,7 @@ use std::str::FromStr;
 use nalgebra::Point2;
 
 use crate::error::{input_err, Error, Result};
+use crate::label;
 use crate::relation::{Relation, COUNT};
 
 /// A box in the networks' encoding: normalised top-left `(x, y)`, width, height.
@@ -66,35 +67,38 @@ impl BoxFormat {
     }
 }
 
-/// Turns a user label into the words said: underscores become spaces, runs of white space
-/// fold into one, ends are trimmed (`"sports_ball"` reads "sports ball").
-pub fn display_label(label: &str) -> String {
-    display_form(label).into_owned()
+/// Distinct labels up to which they are interned by a linear scan (faster than hashing).
+const LINEAR_CLASSES: usize = 32;
+
+/// Distinct strings in order of first appearance, looked up by a linear scan while they are
+/// few and by hashing beyond [`LINEAR_CLASSES`].
+#[derive(Clone, Debug, Default, PartialEq)]
+struct Interner {
+    items: Vec<String>,
+    map: HashMap<String, u32>,
 }
 
-/// [`display_label`] without allocating when the label is already in display form.
-fn display_form(label: &str) -> std::borrow::Cow<'_, str> {
-    let clean = !label.starts_with(' ')
-        && !label.ends_with(' ')
-        && !label.contains("  ")
-        && !label
-            .chars()
-            .any(|c| c == '_' || (c.is_whitespace() && c != ' '));
-    if clean {
-        std::borrow::Cow::Borrowed(label)
-    } else {
-        std::borrow::Cow::Owned(
-            label
-                .split(|c: char| c == '_' || c.is_whitespace())
-                .filter(|w| !w.is_empty())
-                .collect::<Vec<_>>()
-                .join(" "),
-        )
+impl Interner {
+    fn find(&self, s: &str) -> Option<u32> {
+        if self.items.len() < LINEAR_CLASSES {
+            self.items.iter().position(|v| v == s).map(|k| k as u32)
+        } else {
+            self.map.get(s).copied()
+        }
+    }
+
+    fn push(&mut self, s: String) -> u32 {
+        let k = self.items.len() as u32;
+        if self.items.len() + 1 >= LINEAR_CLASSES {
+            if self.map.is_empty() {
+                self.map.extend(self.items.iter().cloned().zip(0u32..));
+            }
+            self.map.insert(s.clone(), k);
+        }
+        self.items.push(s);
+        k
     }
 }
-
-/// Classes up to which labels are interned by a linear scan (faster than hashing).
-const LINEAR_CLASSES: usize = 32;
 
 /// Checks raw boxes (finite, non-negative size, inside the image up to [`COORD_TOLERANCE`]) and
 /// encodes them as the networks expect. `what` names the boxes in error messages.
@@ -153,13 +157,21 @@ pub fn encode_boxes(
     Ok(boxes)
 }
 
-/// Validated boxes, class ids and class names. Classes are identified by their display label,
-/// so `"sports_ball"` and `"sports ball"` are one class.
+/// Validated boxes, class ids and class names. Classes are identified by their label's key
+/// ([`crate::label::key`]): `"sports_ball"`, `"Sports Ball"` and `"sports ball"` are one
+/// class. Each object keeps its own spelling for the words said about it.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Scene {
     boxes: Vec<BoxXywh>,
     classes: Vec<u32>,
+    /// The class keys, by class id.
+    keys: Interner,
+    /// The first spelling (display form) seen of each class, by class id.
     names: Vec<String>,
+    /// Distinct spellings (display forms), each object's spelling, and each spelling's class.
+    spellings: Interner,
+    spelling: Vec<u32>,
+    spelling_class: Vec<u32>,
     /// Measured depth per object (metres from the camera), when given.
     depth: Option<Vec<f32>>,
 }
@@ -191,42 +203,43 @@ impl Scene {
             ));
         }
         let boxes = encode_boxes(raw, format, image_size, "box")?;
+        let mut keys = Interner::default();
         let mut names: Vec<String> = Vec::new();
-        let mut ids: HashMap<String, u32> = HashMap::new();
+        let mut spellings = Interner::default();
+        let mut spelling_class: Vec<u32> = Vec::new();
+        let mut spelling = Vec::with_capacity(n);
         let mut classes = Vec::with_capacity(n);
         for (i, l) in labels.iter().enumerate() {
-            let shown = display_form(l.as_ref());
+            let shown = label::display_form(l.as_ref());
             if shown.is_empty() {
                 return Err(input_err!("label {i} ({:?}) is empty", l.as_ref()));
             }
-            let next = names.len() as u32;
-            let id = if names.len() < LINEAR_CLASSES {
-                match names.iter().position(|v| *v == *shown) {
-                    Some(k) => k as u32,
-                    None => {
-                        names.push(shown.into_owned());
-                        if names.len() == LINEAR_CLASSES {
-                            ids.extend(names.iter().cloned().zip(0u32..));
+            let s = match spellings.find(&shown) {
+                Some(s) => s,
+                None => {
+                    let key = label::key(&shown);
+                    let class = match keys.find(&key) {
+                        Some(c) => c,
+                        None => {
+                            names.push(shown.to_string());
+                            keys.push(key.into_owned())
                         }
-                        next
-                    }
-                }
-            } else {
-                match ids.get(shown.as_ref()) {
-                    Some(&k) => k,
-                    None => {
-                        ids.insert(shown.to_string(), next);
-                        names.push(shown.into_owned());
-                        next
-                    }
+                    };
+                    spelling_class.push(class);
+                    spellings.push(shown.into_owned())
                 }
             };
-            classes.push(id);
+            spelling.push(s);
+            classes.push(spelling_class[s as usize]);
         }
         Ok(Scene {
             boxes,
             classes,
+            keys,
             names,
+            spellings,
+            spelling,
+            spelling_class,
             depth: None,
         })
     }
@@ -307,14 +320,25 @@ impl Scene {
         self.classes[i]
     }
 
-    /// Display label of object `i`.
+    /// Object `i`'s label as said: its own spelling, in display form.
     pub fn label(&self, i: usize) -> &str {
-        &self.names[self.classes[i] as usize]
+        &self.spellings.items[self.spelling[i] as usize]
     }
 
-    /// Distinct class names, in order of first appearance.
+    /// Distinct class names (each class's first spelling), in order of first appearance;
+    /// class id `c` is `names()[c]`.
     pub fn names(&self) -> &[String] {
         &self.names
+    }
+
+    /// The key ([`crate::label::key`]) of class `c`.
+    pub fn class_key(&self, c: u32) -> &str {
+        &self.keys.items[c as usize]
+    }
+
+    /// The class whose key is `key`, if the scene has it.
+    pub fn class_of_key(&self, key: &str) -> Option<u32> {
+        self.keys.find(key)
     }
 
     /// Checks that `t` names an object of this scene.
@@ -374,17 +398,21 @@ mod tests {
     }
 
     #[test]
-    fn labels_are_interned_by_display_form() {
+    fn labels_are_interned_by_key_and_keep_their_spelling() {
         let s = Scene::new(
-            &[[0.0, 0.0, 0.1, 0.1]; 3],
+            &[[0.0, 0.0, 0.1, 0.1]; 5],
             BoxFormat::Xywh,
             None,
-            &["sports_ball", "cup", " sports  ball "],
+            &["sports_ball", "cup", " sports  ball ", "Cup", "STRASSE"],
         )
         .unwrap();
-        assert_eq!(s.classes(), &[0, 1, 0]);
+        assert_eq!(s.classes(), &[0, 1, 0, 1, 2]);
         assert_eq!(s.label(2), "sports ball");
-        assert_eq!(display_label("dining__table"), "dining table");
+        assert_eq!(s.label(3), "Cup");
+        assert_eq!(s.label(1), "cup");
+        assert_eq!(s.names(), &["sports ball", "cup", "STRASSE"]);
+        assert_eq!(s.class_of_key(&label::key("straße")), Some(2));
+        assert_eq!(s.class_key(1), "cup");
     }
 
     #[test]
@@ -457,10 +485,10 @@ mod tests {
         let labels: Vec<String> = (0..200)
             .map(|i| {
                 let k = (i * 7) % 50;
-                if i % 2 == 0 {
-                    format!("class_{k}")
-                } else {
-                    format!(" class  {k}")
+                match i % 3 {
+                    0 => format!("class_{k}"),
+                    1 => format!(" class  {k}"),
+                    _ => format!("Class {k}"),
                 }
             })
             .collect();
@@ -468,12 +496,9 @@ mod tests {
         let s = Scene::new(&boxes, BoxFormat::Xywh, None, &labels).unwrap();
         assert_eq!(s.names().len(), 50);
         for (i, a) in labels.iter().enumerate() {
-            assert_eq!(s.label(i), display_label(a));
+            assert_eq!(s.label(i), label::display_label(a));
             for (j, b) in labels.iter().enumerate() {
-                assert_eq!(
-                    s.class(i) == s.class(j),
-                    display_label(a) == display_label(b)
-                );
+                assert_eq!(s.class(i) == s.class(j), label::key(a) == label::key(b));
             }
         }
     }

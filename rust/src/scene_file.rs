@@ -9,13 +9,15 @@
 //!   "image_size": [640, 576],      optional: (width, height) when boxes are pixels
 //!   "box_format": "xyxy",          optional: "xyxy" (default), "xywh" or "cxcywh"
 //!   "objects": [                   at least one
-//!     {"label": "cup", "box": [437, 110, 527, 205], "track": 3, "depth": 1.2},
+//!     {"label": "cup", "box": [437, 110, 527, 205], "track": 3, "depth": 1.2, "id": 7},
 //!     ...
 //!   ]
 //! }
 //! ```
 //!
-//! `track` (an integer) and `depth` (metres) are optional, on every object or on none.
+//! `track` (an integer), `depth` (metres) and `id` (the source's annotation id, a string or an
+//! integer) are optional, on every object or on none. A scene's text has at most
+//! [`crate::io::MAX_SCENE_BYTES`] bytes.
 //! Unknown keys are errors (a typo must not pass silently), except keys starting with `_`
 //! (comments, provenance, a detector's `_score`).
 
@@ -37,10 +39,29 @@ pub struct SceneDoc {
     pub boxes: Vec<[f32; 4]>,
     pub track_ids: Option<Vec<i64>>,
     pub depth: Option<Vec<f32>>,
+    /// The source's id of each object (e.g. the COCO annotation id).
+    pub object_ids: Option<Vec<String>>,
 }
 
 const TOP: [&str; 5] = ["id", "image", "image_size", "box_format", "objects"];
-const OBJ: [&str; 4] = ["label", "box", "track", "depth"];
+const OBJ: [&str; 5] = ["label", "box", "track", "depth", "id"];
+
+/// Reads and checks a scene file (a regular file of at most [`crate::io::MAX_SCENE_BYTES`]
+/// bytes of UTF-8); errors name the file.
+pub fn read(path: &std::path::Path) -> Result<SceneDoc> {
+    let text = crate::io::read_text(path, crate::io::MAX_SCENE_BYTES)
+        .map_err(|e| fail(format!("cannot read scene file: {e}")))?;
+    parse(&text).map_err(|e| fail(format!("{}: {e}", path.display())))
+}
+
+/// A string or an integer id, as a string.
+fn id_of(v: &Value) -> Option<String> {
+    match v {
+        Value::String(s) => Some(s.clone()),
+        Value::Number(n) if n.is_i64() || n.is_u64() => Some(n.to_string()),
+        _ => None,
+    }
+}
 
 fn fail(msg: impl Into<String>) -> Error {
     Error::Scene(msg.into())
@@ -65,6 +86,13 @@ fn unknown(map: &Map<String, Value>, known: &[&str]) -> Vec<String> {
 
 /// Parses and checks the text of one scene.
 pub fn parse(text: &str) -> Result<SceneDoc> {
+    if text.len() as u64 > crate::io::MAX_SCENE_BYTES {
+        return Err(fail(format!(
+            "the scene has {} bytes; at most {} are accepted",
+            text.len(),
+            crate::io::MAX_SCENE_BYTES
+        )));
+    }
     let doc: Value =
         serde_json::from_str(text).map_err(|e| fail(format!("not valid JSON: {e}")))?;
     let Value::Object(doc) = doc else {
@@ -82,9 +110,7 @@ pub fn parse(text: &str) -> Result<SceneDoc> {
     }
     let id = match doc.get("id") {
         None | Some(Value::Null) => None,
-        Some(Value::String(s)) => Some(s.clone()),
-        Some(Value::Number(n)) if n.is_i64() || n.is_u64() => Some(n.to_string()),
-        Some(_) => return Err(fail("'id' must be a string or an integer")),
+        Some(v) => Some(id_of(v).ok_or_else(|| fail("'id' must be a string or an integer"))?),
     };
     let image = match doc.get("image") {
         None | Some(Value::Null) => None,
@@ -130,6 +156,7 @@ pub fn parse(text: &str) -> Result<SceneDoc> {
     let mut boxes = Vec::with_capacity(n);
     let mut tracks = Vec::with_capacity(n);
     let mut depths = Vec::with_capacity(n);
+    let mut ids = Vec::with_capacity(n);
     for (i, o) in objects.iter().enumerate() {
         let Value::Object(o) = o else {
             return Err(fail(format!(
@@ -167,6 +194,12 @@ pub fn parse(text: &str) -> Result<SceneDoc> {
                 })?)
             }
         });
+        ids.push(match o.get("id") {
+            None | Some(Value::Null) => None,
+            Some(v) => Some(id_of(v).ok_or_else(|| {
+                fail(format!("objects[{i}].id must be a string or an integer"))
+            })?),
+        });
         depths.push(match o.get("depth") {
             None | Some(Value::Null) => None,
             Some(v) => Some(
@@ -185,6 +218,7 @@ pub fn parse(text: &str) -> Result<SceneDoc> {
         boxes,
         track_ids: all_or_none(tracks, "track")?,
         depth: all_or_none(depths, "depth")?,
+        object_ids: all_or_none(ids, "id")?,
     })
 }
 
@@ -225,6 +259,11 @@ mod tests {
         assert_eq!(s.boxes, vec![[1.0, 2.0, 3.0, 4.0]]);
         assert_eq!(s.track_ids, Some(vec![5]));
         assert_eq!(s.depth, None);
+        assert_eq!(s.object_ids, None);
+        let ids = parse(r#"{"objects": [{"label": "a", "box": [0,0,1,1], "id": 11},
+                                        {"label": "b", "box": [0,0,1,1], "id": "x"}]}"#)
+        .unwrap();
+        assert_eq!(ids.object_ids, Some(vec!["11".to_string(), "x".to_string()]));
     }
 
     #[test]

@@ -23,8 +23,17 @@
 //! speaker works on, so an index `>= N` in an expression names one of them (see
 //! [`Speaker::track_ids`]).
 //!
-//! A call on the same frame again (the same boxes, labels, depths and ids, e.g. to describe
-//! several objects of one frame) does not advance the tracks.
+//! **Frames.** Every call is a new frame, so tracks age and a still scene forgets what left it.
+//! A caller that describes several objects of one frame passes the same `frame_id` (a
+//! sequence number or a time stamp) with each: a call whose `frame_id` equals the previous
+//! call's is the same frame, does not advance the tracks, and must have the same input.
+//!
+//! **Targets.** By index into the frame, or by track id ([`Target::Track`]): a target the
+//! detector missed in this frame but the speaker remembers can still be described (its index
+//! in the expression is then `>= N`).
+//!
+//! **The check on held words** is the one every fresh expression passes: the soft listener's
+//! lead at least `hold_margin`, the strict listener picks the target alone, on every frame.
 
 use std::collections::HashMap;
 
@@ -102,11 +111,22 @@ enum Words {
     Position(Position),
 }
 
+/// Which object to describe.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Target {
+    /// Index into the frame's objects.
+    Index(usize),
+    /// A track id: an object of the frame, or one the speaker remembers.
+    Track(i64),
+}
+
 /// One tracked object.
 #[derive(Clone, Debug)]
 struct Track {
     id: i64,
+    /// The spelling last seen, and the class key that matches objects to the track.
     label: String,
+    key: String,
     bx: BoxXywh,
     depth: Option<f32>,
     missed: u32,
@@ -115,7 +135,8 @@ struct Track {
 /// The words held for one track.
 #[derive(Clone, Debug)]
 struct Held {
-    label: String,
+    /// The class key of the object the words were said of.
+    key: String,
     words: Words,
     /// A different fresh choice that is much better, and for how many frames in a row.
     challenger: Option<(Words, u32)>,
@@ -139,6 +160,8 @@ pub struct Speaker {
     next_id: i64,
     held: HashMap<i64, Held>,
     seen: Option<Seen>,
+    /// The `frame_id` of the last call, when it gave one.
+    frame_id: Option<String>,
     /// The scene of the last frame (its objects, then the remembered ones) and their ids.
     work: Option<(Scene, Vec<i64>)>,
 }
@@ -177,27 +200,40 @@ impl Speaker {
         self.work.as_ref().map(|w| &w.0)
     }
 
-    /// Describes object `t` of `scene` (one frame), keeping the words of earlier frames while
-    /// they still work. `track_ids`, when given, has one id per object.
+    /// Describes `target` of `scene` (one frame), keeping the words of earlier frames while
+    /// they still work. `track_ids`, when given, has one id per object; `frame_id` marks a
+    /// repeated frame (see the module docs).
+    #[allow(clippy::too_many_arguments)]
     pub fn describe(
         &mut self,
         model: &Model,
         scene: &Scene,
         track_ids: Option<&[i64]>,
-        t: usize,
+        frame_id: Option<&str>,
+        target: Target,
         method: Method,
         opts: &Options,
     ) -> Result<Expression> {
-        scene.check_target(t)?;
-        self.observe(scene, track_ids)?;
+        if let Target::Index(t) = target {
+            scene.check_target(t)?;
+        }
+        self.observe(scene, track_ids, frame_id)?;
         let Some((work, ids)) = self.work.as_ref() else {
             return Err(input_err!("the stream has no frame"));
         };
+        let t = match target {
+            Target::Index(t) => t,
+            Target::Track(id) => ids.iter().position(|&i| i == id).ok_or_else(|| {
+                input_err!(
+                    "target_track {id} is neither in this frame nor remembered (tracks: {ids:?})"
+                )
+            })?,
+        };
         let id = ids[t];
-        let label = work.label(t).to_string();
+        let key = work.class_key(work.class(t)).to_string();
         let fresh = crate::describe_in_camera_frame(model, work, t, method, opts)?;
         let fresh_words = words_of(&fresh, work);
-        let held = self.held.get(&id).filter(|h| h.label == label);
+        let held = self.held.get(&id).filter(|h| h.key == key);
         let hold = Options {
             margin: self.opts.hold_margin,
             ..*opts
@@ -205,15 +241,17 @@ impl Speaker {
         let mut challenger = None;
         let (mut e, continuity) = match held {
             None => (fresh, Continuity::New),
-            Some(h) => match check(model, work, t, &h.words, method, &hold, true) {
+            // The same words as before are kept words, whatever the method's check says.
+            Some(h) if fresh_words.as_ref() == Some(&h.words) => (fresh, Continuity::Kept),
+            Some(h) => match check(model, work, t, &h.words, method, &hold) {
                 // The old words fail: new ones, unless the fresh ones fail as well (nothing
-                // is unambiguous now; changing words would not help the listener).
+                // is unambiguous now; changing words would not help the listener). Then the
+                // old words are said again, marked not unique.
                 Some((kept, false)) if !fresh.unique => (kept, Continuity::Kept),
                 None | Some((_, false)) => (fresh, Continuity::Replaced),
-                Some(_) if fresh_words.as_ref() == Some(&h.words) => (fresh, Continuity::Kept),
                 Some((kept, true)) => {
                     let better = fresh_words.as_ref().filter(|_| fresh.unique).and_then(|w| {
-                        let (f, passes) = check(model, work, t, w, method, opts, false)?;
+                        let (f, passes) = check(model, work, t, w, method, opts)?;
                         let (lf, lk) = (f.margin.unwrap_or(0.0), kept.margin.unwrap_or(0.0));
                         let much = rank(f.form) < rank(kept.form) || lf - lk >= self.opts.better_by;
                         (passes && much).then_some(w)
@@ -241,7 +279,7 @@ impl Speaker {
                 self.held.insert(
                     id,
                     Held {
-                        label,
+                        key,
                         words,
                         challenger,
                     },
@@ -256,8 +294,14 @@ impl Speaker {
     }
 
     /// Takes in a frame: matches its objects to the tracks, ages the missed ones, and builds
-    /// the scene to speak about. A repeated frame changes nothing.
-    fn observe(&mut self, scene: &Scene, track_ids: Option<&[i64]>) -> Result<()> {
+    /// the scene to speak about. A repeated frame (the previous call's `frame_id`) changes
+    /// nothing.
+    fn observe(
+        &mut self,
+        scene: &Scene,
+        track_ids: Option<&[i64]>,
+        frame_id: Option<&str>,
+    ) -> Result<()> {
         let n = scene.len();
         if let Some(ids) = track_ids {
             if ids.len() != n {
@@ -281,8 +325,16 @@ impl Speaker {
             depth: scene.depth().map(<[f32]>::to_vec),
             ids: track_ids.map(<[i64]>::to_vec),
         };
-        if self.seen.as_ref() == Some(&seen) && self.work.is_some() {
-            return Ok(());
+        if let (Some(f), Some(last)) = (frame_id, self.frame_id.as_deref()) {
+            if f == last && self.work.is_some() {
+                if self.seen.as_ref() != Some(&seen) {
+                    return Err(input_err!(
+                        "frame_id {f:?} repeats the previous call's, but the boxes, labels, \
+                         depths or track ids differ: a repeated frame must be the same frame"
+                    ));
+                }
+                return Ok(());
+            }
         }
         let ids = match track_ids {
             Some(ids) => ids.to_vec(),
@@ -295,6 +347,7 @@ impl Speaker {
             let now = Track {
                 id,
                 label: seen.labels[k].clone(),
+                key: scene.class_key(scene.class(k)).to_string(),
                 bx: seen.boxes[k],
                 depth: scene.depth().map(|d| d[k]),
                 missed: 0,
@@ -338,6 +391,7 @@ impl Speaker {
         all_ids.extend(remembered.iter().map(|t| t.id));
         self.work = Some((work, all_ids));
         self.seen = Some(seen);
+        self.frame_id = frame_id.map(str::to_owned);
         Ok(())
     }
 
@@ -348,7 +402,7 @@ impl Speaker {
         let mut pairs: Vec<(f32, usize, usize)> = Vec::new();
         for k in 0..n {
             for (j, t) in self.tracks.iter().enumerate() {
-                if t.label == scene.label(k) {
+                if t.key == scene.class_key(scene.class(k)) {
                     let v = iou(&scene.boxes()[k], &t.bx);
                     if v >= self.opts.min_iou {
                         pairs.push((v, k, j));
@@ -400,6 +454,10 @@ fn rank(f: Form) -> u8 {
     }
 }
 
+fn class_key(scene: &Scene, o: usize) -> String {
+    scene.class_key(scene.class(o)).to_string()
+}
+
 /// The words of a camera-frame expression, as a listener hears them.
 fn words_of(e: &Expression, scene: &Scene) -> Option<Words> {
     if !e.found {
@@ -408,24 +466,22 @@ fn words_of(e: &Expression, scene: &Scene) -> Option<Words> {
     Some(match (e.form, e.position, e.references.as_slice()) {
         (Form::Position, Some(p), _) => Words::Position(p),
         (_, _, []) => Words::Type,
-        (_, _, [v]) => Words::Clauses(vec![(e.relations.clone(), scene.label(*v).to_string())]),
+        (_, _, [v]) => Words::Clauses(vec![(e.relations.clone(), class_key(scene, *v))]),
         (_, _, refs) => Words::Clauses(
             e.relations
                 .iter()
                 .zip(refs)
-                .map(|(&r, &v)| (vec![r], scene.label(v).to_string()))
+                .map(|(&r, &v)| (vec![r], class_key(scene, v)))
                 .collect(),
         ),
     })
 }
 
 /// The listener check of `words` for target `t`: the soft listener picks `t` with a lead
-/// above `opts.margin`, and the strict listener picks `t` alone, or, when `holding` words
-/// already said, still finds that `t` fits them by rule (a relation at a boundary or a
-/// position beside a close neighbour should not flip the words on one frame's jitter).
-/// Returns the expression of those words in `scene` (each clause grounded on the reference
-/// that fits `t` best, `unique` when the check passes) and whether it passes; None when a
-/// clause has no reference that fits at all.
+/// above `opts.margin` (and a score above the listener's floor), and the strict listener
+/// picks `t` alone. Returns the expression of those words in `scene` (each clause grounded
+/// on the reference that fits `t` best, `unique` when the check passes) and whether it
+/// passes; None when a clause has no reference that fits at all.
 fn check(
     model: &Model,
     scene: &Scene,
@@ -433,13 +489,13 @@ fn check(
     words: &Words,
     method: Method,
     opts: &Options,
-    holding: bool,
 ) -> Option<(Expression, bool)> {
     let ct = scene.class(t);
     let members: Vec<usize> = (0..scene.len()).filter(|&o| scene.class(o) == ct).collect();
-    let of_class = |name: &str| -> Vec<usize> {
+    let of_class = |key: &str| -> Vec<usize> {
+        let c = scene.class_of_key(key);
         (0..scene.len())
-            .filter(|&o| scene.label(o) == name)
+            .filter(|&o| Some(scene.class(o)) == c)
             .collect()
     };
     let heard = match words {
@@ -447,9 +503,9 @@ fn check(
         Words::Position(p) => Heard::Position(*p),
         Words::Clauses(c) => Heard::Clauses(
             c.iter()
-                .map(|(relations, name)| Clause {
+                .map(|(relations, key)| Clause {
                     relations: relations.clone(),
-                    references: of_class(name),
+                    references: of_class(key),
                 })
                 .collect(),
         ),
@@ -458,16 +514,8 @@ fn check(
     let strict = listen::scores(scene, &members, &heard, opts.sigma, true, |_, _| {
         [0.0; crate::relation::COUNT]
     });
-    let verdict = listen::decide(soft, opts.margin);
-    let strict_ok = if holding {
-        match words {
-            // The ordering by centres is what the words say; the strict gap is for new words.
-            Words::Position(_) => true,
-            _ => strict.iter().any(|&(o, v)| o == t && v > 0.0),
-        }
-    } else {
-        listen::decide(strict, 0.0).referent == Some(t)
-    };
+    let verdict = listen::decide(soft, opts.margin, listen::floor(&heard));
+    let strict_ok = listen::decide(strict, 0.0, 0.0).referent == Some(t);
     let passes = verdict.referent == Some(t) && strict_ok;
     let mut e = match (words, &heard) {
         (Words::Position(p), _) => Expression::position(scene, t, *p, method),

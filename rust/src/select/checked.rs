@@ -72,12 +72,20 @@ fn signed_lead(scores: &[(usize, f32)], t: usize) -> f32 {
     }
 }
 
-fn verdict(soft: &[(usize, f32)], strict: Vec<(usize, f32)>, t: usize, margin: f32) -> Verdict {
+/// Both listeners' verdicts; `floor` is the soft listener's for the words
+/// ([`listen::floor`]).
+fn verdict(
+    soft: &[(usize, f32)],
+    strict: Vec<(usize, f32)>,
+    t: usize,
+    margin: f32,
+    floor: f32,
+) -> Verdict {
     let lead = signed_lead(soft, t);
-    let strict_ok = listen::decide(strict, 0.0).referent == Some(t);
+    let strict_ok = listen::decide(strict, 0.0, 0.0).referent == Some(t);
     Verdict {
         lead,
-        passes: strict_ok && listen::decide(soft.to_vec(), margin).referent == Some(t),
+        passes: strict_ok && listen::decide(soft.to_vec(), margin, floor).referent == Some(t),
     }
 }
 
@@ -222,7 +230,7 @@ fn speak<N: Networks>(
                 continue;
             }
             let (s, st) = (column(c, r, false), column(c, r, true));
-            let v = verdict(&s, st.clone(), t, opts.margin);
+            let v = verdict(&s, st.clone(), t, opts.margin, listen::floor_of(1));
             heard.push((s, st));
             ones.push(OneRelation {
                 relation: r,
@@ -294,7 +302,10 @@ fn speak<N: Networks>(
         for &c in &pool[i + 1..] {
             let s = times(&heard[a].0, &heard[c].0);
             let st = times(&heard[a].1, &heard[c].1);
-            twos.push(([&ones[a], &ones[c]], verdict(&s, st, t, opts.margin)));
+            twos.push((
+                [&ones[a], &ones[c]],
+                verdict(&s, st, t, opts.margin, listen::floor_of(2)),
+            ));
         }
     }
     let two_words = |pair: [&OneRelation; 2], v: Verdict, unique: bool| {
@@ -387,7 +398,7 @@ fn position_candidates(
             };
             out.push((
                 Position { rank, ..probe },
-                verdict(&hear(false), hear(true), t, opts.margin),
+                verdict(&hear(false), hear(true), t, opts.margin, 0.0),
             ));
         }
     }
@@ -510,13 +521,18 @@ mod tests {
             let h = heard(&e, &s);
             let soft = listen::soft_with(&RuleNet, &s, &members, &h, opts.sigma);
             assert_eq!(
-                listen::decide(soft, opts.margin).referent,
+                listen::decide(soft, opts.margin, listen::floor(&h)).referent,
                 Some(t),
                 "{}",
                 e.text
             );
             let strict = listen::scores(&s, &members, &h, opts.sigma, true, |_, _| [0.0; 6]);
-            assert_eq!(listen::decide(strict, 0.0).referent, Some(t), "{}", e.text);
+            assert_eq!(
+                listen::decide(strict, 0.0, 0.0).referent,
+                Some(t),
+                "{}",
+                e.text
+            );
         }
         // Three cups in a row and nothing else to relate them to: positions.
         let row = scene(

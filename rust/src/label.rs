@@ -1,0 +1,88 @@
+//! Class labels: the one rule that decides which labels name the same class, shared by the
+//! scene (grouping), the words (saying) and the listener (parsing).
+//!
+//! * The **display form** is what is said: underscores become spaces, runs of white space fold
+//!   into one, the ends are trimmed; the user's spelling is kept otherwise (`"Coffee_Mug"`
+//!   reads "Coffee Mug").
+//! * The **key** decides the class: the display form, Unicode case-folded (full folding, as
+//!   Python's `str.casefold`: "Straße" and "STRASSE" are one class) and in composed form
+//!   (NFC), so "Cup", "cup" and " CUP " are one class, and "é" typed as one code point or as
+//!   "e" plus a combining accent is one letter.
+
+use std::borrow::Cow;
+
+use unicode_normalization::UnicodeNormalization;
+
+/// Whether `label` is already in display form (no underscores, no runs or other kinds of
+/// white space, no white space at the ends).
+fn is_display_form(label: &str) -> bool {
+    !label.starts_with(' ')
+        && !label.ends_with(' ')
+        && !label.contains("  ")
+        && !label
+            .chars()
+            .any(|c| c == '_' || (c.is_whitespace() && c != ' '))
+}
+
+/// The words said for `label` (see the module docs); borrowed when nothing changes.
+pub fn display_form(label: &str) -> Cow<'_, str> {
+    if is_display_form(label) {
+        Cow::Borrowed(label)
+    } else {
+        Cow::Owned(
+            label
+                .split(|c: char| c == '_' || c.is_whitespace())
+                .filter(|w| !w.is_empty())
+                .collect::<Vec<_>>()
+                .join(" "),
+        )
+    }
+}
+
+/// [`display_form`], owned.
+pub fn display_label(label: &str) -> String {
+    display_form(label).into_owned()
+}
+
+/// The class key of `label` (see the module docs); borrowed when the label is already
+/// lower-case ASCII in display form (the usual detector label: no work, no allocation).
+pub fn key(label: &str) -> Cow<'_, str> {
+    let shown = display_form(label);
+    if shown.bytes().all(|b| b.is_ascii() && !b.is_ascii_uppercase()) {
+        return shown;
+    }
+    let folded = caseless::default_case_fold_str(&shown.nfd().collect::<String>());
+    Cow::Owned(folded.nfc().collect())
+}
+
+/// Text normalised as labels are, so that a label's key can be found in it: the whole text
+/// case-folded and composed, white space (and underscores) folded into single spaces.
+pub fn normalise_text(text: &str) -> String {
+    key(text).into_owned()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn display_keeps_the_spelling_and_folds_white_space() {
+        assert_eq!(display_label("sports_ball"), "sports ball");
+        assert_eq!(display_label("  Coffee \t Mug "), "Coffee Mug");
+        assert!(matches!(display_form("cup"), Cow::Borrowed(_)));
+    }
+
+    #[test]
+    fn keys_fold_case_and_unicode_forms() {
+        assert_eq!(key("Cup"), key("cup"));
+        assert_eq!(key(" CUP "), "cup");
+        assert_eq!(key("Straße"), key("STRASSE"));
+        assert_eq!(key("Çay"), key("çay"));
+        // "é" as one code point and as "e" + U+0301.
+        assert_eq!(key("Caf\u{e9}"), key("cafe\u{301}"));
+        assert_eq!(key("ΣΟΦΙΑ"), key("σοφια"));
+        assert_ne!(key("cup"), key("cups"));
+        assert!(matches!(key("wine glass"), Cow::Borrowed(_)));
+        assert_eq!(normalise_text("The  Cup_on the LEFT"), "the cup on the left");
+    }
+}
