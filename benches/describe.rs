@@ -9,8 +9,8 @@ use std::hint::black_box;
 use std::path::Path;
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
-use refexp::kernel::Isa;
-use refexp::mlp::{Activation, Dense, Mlp};
+use refexp::nets::kernel::Isa;
+use refexp::nets::mlp::{Activation, Dense, Mlp};
 use refexp::{describe, describe_all, BoxFormat, Method, Model, Options, Relation, Scene};
 
 struct Lcg(u64);

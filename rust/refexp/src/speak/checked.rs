@@ -21,11 +21,14 @@
 //! with `unique = false`: the method always speaks.
 
 use crate::error::Result;
-use crate::listen::{self, Axis, Heard, Position};
-use crate::realise::{Expression, Method};
+use crate::grammar::{Axis, Position};
+use crate::listen::{self, Heard};
+use crate::expression::Expression;
+use crate::options::Method;
 use crate::relation::{Relation, COUNT};
 use crate::scene::Scene;
-use crate::select::{Candidate, Networks, Options};
+use crate::nets::{Candidate, Networks};
+use crate::options::Options;
 
 /// How many of the target's best-fitting one-relation candidates are paired into
 /// two-relation candidates.
@@ -460,9 +463,9 @@ pub fn describe_all<N: Networks>(nets: &N, scene: &Scene, opts: &Options) -> Vec
 mod tests {
     use super::*;
     use crate::listen::Clause;
-    use crate::realise::Form;
-    use crate::scene::BoxFormat;
-    use crate::select::testnet::RuleNet;
+    use crate::grammar::Form;
+    use crate::geom::BoxFormat;
+    use crate::nets::testnet::RuleNet;
 
     fn scene(boxes: &[[f32; 4]], labels: &[&str]) -> Scene {
         Scene::new(boxes, BoxFormat::Xywh, None, labels).unwrap()

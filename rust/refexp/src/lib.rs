@@ -4,44 +4,43 @@
 //! Expressions for Real-World Environments" (IROS 2019) and, as its baseline, KRREG
 //! (Kunze et al. 2017). The pipeline is scene → pair features → networks → selection → words:
 //!
-//! * [`scene`]: validated boxes and labels, encoded as the networks expect;
-//! * [`relation`]: the six relations, their words and the paper's geometric rules;
-//! * [`mlp`] and [`model`]: the RPN and RIN networks, loaded from safetensors;
-//! * [`kernel`]: their batched evaluation, with the instruction set chosen at run time;
-//! * [`select`]: the learned method, KRREG and the checked speaker;
-//! * [`listen`]: the listeners, shared by the checked speaker and `refexp.resolve`;
-//! * [`realise`]: the resulting [`realise::Expression`];
-//! * [`stream`]: the stateful speaker for a stream of frames;
-//! * [`scene_file`] and [`annotate`]: scene files, and annotating a dataset of them.
+//! Modules, from the bottom (the vocabulary every other module uses) to the top:
 //!
-//! Nothing here knows Python; the bindings live in `py.rs` behind the `python` feature.
+//! * [`error`], [`geom`] (boxes, formats, IoU), [`relation`] (the six relations, their words
+//!   and the paper's rules), [`grammar`] (forms, positions, labels, the words), [`options`];
+//! * [`scene`]: validated boxes and labels, encoded as the networks expect;
+//! * [`expression`]: the result of a description;
+//! * [`nets`]: the RPN and RIN networks, their weights and batched kernels;
+//! * [`listen`]: the listeners, shared by the checked speaker and `refexp.resolve`;
+//! * [`speak`]: the learned method, KRREG and the checked speaker;
+//! * [`speaker`]: the stateful speaker for a stream of frames;
+//! * [`io`] (bounded reads, scene files, COCO, Arrow columns) and [`annotate`] (datasets);
+//! * [`parallel`]: refexp's thread pool.
+//!
+//! Nothing here knows Python; the bindings are the `refexp-py` crate.
 
 pub mod annotate;
-pub mod coco;
 pub mod error;
+pub mod expression;
+pub mod geom;
+pub mod grammar;
 pub mod io;
-pub mod kernel;
-pub mod label;
 pub mod listen;
-pub mod mlp;
-pub mod model;
+pub mod nets;
+pub mod options;
 pub mod parallel;
-pub mod realise;
 pub mod relation;
 pub mod scene;
-pub mod scene_file;
-pub mod select;
-pub mod stream;
-
-#[cfg(feature = "python")]
-mod py;
+pub mod speak;
+pub mod speaker;
 
 pub use error::{Error, Result};
-pub use model::Model;
-pub use realise::{Expression, Method};
+pub use expression::Expression;
+pub use geom::BoxFormat;
+pub use nets::model::Model;
+pub use options::{Method, Options};
 pub use relation::Relation;
-pub use scene::{BoxFormat, Scene};
-pub use select::Options;
+pub use scene::Scene;
 
 /// The most box pairs one call may evaluate (each through RPN, and the listeners' tables):
 /// describing object `t` needs (objects of its class) x (N - 1) pairs, `describe_all`
@@ -83,9 +82,9 @@ pub fn describe_in_camera_frame(
     scene.check_target(target)?;
     check_budget(scene, Some(target))?;
     match method {
-        Method::Learned => select::learned::describe(model, scene, target, opts),
-        Method::Krreg => select::krreg::describe(model, scene, target, opts),
-        Method::Checked => select::checked::describe(model, scene, target, opts),
+        Method::Learned => speak::learned::describe(model, scene, target, opts),
+        Method::Krreg => speak::krreg::describe(model, scene, target, opts),
+        Method::Checked => speak::checked::describe(model, scene, target, opts),
     }
 }
 
@@ -127,11 +126,11 @@ pub fn describe_all(
 ) -> Result<Vec<Expression>> {
     check_budget(scene, None)?;
     let all = match method {
-        Method::Learned => select::learned::describe_all(model, scene, opts),
-        Method::Checked => select::checked::describe_all(model, scene, opts),
+        Method::Learned => speak::learned::describe_all(model, scene, opts),
+        Method::Checked => speak::checked::describe_all(model, scene, opts),
         Method::Krreg => (0..scene.len())
             .map(|t| {
-                select::krreg::describe(model, scene, t, opts)
+                speak::krreg::describe(model, scene, t, opts)
                     .unwrap_or_else(|_| Expression::none(t, Method::Krreg))
             })
             .collect(),

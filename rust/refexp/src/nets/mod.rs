@@ -1,11 +1,14 @@
-//! Choosing what to say: the paper's learned method and the KRREG baseline.
+//! The networks: where relation presence (RPN) and informativeness (RIN) come from.
+//!
+//! * [`Networks`]: what the speakers and listeners ask of them (a trait, so that tests plug in
+//!   rule-based stand-ins);
+//! * [`mlp`]: dense layers; [`model`]: RPN + RIN with their weights file; [`kernel`]: their
+//!   batched evaluation, with the instruction set chosen at run time.
 
-pub mod checked;
-pub mod krreg;
-pub mod learned;
+pub mod kernel;
+pub mod mlp;
+pub mod model;
 
-use crate::error::{input_err, Result};
-use crate::realise::View;
 use crate::relation::{Relation, COUNT};
 use crate::scene::Scene;
 
@@ -46,7 +49,7 @@ impl Query {
     }
 }
 
-/// Where relation presence and informativeness come from. [`crate::model::Model`] is the real
+/// Where relation presence and informativeness come from. [`crate::nets::model::Model`] is the real
 /// one (batched kernels); tests plug in others.
 pub trait Networks: Sync {
     /// Per-scene working memory: prepared once per call, then reused for every pair.
@@ -75,76 +78,11 @@ pub trait Networks: Sync {
     fn score(&self, w: &mut Self::Work, scene: &Scene, i: usize, cands: &mut [Candidate]);
 }
 
-/// Distance scale of the soft listener, in normalised image units.
-pub const DEFAULT_SIGMA: f32 = 0.3;
-/// Smallest lead the checked speaker requires of the soft listener (see the README's
-/// measurements).
-pub const DEFAULT_CHECK_MARGIN: f32 = 0.2;
-
-/// Settings of the methods.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Options {
-    /// A relation is present when its RPN probability is strictly above this (the paper: 0.5).
-    pub threshold: f32,
-    /// The soft listener's distance scale (checked method).
-    pub sigma: f32,
-    /// The lead the checked speaker requires of the soft listener.
-    pub margin: f32,
-    /// The point of view of the words (applied when they are said, after selection: the
-    /// choice is the same from every view).
-    pub view: View,
-}
-
-impl Default for Options {
-    fn default() -> Self {
-        Options {
-            threshold: 0.5,
-            sigma: DEFAULT_SIGMA,
-            margin: DEFAULT_CHECK_MARGIN,
-            view: View::default(),
-        }
-    }
-}
-
-impl Options {
-    /// Options with a checked threshold (and the default listener settings).
-    pub fn new(threshold: f32) -> Result<Options> {
-        if !(threshold.is_finite() && (0.0..1.0).contains(&threshold)) {
-            return Err(input_err!(
-                "threshold must be a number in [0, 1), got {threshold}"
-            ));
-        }
-        Ok(Options {
-            threshold,
-            ..Options::default()
-        })
-    }
-
-    /// The checked speaker's listener settings, checked.
-    pub fn with_listener(self, sigma: f32, margin: f32) -> Result<Options> {
-        if !(sigma.is_finite() && sigma > 0.0 && (0.0..1.0).contains(&margin)) {
-            return Err(input_err!(
-                "sigma must be > 0 and margin in [0, 1), got {sigma}, {margin}"
-            ));
-        }
-        Ok(Options {
-            sigma,
-            margin,
-            ..self
-        })
-    }
-
-    /// The options with words said from `view`.
-    pub fn with_view(self, view: View) -> Options {
-        Options { view, ..self }
-    }
-}
-
 #[cfg(test)]
 pub(crate) mod testnet {
     //! A rule-based stand-in for the networks, so selection can be tested with known answers.
     use super::*;
-    use crate::scene::BoxXywh;
+    use crate::geom::BoxXywh;
 
     /// The relations of a presence vector above the threshold, in [`Relation::ALL`] order.
     #[inline]

@@ -25,9 +25,10 @@
 //! object fits never pick one). The lead `(best - second) / best` is the margin an
 //! expression wins by.
 
-use crate::relation::{Frame, Relation, COUNT};
+use crate::grammar::{Axis, Position};
+use crate::relation::{Relation, COUNT};
 use crate::scene::Scene;
-use crate::select::Networks;
+use crate::nets::Networks;
 
 /// Smallest gap between centres, in mean box extents along the axis, that the strict
 /// listener accepts as a clear ordering.
@@ -52,78 +53,6 @@ pub fn floor(heard: &Heard) -> f32 {
 pub fn floor_of(clauses: usize) -> f32 {
     MIN_FIT.powi(i32::try_from(clauses).unwrap_or(i32::MAX))
 }
-
-/// An axis of the image.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum Axis {
-    /// Left to right.
-    X,
-    /// Top to bottom.
-    Y,
-}
-
-/// "the k-th from the left / right / top / bottom".
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub struct Position {
-    pub axis: Axis,
-    /// Counting from the right (X) or from the bottom (Y).
-    pub from_end: bool,
-    /// 0 for the extreme one ("on the left"), 1 for "the second ... from the left", ...
-    pub rank: usize,
-}
-
-impl Position {
-    /// The words after the label: "on the left", "from the top" (with the ordinal before the
-    /// label, see [`Position::ordinal`]).
-    pub fn words(self) -> &'static str {
-        self.words_for(false)
-    }
-
-    /// [`Position::words`], with the listener's own sides when `personal`: "on your left",
-    /// "from your right" (top and bottom are the same for everyone and stay as they are).
-    pub fn words_for(self, personal: bool) -> &'static str {
-        match (self.axis, self.from_end, self.rank == 0, personal) {
-            (Axis::X, false, true, false) => "on the left",
-            (Axis::X, true, true, false) => "on the right",
-            (Axis::X, false, false, false) => "from the left",
-            (Axis::X, true, false, false) => "from the right",
-            (Axis::X, false, true, true) => "on your left",
-            (Axis::X, true, true, true) => "on your right",
-            (Axis::X, false, false, true) => "from your left",
-            (Axis::X, true, false, true) => "from your right",
-            (Axis::Y, false, true, _) => "at the top",
-            (Axis::Y, true, true, _) => "at the bottom",
-            (Axis::Y, false, false, _) => "from the top",
-            (Axis::Y, true, false, _) => "from the bottom",
-        }
-    }
-
-    /// "second", "third", ... for rank 1, 2, ...; None for the extreme one.
-    pub fn ordinal(self) -> Option<&'static str> {
-        ORDINALS.get(self.rank).copied().flatten()
-    }
-
-    /// The position a listener in `frame` names for what the camera sees as `self`: facing
-    /// the camera, left and right swap (top and bottom do not).
-    pub fn in_frame(self, frame: Frame) -> Position {
-        match (frame, self.axis) {
-            (Frame::Facing, Axis::X) => Position {
-                from_end: !self.from_end,
-                ..self
-            },
-            _ => self,
-        }
-    }
-}
-
-/// Ordinal words by rank (rank 0 is said without one).
-pub const ORDINALS: [Option<&str>; 5] = [
-    None,
-    Some("second"),
-    Some("third"),
-    Some("fourth"),
-    Some("fifth"),
-];
 
 /// One clause: every relation in `relations` holds to some object among `references`.
 #[derive(Clone, Debug, PartialEq)]
@@ -414,8 +343,8 @@ pub fn ground<N: Networks>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::scene::BoxFormat;
-    use crate::select::testnet::RuleNet;
+    use crate::geom::BoxFormat;
+    use crate::nets::testnet::RuleNet;
 
     fn scene() -> Scene {
         // Two cups left of a book (one near, one far), a plate below.

@@ -24,7 +24,7 @@
 use serde_json::{Map, Value};
 
 use crate::error::{Error, Result};
-use crate::scene::BoxFormat;
+use crate::geom::BoxFormat;
 
 /// A scene file, checked against the schema (the boxes are not yet checked against the
 /// image: that is [`crate::scene::Scene::new`]'s job).

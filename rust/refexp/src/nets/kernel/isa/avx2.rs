@@ -7,10 +7,10 @@ use super::super::Isa;
 use super::x86::simd_impl;
 
 #[derive(Clone, Copy)]
-pub(in crate::kernel) struct Avx2(());
+pub(in crate::nets::kernel) struct Avx2(());
 
 impl Avx2 {
-    pub(in crate::kernel) fn new() -> Option<Avx2> {
+    pub(in crate::nets::kernel) fn new() -> Option<Avx2> {
         Isa::Avx2.supported().then_some(Avx2(()))
     }
 }

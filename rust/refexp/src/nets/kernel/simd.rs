@@ -2,7 +2,7 @@
 
 /// A vector of lanes and the few operations the kernels need. Each implementation is a token
 /// that exists only where the CPU supports it.
-pub(in crate::kernel) trait Simd: Copy {
+pub(in crate::nets::kernel) trait Simd: Copy {
     const LANES: usize;
     type V: Copy;
     fn splat(self, x: f32) -> Self::V;
@@ -27,10 +27,10 @@ pub(in crate::kernel) trait Simd: Copy {
     fn madd1(self, a: f32, b: f32, c: f32) -> f32;
 }
 
-pub(in crate::kernel) const MAGIC: f32 = 12_582_912.0; // 1.5 * 2^23: adding it rounds to an integer
+pub(in crate::nets::kernel) const MAGIC: f32 = 12_582_912.0; // 1.5 * 2^23: adding it rounds to an integer
 
 #[inline(always)]
-pub(in crate::kernel) fn pow2_bits(t: f32) -> f32 {
+pub(in crate::nets::kernel) fn pow2_bits(t: f32) -> f32 {
     let n = (t.to_bits() as i32).wrapping_sub(MAGIC.to_bits() as i32);
     f32::from_bits((n.wrapping_add(127) << 23) as u32)
 }
@@ -38,7 +38,7 @@ pub(in crate::kernel) fn pow2_bits(t: f32) -> f32 {
 /// `e^x` to within 2 ulp on [-87, 88] (Cephes' `expf` polynomial) on a vector; inputs beyond
 /// are clamped (NaN becomes `e^-87`).
 #[inline(always)]
-pub(in crate::kernel) fn exp<S: Simd>(s: S, x: S::V) -> S::V {
+pub(in crate::nets::kernel) fn exp<S: Simd>(s: S, x: S::V) -> S::V {
     let x = s.min(s.max(x, s.splat(-87.0)), s.splat(88.0));
     let t = s.add(s.mul(x, s.splat(std::f32::consts::LOG2_E)), s.splat(MAGIC));
     let n = s.sub(t, s.splat(MAGIC));

@@ -7,10 +7,10 @@ use super::super::Isa;
 use super::x86::simd_impl;
 
 #[derive(Clone, Copy)]
-pub(in crate::kernel) struct Avx512(());
+pub(in crate::nets::kernel) struct Avx512(());
 
 impl Avx512 {
-    pub(in crate::kernel) fn new() -> Option<Avx512> {
+    pub(in crate::nets::kernel) fn new() -> Option<Avx512> {
         Isa::Avx512.supported().then_some(Avx512(()))
     }
 }

@@ -20,10 +20,12 @@
 //! relations are judged independently. The README's evaluation section measures each case.
 
 use crate::error::Result;
-use crate::realise::{Expression, Method};
+use crate::expression::Expression;
+use crate::options::Method;
 use crate::relation::{Relation, COUNT};
 use crate::scene::Scene;
-use crate::select::{Networks, Options};
+use crate::nets::Networks;
+use crate::options::Options;
 
 /// Relation priority, highest first: the paper's example puts "behind" before "to the left of";
 /// Kunze's "close"/"distant" are replaced by "on top of"/"at the bottom of", last.
@@ -167,8 +169,8 @@ fn search<N: Networks>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::scene::BoxFormat;
-    use crate::select::testnet::RuleNet;
+    use crate::geom::BoxFormat;
+    use crate::nets::testnet::RuleNet;
 
     fn scene(boxes: &[[f32; 4]], labels: &[&str]) -> Scene {
         Scene::new(boxes, BoxFormat::Xywh, None, labels).unwrap()

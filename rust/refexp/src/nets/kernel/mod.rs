@@ -26,10 +26,10 @@
 use std::sync::atomic::{AtomicU8, Ordering};
 
 use crate::error::{model_err, Result};
-use crate::mlp::{Activation, Mlp};
+use crate::nets::mlp::{Activation, Mlp};
 use crate::relation::{Relation, COUNT};
-use crate::scene::BoxXywh;
-use crate::select::{Candidate, Query};
+use crate::geom::BoxXywh;
+use crate::nets::{Candidate, Query};
 
 /// Calls `$f` of the path's module with its token; every path's functions are compiled from
 /// the same generic bodies.
@@ -447,7 +447,7 @@ impl Engine {
     }
 
     /// `w` ready for `boxes`, on the path it was prepared for: prepared again when it was
-    /// made for other boxes (never the case through [`crate::select::Networks::with_work`],
+    /// made for other boxes (never the case through [`crate::nets::Networks::with_work`],
     /// but then no caller can get numbers of another scene).
     fn ready(&self, boxes: &[BoxXywh], w: &mut Work) -> Isa {
         match w.isa {
@@ -652,7 +652,7 @@ mod tests {
 
     #[test]
     fn memory_of_another_scene_gives_this_scenes_numbers() {
-        let model = crate::model::tests::toy_model();
+        let model = crate::nets::model::tests::toy_model();
         let e = model.engine();
         let a: Vec<BoxXywh> = (0..7)
             .map(|k| [0.1 * k as f32, 0.3, 0.08, 0.1 + 0.02 * k as f32])

@@ -38,12 +38,16 @@
 use std::collections::HashMap;
 
 use crate::error::{input_err, Result};
-use crate::listen::{self, Clause, Heard, Position};
-use crate::model::Model;
-use crate::realise::{Continuity, Expression, Form, Method};
+use crate::grammar::Position;
+use crate::listen::{self, Clause, Heard};
+use crate::nets::model::Model;
+use crate::expression::{Continuity, Expression};
+use crate::grammar::Form;
+use crate::options::Method;
 use crate::relation::Relation;
-use crate::scene::{BoxFormat, BoxXywh, Scene, MAX_OBJECTS};
-use crate::select::Options;
+use crate::geom::{BoxFormat, BoxXywh};
+use crate::scene::{Scene, MAX_OBJECTS};
+use crate::options::Options;
 
 /// The stateful speaker's settings.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -31,10 +31,12 @@
 use rayon::prelude::*;
 
 use crate::error::Result;
-use crate::realise::{Expression, Method};
+use crate::expression::Expression;
+use crate::options::Method;
 use crate::relation::COUNT;
 use crate::scene::Scene;
-use crate::select::{Candidate, Networks, Options, Query};
+use crate::nets::{Candidate, Networks, Query};
+use crate::options::Options;
 
 /// Eq. 2: for each relation, the candidate with the highest informativeness (first on ties).
 pub fn kept(cands: &[Candidate]) -> [Option<Candidate>; COUNT] {
@@ -243,10 +245,10 @@ pub fn describe_all<N: Networks>(net: &N, scene: &Scene, opts: &Options) -> Vec<
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::model::tests::toy_model;
+    use crate::nets::model::tests::toy_model;
     use crate::relation::Relation;
-    use crate::scene::BoxFormat;
-    use crate::select::testnet::RuleNet;
+    use crate::geom::BoxFormat;
+    use crate::nets::testnet::RuleNet;
 
     fn scene(boxes: &[[f32; 4]], labels: &[&str]) -> Scene {
         Scene::new(boxes, BoxFormat::Xywh, None, labels).unwrap()

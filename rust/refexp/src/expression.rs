@@ -1,75 +1,9 @@
-//! The result of a description and its words: "the <target> <phrase> the <reference>".
+//! The result of a description: the words ([`crate::grammar::render`]) and their parts.
 
-use crate::listen::Position;
-use crate::relation::{Frame, Relation};
+use crate::grammar::{render, Form, Position};
+use crate::options::{Method, View};
+use crate::relation::Relation;
 use crate::scene::Scene;
-
-/// Which algorithm produced an expression.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum Method {
-    /// The paper's RPN + RIN method with ambiguity elimination.
-    Learned,
-    /// Kunze et al.'s relative referring expression generation (the baseline).
-    Krreg,
-    /// The speaker that checks its words with both listeners before saying them.
-    Checked,
-}
-
-impl Method {
-    /// The name used in the API.
-    pub fn name(self) -> &'static str {
-        match self {
-            Method::Learned => "learned",
-            Method::Krreg => "krreg",
-            Method::Checked => "checked",
-        }
-    }
-
-    /// Parses [`Method::name`].
-    pub fn parse(s: &str) -> Option<Method> {
-        match s {
-            "learned" => Some(Method::Learned),
-            "krreg" => Some(Method::Krreg),
-            "checked" => Some(Method::Checked),
-            _ => None,
-        }
-    }
-}
-
-/// The shape of an expression.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum Form {
-    /// "the cup"
-    Type,
-    /// "the cup to the left of the book"
-    Relation,
-    /// Two relations: "the cup to the left of the book and behind the plate" (KRREG:
-    /// "the cup behind and to the left of the book").
-    Relations,
-    /// "the cup on the left", "the second cup from the top"
-    Position,
-}
-
-impl Form {
-    /// The name used in the API.
-    pub fn name(self) -> &'static str {
-        match self {
-            Form::Type => "type",
-            Form::Relation => "relation",
-            Form::Relations => "relations",
-            Form::Position => "position",
-        }
-    }
-}
-
-/// Whose point of view the words take.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
-pub struct View {
-    /// The frame left / right and in front of / behind are said in.
-    pub frame: Frame,
-    /// Positions name the listener's sides: "the cup on your left".
-    pub personal: bool,
-}
 
 /// Why a stateful speaker's words for an object are what they are (see [`crate::stream`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -279,47 +213,28 @@ impl Expression {
         self
     }
 
-    /// The words of the expression's parts: the one place they are put together.
+    /// The words of the expression's parts ([`crate::grammar::render`]).
     fn render(&self, scene: &Scene) -> String {
         if !self.found {
             return String::new();
         }
-        let label = scene.label(self.target);
-        if let (Form::Position, Some(p)) = (self.form, self.position) {
-            let words = p.words_for(self.view.personal);
-            return match p.ordinal() {
-                Some(nth) => format!("the {nth} {label} {words}"),
-                None => format!("the {label} {words}"),
-            };
-        }
-        match self.references.as_slice() {
-            [] => format!("the {label}"),
-            // KRREG's "behind and to the left of the book": several relations, one reference.
-            [v] => {
-                let phrase: Vec<&str> = self.relations.iter().map(|r| r.phrase()).collect();
-                format!(
-                    "the {label} {} the {}",
-                    phrase.join(" and "),
-                    scene.label(*v)
-                )
-            }
-            refs => {
-                let words: Vec<String> = self
-                    .relations
-                    .iter()
-                    .zip(refs)
-                    .map(|(r, &v)| format!("{} the {}", r.phrase(), scene.label(v)))
-                    .collect();
-                format!("the {label} {}", words.join(" and "))
-            }
-        }
+        render::words(
+            scene,
+            self.target,
+            self.form,
+            self.position,
+            &self.relations,
+            &self.references,
+            self.view.personal,
+        )
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::scene::BoxFormat;
+    use crate::relation::Frame;
+    use crate::geom::BoxFormat;
 
     #[test]
     fn words() {
@@ -369,7 +284,7 @@ mod tests {
             &s,
             0,
             Position {
-                axis: crate::listen::Axis::X,
+                axis: crate::grammar::Axis::X,
                 from_end: false,
                 rank: 1,
             },

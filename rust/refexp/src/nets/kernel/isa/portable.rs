@@ -4,9 +4,9 @@ use super::super::simd::{pow2_bits, Simd};
 
 /// Any CPU: eight lanes as an array (the compiler vectorises what it can).
 #[derive(Clone, Copy)]
-pub(in crate::kernel) struct Portable;
+pub(in crate::nets::kernel) struct Portable;
 
-pub(in crate::kernel) type Arr = [f32; 8];
+pub(in crate::nets::kernel) type Arr = [f32; 8];
 
 impl Simd for Portable {
     const LANES: usize = 8;

@@ -5,7 +5,7 @@
 //! "in front of" means lower in the image (the paper's 2D proxy for depth), unless the scene
 //! has measured depth (see [`Relation::depth_rule_holds`]).
 
-use crate::scene::BoxXywh;
+use crate::geom::BoxXywh;
 
 /// A spatial relation "target REL reference".
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
