@@ -1,7 +1,7 @@
 //! Criterion benches of the core: describe (checked, learned, KRREG), describe_all and the
 //! networks.
 //!
-//! The model is `REFEXP_MODEL` when set, else the bundled `python/refexp/data/default.safetensors`
+//! The model is `REFEXP_MODEL` when set, else the bundled `python/refexp/weights/default.safetensors`
 //! when present, else random weights of the paper's layer sizes (same cost per pair).
 
 use std::collections::BTreeMap;
@@ -45,7 +45,7 @@ fn random_net(rng: &mut Lcg, sizes: &[usize], last: Activation) -> Mlp {
 
 fn model() -> Model {
     let path = std::env::var("REFEXP_MODEL")
-        .unwrap_or_else(|_| "python/refexp/data/default.safetensors".to_string());
+        .unwrap_or_else(|_| "python/refexp/weights/default.safetensors".to_string());
     if Path::new(&path).is_file() {
         if let Ok(m) = Model::load(Path::new(&path)) {
             return m;
@@ -96,7 +96,7 @@ fn benches(c: &mut Criterion) {
             g.bench_with_input(BenchmarkId::new(name, n), &s, |b, s| {
                 b.iter(|| {
                     t = (t + 1) % n;
-                    describe(&m, s, black_box(t), method, &opts)
+                    describe(&m, s, black_box(t), &Options { method, ..opts })
                 })
             });
         }
@@ -108,7 +108,7 @@ fn benches(c: &mut Criterion) {
         let s = scene(n, n as u64);
         for (name, method) in [("checked", Method::Checked), ("learned", Method::Learned)] {
             g.bench_with_input(BenchmarkId::new(name, n), &s, |b, s| {
-                b.iter(|| describe_all(&m, s, method, &opts))
+                b.iter(|| describe_all(&m, s, &Options { method, ..opts }))
             });
         }
     }
@@ -136,7 +136,7 @@ fn benches(c: &mut Criterion) {
             b.iter(|| {
                 t = (t + 1) % 20;
                 let s = Scene::new(black_box(&raw), BoxFormat::Xywh, None, &labels)?;
-                describe(&m, &s, t, method, &opts)
+                describe(&m, &s, t, &Options { method, ..opts })
             })
         });
     }

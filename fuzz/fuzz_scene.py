@@ -19,7 +19,7 @@ import atheris
 
 with atheris.instrument_imports():
     import refexp
-    from refexp.scene_file import parse_scene_text
+    from refexp.data.scene_file import parse_scene_text
 
 SPECIAL = [
     0.0,

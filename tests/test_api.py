@@ -79,7 +79,7 @@ def test_expression_fields(dogan_model: refexp.Model) -> None:
     assert isinstance(e, refexp.Expression)
     assert str(e) == e.text and e.text.startswith("the banana ")
     assert e.target == 2 and e.target_label == "banana" and e.method == "learned"
-    assert e.form == "relation" and e.references == (e.reference,) and e.margin is None
+    assert e.form == "relation" and e.references == (e.reference,) and e.lead is None
     assert e.relation in refexp.RELATIONS and e.relations == (e.relation,)
     assert e.reference is not None and e.reference_label == L[e.reference]
     assert (
@@ -91,11 +91,11 @@ def test_expression_fields(dogan_model: refexp.Model) -> None:
     assert e.found and isinstance(e.unique, bool)
     d = e.to_dict()
     assert d["text"] == e.text and d["relations"] == e.relations and set(d) >= {"unique", "found"}
-    assert set(d) >= {"form", "margin", "references", "position"}
+    assert set(d) >= {"form", "lead", "references", "position", "personal"}
     # The default method is the checked speaker: the same object, checked words.
     c = refexp.describe(B, L, 2, image_size=SIZE, model=dogan_model)
     assert c.method == "checked" and c.target == 2 and c.unique
-    assert c.margin is not None and c.margin > refexp.DEFAULT_CHECK_MARGIN
+    assert c.lead is not None and c.lead > refexp.DEFAULT_MIN_LEAD
     assert c.to_dict()["form"] == c.form in ("relation", "position", "relations")
     assert repr(e).startswith("Expression('the banana")
     k = refexp.describe(B, L, 2, image_size=SIZE, model=dogan_model, method="krreg")
@@ -254,8 +254,8 @@ def test_a_missing_extra_is_one_error_that_names_it(
     import sys
 
     from refexp.detect import load_image
-    from refexp.draw import draw_expression
-    from refexp.evaluate import plot_report
+    from refexp.research.draw import draw_expression
+    from refexp.research.evaluate import plot_report
 
     for module in ("PIL", "PIL.Image", "matplotlib", "pyarrow", "pyarrow.parquet"):
         monkeypatch.setitem(sys.modules, module, None)  # import raises ImportError

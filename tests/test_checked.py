@@ -44,12 +44,12 @@ def test_unique_words_resolve_to_their_target(
         for t, e in enumerate(said):
             assert e.method == "checked" and e.found and e.text.startswith("the ")
             assert e.form in ("type", "relation", "relations", "position")
-            assert e.margin is not None and -1.0 <= e.margin <= 1.0
+            assert e.lead is not None and -1.0 <= e.lead <= 1.0
             assert e == refexp.describe(boxes, labels, t, box_format="xywh", model=model)
             assert parse(e, labels).form == e.form
             if not e.unique:
                 continue
-            assert e.margin > refexp.DEFAULT_CHECK_MARGIN
+            assert e.lead > refexp.DEFAULT_MIN_LEAD
             soft = refexp.resolve(e, boxes, labels, box_format="xywh", model=model)
             strict = refexp.resolve_strict(e, boxes, labels, box_format="xywh")
             assert soft.referent == t, (e.text, soft)
@@ -117,13 +117,13 @@ def test_every_form_parses_and_resolves() -> None:
 def test_the_checked_speaker_on_a_row_of_cups() -> None:
     said = refexp.describe_all(ROW, ROW_LABELS, box_format="xywh")
     assert [e.form for e in said][3:] == ["type", "type"]
-    assert said[3].text == "the book" and said[3].unique and said[3].margin == 1.0
+    assert said[3].text == "the book" and said[3].unique and said[3].lead == 1.0
     for t in range(3):
         e = said[t]
         assert e.unique, e.text
         assert refexp.resolve(e, ROW, ROW_LABELS, box_format="xywh").referent == t
     d = said[0].to_dict()
-    assert d["form"] == said[0].form and d["margin"] == pytest.approx(said[0].margin)
+    assert d["form"] == said[0].form and d["lead"] == pytest.approx(said[0].lead)
 
 
 def test_nothing_distinguishes_identical_objects_but_it_still_speaks() -> None:
@@ -131,17 +131,17 @@ def test_nothing_distinguishes_identical_objects_but_it_still_speaks() -> None:
     for t in (0, 1):
         e = refexp.describe(boxes, ["cup", "cup", "book"], t, box_format="xywh")
         assert e.found and " cup" in e.text and not e.unique
-        assert e.margin is not None and e.margin <= refexp.DEFAULT_CHECK_MARGIN
+        assert e.lead is not None and e.lead <= refexp.DEFAULT_MIN_LEAD
 
 
 def test_check_settings_are_validated_and_used() -> None:
-    with pytest.raises(refexp.InputError, match="margin"):
-        refexp.describe(ROW, ROW_LABELS, 0, box_format="xywh", margin=1.5)
+    with pytest.raises(refexp.InputError, match="min_lead"):
+        refexp.describe(ROW, ROW_LABELS, 0, box_format="xywh", min_lead=1.5)
     with pytest.raises(refexp.InputError, match="sigma"):
         refexp.describe(ROW, ROW_LABELS, 0, box_format="xywh", sigma=0.0)
     # A stricter check: whatever is marked unique wins by more than the margin asked.
     for margin in (0.0, 0.5, 0.9, 0.999):
         for t in range(3):
-            e = refexp.describe(ROW, ROW_LABELS, t, box_format="xywh", margin=margin)
-            assert e.found and (not e.unique or e.margin > margin), (margin, e)
-    assert DEFAULT_MARGIN <= refexp.DEFAULT_CHECK_MARGIN
+            e = refexp.describe(ROW, ROW_LABELS, t, box_format="xywh", min_lead=margin)
+            assert e.found and (not e.unique or e.lead > margin), (margin, e)
+    assert DEFAULT_MARGIN <= refexp.DEFAULT_MIN_LEAD

@@ -40,7 +40,7 @@ def test_describe_json_and_all(model_file: Path) -> None:
     r = run("describe", str(SCENE), "-t", "1", "--json", "--model", str(model_file))
     d = json.loads(r.stdout)
     assert d["target"] == 1 and d["target_label"] == "banana" and d["method"] == "checked"
-    assert d["form"] in ("relation", "relations", "position") and d["margin"] is not None
+    assert d["form"] in ("relation", "relations", "position") and d["lead"] is not None
     r = run(
         "describe", str(SCENE), "--all", "--json", "--method", "krreg", "--model", str(model_file)
     )
@@ -78,7 +78,7 @@ def test_convert_keras_cli(keras_paths: tuple[Path, Path], tmp_path: Path) -> No
 
 
 def test_scene_file_schema_errors(tmp_path: Path) -> None:
-    from refexp.scene_file import parse_scene
+    from refexp.data.scene_file import parse_scene
 
     for doc, msg in (
         ([], "top level"),

@@ -11,9 +11,9 @@ import pytest
 
 import refexp
 from refexp.cli import main
-from refexp.dataset import COLUMNS, plan_chunks
-from refexp.scene_file import parse_scene_text
-from refexp.scenes import iter_lines, iter_scenes, write_scenes
+from refexp.data.annotate import COLUMNS, plan_chunks
+from refexp.data.scene_file import parse_scene_text
+from refexp.data.sources import iter_lines, iter_scenes, write_scenes
 
 from conftest import need_module, need_shared
 
@@ -83,12 +83,14 @@ def test_folder_and_openimages_scenes(tmp_path: Path) -> None:
         "b,x,/m/dog,1,0.0,0.5,0.0,0.5\n"
     )
     names = tmp_path / "classes.csv"
-    names.write_text("/m/cup,Cup\n")
+    names.write_text("/m/cup,Cup\n/m/dog,Dog\n")
     oi = list(iter_scenes(csv, "openimages", classes=names))
     assert [d["id"] for d in oi] == ["a", "b"]
     assert [o["label"] for o in oi[0]["objects"]] == ["Cup", "Cup"]
-    assert oi[1]["objects"][0]["label"] == "/m/dog"
+    assert oi[1]["objects"][0]["label"] == "Dog"
     assert oi[0]["objects"][1]["box"] == pytest.approx([0.5, 0.1, 0.1, 0.2])
+    # Without class names the labels are the MIDs, as documented.
+    assert list(iter_scenes(csv, "openimages"))[1]["objects"][0]["label"] == "/m/dog"
     csv.write_text(csv.read_text() + "a,x,/m/cup,1,0.7,0.8,0.1,0.3\n")
     with pytest.raises(refexp.InputError, match="sort the file"):
         list(iter_scenes(csv, "openimages"))

@@ -12,8 +12,8 @@ import pytest
 
 import refexp
 from refexp import ModelError
-from refexp.train.data import load_25vrd, load_images, split_of
-from refexp.train.datasets import mirror_images, rin_set, rpn_multilabel_set
+from refexp.data.annotations import load_25vrd, load_images, split_of
+from refexp.research.train.datasets import mirror_images, rin_set, rpn_multilabel_set
 
 from conftest import need_module, need_shared
 
@@ -93,7 +93,7 @@ def test_25vrd_on_the_shared_data() -> None:
 
 
 def test_multilabel_set_labels() -> None:
-    from refexp.train.data import AnnotatedImage
+    from refexp.data.annotations import AnnotatedImage
 
     boxes = np.array([[0.1, 0.4, 0.1, 0.1], [0.5, 0.4, 0.1, 0.1]], np.float32)
     im = AnnotatedImage("x", 1, 1, boxes, ["cup", "book"], {(0, 1, R["left_of"])})
@@ -117,7 +117,7 @@ def tied_model(seed: int, output: str = "sigmoid") -> tuple[refexp.Model, object
     need_module("torch")
     import torch
 
-    from refexp.train.fit import FitConfig, build_rin, build_rpn, to_model
+    from refexp.research.train.fit import FitConfig, build_rin, build_rpn, to_model
 
     cfg = FitConfig(mirror=True, rpn_output=output)
     torch.manual_seed(seed)
@@ -135,7 +135,7 @@ def mirrored(b: np.ndarray) -> np.ndarray:
 
 
 def test_tied_networks_are_mirror_equivariant_and_match_torch() -> None:
-    from refexp.train.fit import predict
+    from refexp.research.train.fit import predict
 
     rng = np.random.default_rng(4)
     t = rng.uniform(0, 0.5, (2000, 4)).astype(np.float32)

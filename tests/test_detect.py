@@ -23,7 +23,7 @@ from refexp.detect import (
     from_ultralytics,
     from_vision_msgs,
 )
-from refexp.targets import select_target
+from refexp.cli.targets import select_target
 
 from conftest import need_module, need_shared
 
@@ -330,7 +330,7 @@ def test_draw_marks_every_object_a_position_mentions(tmp_path: Path) -> None:
     need_module("PIL")
     from PIL import Image
 
-    from refexp.draw import PEER_COLOUR, TARGET_COLOUR, draw_expression
+    from refexp.research.draw import PEER_COLOUR, TARGET_COLOUR, draw_expression
 
     boxes = [[40, 200, 100, 260], [300, 200, 360, 260], [560, 200, 620, 260]]
     labels = ["cup", "cup", "cup"]

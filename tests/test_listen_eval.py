@@ -14,7 +14,7 @@ import pytest
 
 import refexp
 from refexp import InputError
-from refexp.evaluate import BenchScene, Said, Table, benchmark_scenes, bootstrap_interval, evaluate
+from refexp.research.evaluate import BenchScene, Said, Table, benchmark_scenes, bootstrap_interval, evaluate
 from refexp.listen import parse
 
 from conftest import need_module, need_shared
@@ -55,7 +55,7 @@ def test_soft_listener_prefers_the_nearer_fit_and_knows_ties() -> None:
     assert r.referent == 1 and not r.unclear and r.scores[1] > r.scores[0] > 0
     # Without the distance (huge sigma) the two are close: unclear at a wide margin.
     r = refexp.resolve(
-        "the cup to the left of the book", SCENE, LABELS, sigma=1e6, margin=0.5, **kw
+        "the cup to the left of the book", SCENE, LABELS, sigma=1e6, min_lead=0.5, **kw
     )
     assert r.unclear and r.referent is None
     # Two cups with one box: a tie, whatever is said.

@@ -18,7 +18,7 @@ from hypothesis.extra import numpy as hnp
 
 import refexp
 from refexp import RefexpError
-from refexp.scene_file import parse_scene_text
+from refexp.data.scene_file import parse_scene_text
 
 SETTINGS = settings(
     max_examples=300, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
@@ -209,7 +209,7 @@ def test_resolve_any_input(
     toy_model: refexp.Model, text: str, boxes: Any, labels: Any, sigma: float, margin: float
 ) -> None:
     for fn, kw in (
-        (refexp.resolve, {"model": toy_model, "sigma": sigma, "margin": margin}),
+        (refexp.resolve, {"model": toy_model, "sigma": sigma, "min_lead": margin}),
         (refexp.resolve_strict, {}),
     ):
         ok, res = call(fn, text, boxes, labels, box_format="xywh", **kw)

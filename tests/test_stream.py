@@ -178,7 +178,7 @@ def test_words_that_become_wrong_are_replaced() -> None:
     # tell the two apart for the soft listener.
     moved = TABLE.copy()
     moved[1] = [0.12, 0.20, 0.22, 0.32]
-    assert refexp.resolve(first.text, moved, TABLE_LABELS, margin=0.1).unclear
+    assert refexp.resolve(first.text, moved, TABLE_LABELS, min_lead=0.1).unclear
     again = speaker.describe(moved, TABLE_LABELS, 0, track_ids=ids)
     assert again.continuity == "replaced" and again.text != first.text
     assert again.text == refexp.describe(moved, TABLE_LABELS, 0).text
@@ -251,10 +251,10 @@ def test_speaker_errors_and_options() -> None:
         s.describe(TABLE, TABLE_LABELS, 0, track_ids=[1.5, 2, 3, 4])
     with pytest.raises(refexp.InputError, match="out of range"):
         s.describe(TABLE, TABLE_LABELS, 7)
-    with pytest.raises(refexp.InputError, match="unknown options"):
+    with pytest.raises(refexp.InputError, match="unknown argument 'colour'"):
         s.describe(TABLE, TABLE_LABELS, 0, colour="red")
-    with pytest.raises(refexp.InputError, match="hold_margin"):
-        refexp.Speaker(hold_margin=1.5)
+    with pytest.raises(refexp.InputError, match="hold_lead"):
+        refexp.Speaker(hold_lead=1.5)
     with pytest.raises(refexp.InputError, match="switch_after"):
         refexp.Speaker(switch_after=0)
     facing = s.describe(TABLE, TABLE_LABELS, 0, frame="facing")

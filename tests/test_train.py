@@ -14,7 +14,7 @@ import pytest
 
 import refexp
 from refexp import InputError
-from refexp.train import (
+from refexp.research.train import (
     AnnotatedImage,
     load_mapping,
     load_vg,
@@ -24,7 +24,7 @@ from refexp.train import (
     rpn_set,
     split_by_image,
 )
-from refexp.train.datasets import rules_of
+from refexp.research.train.datasets import rules_of
 
 from conftest import need_module, need_shared
 
@@ -223,7 +223,7 @@ def vg_fixture(root: Path, images: int) -> None:
 
 
 def test_vg_split_is_by_image_id_and_shared_by_eval(tmp_path: Path) -> None:
-    from refexp.train.data import load_images, split_of
+    from refexp.data.annotations import load_images, split_of
 
     vg_fixture(tmp_path, 60)
     train = {im.name for im in load_images(tmp_path, "vg", "train")}
@@ -284,11 +284,11 @@ def test_vrd_loader_on_the_shared_data() -> None:
 
 def test_export_parity_and_determinism() -> None:
     need_module("torch")
-    from refexp.train.fit import FitConfig, fit, predict, to_model
+    from refexp.research.train.fit import FitConfig, fit, predict, to_model
 
     rng = np.random.default_rng(0)
     x = rng.uniform(0, 0.5, (300, 8)).astype(np.float32)
-    from refexp.train.datasets import PairSet
+    from refexp.research.train.datasets import PairSet
 
     y = rng.integers(0, 6, 300)
     rpn_data = PairSet(x, y, y, np.arange(300))
@@ -323,5 +323,5 @@ def test_default_model_is_bundled_and_trained_on_vrd_and_25vrd() -> None:
     assert e.method == "checked" and e.unique and e.relation == "left_of"
     assert refexp.resolve(e, scene, labels, box_format="xywh").referent == 0
     # Written with sorted keys: the bytes round-trip exactly.
-    path = Path(refexp.__file__).parent / "data" / "default.safetensors"
+    path = Path(refexp.__file__).parent / "weights" / "default.safetensors"
     assert m.to_bytes() == path.read_bytes()

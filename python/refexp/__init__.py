@@ -14,19 +14,24 @@ them outright. For a stream of frames, `Speaker` keeps the words stable.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ._refexp import (
     COORD_TOLERANCE,
-    DEFAULT_CHECK_MARGIN,
+    DEFAULT_LISTEN_LEAD,
+    DEFAULT_MIN_LEAD,
     DEFAULT_SIGMA,
+    DEFAULT_THRESHOLD,
     DEPTH_GAP,
     FORMAT_VERSION,
     MAX_OBJECTS,
+    MAX_PAIRS,
+    MIN_FIT,
     MIRRORED,
     PHRASES,
     RELATIONS,
     Expression,
+    label_key,
     num_threads,
     parallel_enabled,
     rule_relations,
@@ -34,9 +39,7 @@ from ._refexp import (
     simd_path,
 )
 from ._version import __version__
-from .api import FRAMES, METHODS, describe, describe_all, describe_batch
-from .dataset import annotate
-from .detect import Detections
+from .describe import FRAMES, METHODS, describe, describe_all, describe_batch
 from .errors import (
     DetectorError,
     InputError,
@@ -48,18 +51,32 @@ from .errors import (
 )
 from .listen import Clarification, Resolution, clarify, resolve, resolve_strict
 from .model import Model
-from .prepared import Scene
-from .stream import Speaker
+from .options import Options
+from .scene import Scene
+from .speaker import Speaker
+
+if TYPE_CHECKING:
+    from .data.annotate import annotate
+    from .detect.types import Detections
+    from .research.keras import convert_keras
+
+#: The old name of DEFAULT_MIN_LEAD.
+DEFAULT_CHECK_MARGIN = DEFAULT_MIN_LEAD
 
 __all__ = [
     "COORD_TOLERANCE",
     "DEFAULT_CHECK_MARGIN",
+    "DEFAULT_LISTEN_LEAD",
+    "DEFAULT_MIN_LEAD",
     "DEFAULT_SIGMA",
+    "DEFAULT_THRESHOLD",
     "DEPTH_GAP",
     "FORMAT_VERSION",
     "FRAMES",
     "MAX_OBJECTS",
+    "MAX_PAIRS",
     "METHODS",
+    "MIN_FIT",
     "MIRRORED",
     "PHRASES",
     "RELATIONS",
@@ -72,6 +89,7 @@ __all__ = [
     "Model",
     "ModelError",
     "ModelNotFoundError",
+    "Options",
     "RefexpError",
     "Resolution",
     "Scene",
@@ -84,6 +102,7 @@ __all__ = [
     "describe",
     "describe_all",
     "describe_batch",
+    "label_key",
     "num_threads",
     "parallel_enabled",
     "resolve",
@@ -93,10 +112,25 @@ __all__ = [
     "simd_path",
 ]
 
+#: Names loaded on first use, so that ``import refexp`` loads neither the detection front end
+#: nor the dataset tools (nor anything they import).
+_LAZY = {
+    "annotate": ("refexp.data.annotate", "annotate"),
+    "Detections": ("refexp.detect.types", "Detections"),
+    "convert_keras": ("refexp.research.keras", "convert_keras"),
+}
 
-def convert_keras(rpn_path: Any, rin_path: Any, out_path: Any = None) -> Model:
-    """Convert the paper authors' Keras HDF5 networks (needs the ``convert`` extra: h5py).
-    See :func:`refexp.keras.convert_keras`."""
-    from .keras import convert_keras as _convert
 
-    return _convert(rpn_path, rin_path, out_path)
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        import importlib
+
+        module, attr = _LAZY[name]
+        value = getattr(importlib.import_module(module), attr)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'refexp' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

@@ -1,11 +1,14 @@
 """Input conversion shared by the public functions: torch tensors become numpy arrays without
-importing torch."""
+importing torch; a `refexp.Detections` in the boxes' place; the compiled scene's arguments."""
 
 from __future__ import annotations
 
+import sys
 from typing import Any
 
 import numpy as np
+
+from .errors import InputError
 
 
 def as_array(x: Any, keep_lists: bool = False) -> Any:
@@ -37,8 +40,6 @@ def to_xyxy(boxes: Any, box_format: str) -> np.ndarray:
         half = b[:, 2:] / 2
         b = np.concatenate([b[:, :2] - half, b[:, :2] + half], 1)
     elif box_format != "xyxy":
-        from .errors import InputError
-
         raise InputError(f"box_format must be 'xyxy', 'xywh' or 'cxcywh', got {box_format!r}")
     return b
 
@@ -53,3 +54,35 @@ def ious(boxes: Any, box: Any) -> np.ndarray:
     inter = iw * ih
     union = (b[:, 2] - b[:, 0]) * (b[:, 3] - b[:, 1]) + (q[2] - q[0]) * (q[3] - q[1]) - inter
     return np.where(union > 0, inter / np.where(union > 0, union, 1.0), 0.0)
+
+
+def unpack(boxes: Any, labels: Any, target: Any, scene: dict[str, Any]) -> tuple[Any, Any, Any]:
+    """Detections in the boxes' place (``describe(dets, t)``: its labels and image size come
+    with it; the target may stand where the labels would)."""
+    # A Detections exists only once refexp.detect is imported: no import needed to check.
+    detect = sys.modules.get("refexp.detect.types")
+    if detect is not None and isinstance(boxes, detect.Detections):
+        if target is None and labels is not None and not isinstance(labels, (list, tuple)):
+            target, labels = labels, None
+        if labels is not None:
+            raise InputError("with Detections, pass describe(dets, t): labels come from them")
+        if scene.get("image_size") is None:
+            scene["image_size"] = boxes.image_size
+        return boxes.boxes, boxes.labels, target
+    if labels is None:
+        raise InputError("labels are missing: describe(boxes, labels, target)")
+    return boxes, labels, target
+
+
+def scene_args(boxes: Any, labels: Any, scene: dict[str, Any]) -> tuple[Any, ...]:
+    """The compiled scene constructor's arguments: boxes, labels, image_size, box_format,
+    names, depth."""
+    depth = scene.get("depth")
+    return (
+        as_array(boxes),
+        as_array(labels),
+        scene.get("image_size"),
+        scene.get("box_format", "xyxy"),
+        scene.get("names"),
+        None if depth is None else as_array(depth),
+    )

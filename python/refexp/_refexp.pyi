@@ -7,29 +7,40 @@ import numpy.typing as npt
 
 __all__ = [
     "COORD_TOLERANCE",
-    "DEFAULT_CHECK_MARGIN",
+    "DEFAULT_LISTEN_LEAD",
+    "DEFAULT_MIN_LEAD",
     "DEFAULT_SIGMA",
+    "DEFAULT_THRESHOLD",
     "DEPTH_GAP",
     "FORMAT_VERSION",
     "MAX_OBJECTS",
+    "MAX_PAIRS",
+    "MAX_SCENE_BYTES",
+    "MIN_FIT",
     "MIRRORED",
+    "OPTION_NAMES",
     "PHRASES",
     "POSITION_GAP",
     "RELATIONS",
     "Coco",
     "Expression",
     "Model",
+    "Options",
     "Scene",
     "Speaker",
     "_expression",
+    "_options",
     "annotate_lines",
     "decide",
     "describe",
     "describe_all",
     "describe_batch",
+    "label_key",
+    "normalise_text",
     "num_threads",
     "parallel_enabled",
     "parse_scene",
+    "read_scene",
     "rule_relations",
     "set_parallel",
     "simd_path",
@@ -39,16 +50,65 @@ RELATIONS: tuple[str, ...]
 PHRASES: tuple[str, ...]
 #: The relation each of RELATIONS becomes in a horizontally mirrored scene.
 MIRRORED: tuple[str, ...]
+OPTION_NAMES: tuple[str, ...]
 FORMAT_VERSION: str
 MAX_OBJECTS: int
+MAX_PAIRS: int
+MAX_SCENE_BYTES: int
 COORD_TOLERANCE: float
+DEFAULT_THRESHOLD: float
 DEFAULT_SIGMA: float
-DEFAULT_CHECK_MARGIN: float
+DEFAULT_MIN_LEAD: float
+DEFAULT_LISTEN_LEAD: float
 POSITION_GAP: float
+MIN_FIT: float
 DEPTH_GAP: float
 
-#: (method, threshold, sigma, margin, frame, personal)
-_Say = tuple[str, float, float, float, str, bool]
+#: (referent, best score, lead, scores per candidate, whether anything fits)
+_Heard = tuple[int | None, float, float, list[tuple[int, float]], bool]
+#: A scene file's fields.
+_SceneFields = tuple[
+    list[tuple[float, float, float, float]],
+    list[str],
+    tuple[float, float] | None,
+    str,
+    list[int] | None,
+    list[float] | None,
+    str | None,
+    str | None,
+    list[str] | None,
+]
+
+@final
+class Options:
+    def __new__(
+        cls,
+        *,
+        method: str | None = None,
+        threshold: float | None = None,
+        sigma: float | None = None,
+        min_lead: float | None = None,
+        frame: str | None = None,
+        personal: bool | None = None,
+    ) -> Options: ...
+    def replace(self, **changes: Any) -> Options: ...
+    @property
+    def method(self) -> str: ...
+    @property
+    def threshold(self) -> float: ...
+    @property
+    def sigma(self) -> float: ...
+    @property
+    def min_lead(self) -> float | None: ...
+    @property
+    def frame(self) -> str: ...
+    @property
+    def personal(self) -> bool: ...
+    def to_dict(self) -> dict[str, Any]: ...
+    def __hash__(self) -> int: ...
+    def __reduce__(self) -> tuple[Any, tuple[Any, ...]]: ...
+    def __eq__(self, value: object, /) -> bool: ...
+    def __ne__(self, value: object, /) -> bool: ...
 
 @final
 class Expression:
@@ -79,6 +139,8 @@ class Expression:
     @property
     def form(self) -> str: ...
     @property
+    def lead(self) -> float | None: ...
+    @property
     def margin(self) -> float | None: ...
     @property
     def references(self) -> tuple[int, ...]: ...
@@ -86,6 +148,8 @@ class Expression:
     def position(self) -> tuple[str, int] | None: ...
     @property
     def frame(self) -> str: ...
+    @property
+    def personal(self) -> bool: ...
     @property
     def continuity(self) -> str | None: ...
     @property
@@ -107,7 +171,7 @@ class Model:
         metadata: dict[str, str] | None = None,
     ) -> Model: ...
     @staticmethod
-    def from_bytes(data: bytes) -> Model: ...
+    def from_bytes(data: Any) -> Model: ...
     def to_bytes(self, metadata: dict[str, str] | None = None) -> bytes: ...
     @property
     def multi_label(self) -> bool: ...
@@ -141,7 +205,7 @@ def describe(
     boxes: Any,
     labels: Any,
     target: Any,
-    say: _Say,
+    options: Options,
     image_size: Any = None,
     box_format: str = "xyxy",
     names: Any = None,
@@ -151,7 +215,7 @@ def describe_all(
     model: Model,
     boxes: Any,
     labels: Any,
-    say: _Say,
+    options: Options,
     image_size: Any = None,
     box_format: str = "xyxy",
     names: Any = None,
@@ -160,7 +224,7 @@ def describe_all(
 def describe_batch(
     model: Model,
     scenes: Any,
-    say: _Say,
+    options: Options,
     image_size: Any = None,
     box_format: str = "xyxy",
     names: Any = None,
@@ -169,8 +233,18 @@ def describe_batch(
 @final
 class Coco:
     def __new__(cls, path: Any) -> Coco: ...
+    @staticmethod
+    def from_text(text: str) -> Coco: ...
     def __len__(self) -> int: ...
     def lines(self, start: int, count: int) -> list[str]: ...
+    def find(self, id: str) -> int | None: ...
+    def image_ids(self) -> list[str]: ...
+    def image(self, k: int) -> tuple[tuple[float, float], str | None]: ...
+    def objects(
+        self, k: int
+    ) -> tuple[
+        list[str], list[tuple[float, float, float, float]], list[float], list[str | None]
+    ]: ...
 
 @final
 class Scene:
@@ -186,28 +260,28 @@ class Scene:
     def __len__(self) -> int: ...
     @property
     def labels(self) -> list[str]: ...
-    def describe(self, model: Model, target: Any, say: _Say) -> Expression: ...
-    def describe_all(self, model: Model, say: _Say) -> list[Expression]: ...
+    @property
+    def keys(self) -> list[str]: ...
+    def describe(self, model: Model, target: Any, options: Options) -> Expression: ...
+    def describe_all(self, model: Model, options: Options) -> list[Expression]: ...
     def listen(
         self,
         model: Model | None,
         candidates: list[int],
         clauses: list[tuple[list[str], list[int]]],
         position: tuple[str, int] | None,
-        sigma: float,
-        margin: float,
-        frame: str,
-    ) -> tuple[int | None, float, float, list[tuple[int, float]]]: ...
+        options: Options,
+    ) -> _Heard: ...
 
 @final
 class Speaker:
     def __new__(
         cls,
-        hold_margin: float,
-        switch_after: int,
-        better_by: float,
-        min_iou: float,
-        memory: int,
+        hold_lead: Any,
+        switch_after: Any,
+        better_by: Any,
+        min_iou: Any,
+        memory: Any,
     ) -> Speaker: ...
     def describe(
         self,
@@ -215,35 +289,28 @@ class Speaker:
         boxes: Any,
         labels: Any,
         target: Any,
-        say: _Say,
+        options: Options,
         track_ids: Any = None,
         image_size: Any = None,
         box_format: str = "xyxy",
         names: Any = None,
         depth: Any = None,
+        frame_id: str | None = None,
+        target_track: Any = None,
     ) -> Expression: ...
     def track_ids(self) -> list[int]: ...
     def reset(self) -> None: ...
 
-def _expression(state: Any) -> Expression: ...
-def parse_scene(
-    text: str,
-) -> tuple[
-    list[tuple[float, float, float, float]],
-    list[str],
-    tuple[float, float] | None,
-    str,
-    list[int] | None,
-    list[float] | None,
-    str | None,
-    str | None,
-]: ...
+def _expression(state: str) -> Expression: ...
+def _options(settings: dict[str, Any]) -> Options: ...
+def parse_scene(text: str) -> _SceneFields: ...
+def read_scene(path: Any) -> _SceneFields: ...
 def annotate_lines(
-    model: Model, lines: list[str], say: _Say, targets: str
+    model: Model, lines: list[str], options: Options, targets: str
 ) -> tuple[dict[str, Any], list[tuple[int, str]]]: ...
-def decide(
-    scores: list[tuple[int, float]], margin: float
-) -> tuple[int | None, float, float, list[tuple[int, float]]]: ...
+def decide(scores: list[tuple[int, float]], min_lead: float, floor: float = 0.0) -> _Heard: ...
+def label_key(label: str) -> str: ...
+def normalise_text(text: str) -> str: ...
 def simd_path() -> str: ...
 def rule_relations(
     target_boxes: Any,

@@ -28,28 +28,41 @@ the checked speaker, so that what the speaker checks is what the listener does):
 * strict: 1 when every clause has a reference for which the paper's rule of every relation
   holds; a position only when the ranked object's neighbours are at least
   ``refexp.listen.POSITION_GAP`` box sizes away;
-* the best object is the referent, unless the runner-up scores at least ``(1 - margin)`` of it
-  (then the words are unclear). ``lead`` is ``(best - second) / best``.
+* the best object is the referent, unless the runner-up scores at least ``(1 - min_lead)`` of
+  it (then the words are ambiguous), or the best soft score is below ``MIN_FIT`` per clause
+  (0.05: then nothing fits the words, and no object is picked). ``lead`` is
+  ``(best - second) / best``; ``reason`` says why an answer is unclear.
 
-Labels match their display form: case and underscores do not matter.
+Labels match by their class key (`refexp.label_key`): Unicode case, white space and
+underscores do not matter, so "Cup", "cup" and "CUP" are one class.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from . import _refexp
-from ._convert import as_array
+from ._convert import scene_args, unpack
 from ._refexp import PHRASES, RELATIONS
-from .api import describe_all
 from .errors import InputError
-from .model import Model
+from .model import Model, compiled
+from .options import Options, split
+
+if TYPE_CHECKING:
+    from typing_extensions import Unpack
+
+    from .options import Keywords
 
 __all__ = [
+    "AMBIGUOUS",
+    "DEFAULT_LISTEN_LEAD",
     "DEFAULT_MARGIN",
     "DEFAULT_SIGMA",
+    "MIN_FIT",
+    "NOTHING_FITS",
+    "NOT_SEEN",
     "POSITION_GAP",
     "SIDES",
     "Clarification",
@@ -57,7 +70,7 @@ __all__ = [
     "Resolution",
     "clarify",
     "decide",
-    "hear_prepared",
+    "hear",
     "parse",
     "resolve",
     "resolve_strict",
@@ -65,10 +78,19 @@ __all__ = [
 
 #: Distance scale of the soft listener, in normalised image units.
 DEFAULT_SIGMA: float = _refexp.DEFAULT_SIGMA
-#: The soft listener is unsure when the runner-up scores at least (1 - margin) x the best.
-DEFAULT_MARGIN = 0.1
+#: The listener is unsure when the runner-up scores at least (1 - min_lead) x the best.
+DEFAULT_LISTEN_LEAD: float = _refexp.DEFAULT_LISTEN_LEAD
+#: The old name of DEFAULT_LISTEN_LEAD.
+DEFAULT_MARGIN = DEFAULT_LISTEN_LEAD
+#: The smallest soft score per clause that fits the words at all.
+MIN_FIT: float = _refexp.MIN_FIT
 #: Smallest gap (in mean box sizes) the strict listener takes as a clear ordering.
 POSITION_GAP: float = _refexp.POSITION_GAP
+#: Why an answer is unclear (`Resolution.reason`): several objects fit about equally; nothing
+#: fits the words well enough; the scene has no object of the class said.
+AMBIGUOUS = "ambiguous"
+NOTHING_FITS = "nothing fits"
+NOT_SEEN = "not seen"
 #: The sides a position is counted from, and their words.
 SIDES = {
     "left": "on the left",
@@ -119,6 +141,10 @@ class Resolution:
         scores: the score of every object of the target's class, by index.
         lead: ``(best - second) / best``: how clearly the best one wins (0 when nothing
             scores).
+        reason: None when clear; else why not: ``"ambiguous"`` (several objects fit about
+            equally), ``"nothing fits"`` (no object fits the words well enough: the best
+            soft score is below ``MIN_FIT`` per clause, or no object fits the rules) or
+            ``"not seen"`` (the scene has no object of the class said).
     """
 
     referent: int | None
@@ -126,10 +152,12 @@ class Resolution:
     unclear: bool
     scores: dict[int, float] = field(default_factory=dict)
     lead: float = 0.0
+    reason: str | None = None
 
 
-def _norm(label: str) -> str:
-    return " ".join(str(label).replace("_", " ").lower().split())
+def _norm(text: str) -> str:
+    """Text as labels are compared: case-folded, white space and underscores folded."""
+    return _refexp.normalise_text(str(text))
 
 
 def _label_at(rest: str, names: list[str], follow: str, stops: Sequence[str]) -> str:
@@ -214,129 +242,91 @@ def parse(expression: Any, labels: Sequence[str] | None = None) -> Parsed:
     return Parsed(target, tuple(clauses), None)
 
 
-def _labels(labels: Any) -> list[str]:
-    """The labels as given, checked to be non-empty strings (the listener matches words
-    against class names, so integer ids are not accepted here)."""
-    labels = as_array(labels)
-    if hasattr(labels, "tolist"):
-        labels = labels.tolist()
-    if isinstance(labels, (str, bytes)) or not isinstance(labels, (list, tuple)):
-        raise InputError("labels must be a sequence of N strings")
-    if not all(isinstance(v, str) and v.strip() for v in labels):
-        raise InputError("labels must be non-empty strings")
-    return list(labels)
+def _scene(boxes: Any, labels: Any, scene: dict[str, Any]) -> _refexp.Scene:
+    """The compiled scene of a listener's call (boxes may be a `refexp.Detections`)."""
+    boxes, labels, _ = unpack(boxes, labels, None, scene)
+    return _refexp.Scene(*scene_args(boxes, labels, scene))
 
 
-def _hear(
-    expression: Any,
-    boxes: Any,
-    labels: Any,
-    model: Model | None,
-    sigma: float,
-    margin: float,
-    image_size: Any,
-    box_format: str,
-    frame: str,
-    depth: Any,
+def hear(
+    expression: Any, scene: _refexp.Scene, model: Model | None, options: Options
 ) -> tuple[Parsed, Resolution]:
-    raw = _labels(labels)
-    scene = _refexp.Scene(
-        as_array(boxes),
-        raw,
-        image_size,
-        box_format,
-        None,
-        None if depth is None else as_array(depth),
-    )
-    return hear_prepared(expression, scene, model, sigma, margin, frame)
+    """What a listener makes of ``expression`` in a prepared scene: the soft listener with
+    ``model``'s RPN, or the strict one when ``model`` is None."""
+    keys = scene.keys
+    said = parse(expression, keys)
 
+    def members(key: str) -> list[int]:
+        return [i for i, v in enumerate(keys) if v == key]
 
-def hear_prepared(
-    expression: Any,
-    scene: _refexp.Scene,
-    model: Model | None,
-    sigma: float,
-    margin: float,
-    frame: str,
-) -> tuple[Parsed, Resolution]:
-    """What a listener makes of ``expression`` in a prepared scene (`refexp.Scene`)."""
-    shown = [_norm(v) for v in scene.labels]
-    said = parse(expression, shown)
-
-    def members(name: str) -> list[int]:
-        return [i for i, v in enumerate(shown) if v == name]
-
+    candidates = members(said.target_label)
     clauses = [(list(rels), members(ref)) for rels, ref in said.clauses]
-    referent, score, lead, scores = scene.listen(
-        None if model is None else model._core,
-        members(said.target_label),
-        clauses,
-        said.position,
-        sigma,
-        margin,
-        frame,
+    referent, score, lead, scores, fits = scene.listen(
+        None if model is None else model._core, candidates, clauses, said.position, options
     )
-    return said, Resolution(referent, score, referent is None, dict(scores), lead)
+    if not candidates:
+        reason: str | None = NOT_SEEN
+    elif referent is not None:
+        reason = None
+    else:
+        reason = AMBIGUOUS if fits else NOTHING_FITS
+    return said, Resolution(referent, score, referent is None, dict(scores), lead, reason)
 
 
 def resolve(
     expression: Any,
     boxes: Any,
-    labels: Any,
+    labels: Any = None,
     *,
-    image_size: tuple[float, float] | None = None,
-    box_format: str = "xyxy",
     model: Model | None = None,
-    sigma: float = DEFAULT_SIGMA,
-    margin: float = DEFAULT_MARGIN,
-    frame: str = "camera",
-    depth: Any = None,
+    options: Options | None = None,
+    **kwargs: Unpack[Keywords],
 ) -> Resolution:
     """Which object `expression` means (the soft listener; see the module docs).
 
     Args:
         expression: a `refexp.Expression` or a string such as "the cup behind the book".
-        boxes, labels, image_size, box_format: the scene, as for `refexp.describe`.
+        boxes, labels: the scene, and its keywords (``image_size``, ``box_format``,
+            ``names``, ``depth``), as for `refexp.describe`; ``boxes`` may be a
+            `refexp.Detections`.
         model: whose RPN judges P(REL | o, v). The default is the bundled model,
             ``Model.default()``, which is also ``describe``'s default speaker: to judge a
             model's own words fairly, pass a model with other weights (``refexp eval``
             refuses a judge with the speaker's ``content_hash``).
-        sigma: distance scale (normalised image units); larger trusts far references more.
-        margin: relative margin below which the best two are a tie (unclear).
-        frame: whose left and front the words mean: ``"camera"`` or ``"facing"`` (a person
-            facing the camera), as for `refexp.describe`.
-        depth: optional (N,) depth per object in metres, as for `refexp.describe`.
+        options, and the settings as keywords (`refexp.Options`): ``sigma`` (distance scale;
+            larger trusts far references more), ``min_lead`` (the lead the best object needs
+            for a clear answer; default ``DEFAULT_LISTEN_LEAD``, 0.1), ``frame`` (whose left
+            and front the words mean: ``"camera"`` or ``"facing"``, a person facing the
+            camera).
     """
+    opts, scene = split(kwargs, options, "resolve")
     judge = model if model is not None else Model.default()
-    return _hear(
-        expression, boxes, labels, judge, sigma, margin, image_size, box_format, frame, depth
-    )[1]
+    return hear(expression, _scene(boxes, labels, scene), judge, opts)[1]
 
 
 def resolve_strict(
     expression: Any,
     boxes: Any,
-    labels: Any,
+    labels: Any = None,
     *,
-    image_size: tuple[float, float] | None = None,
-    box_format: str = "xyxy",
-    frame: str = "camera",
-    depth: Any = None,
+    options: Options | None = None,
+    **kwargs: Unpack[Keywords],
 ) -> Resolution:
     """Which object `expression` means by the paper's geometric rules: clear only when exactly
     one object of the target's class has every relation said to some object of the reference's
     class (for a position: when that rank's object stands clearly apart). With ``depth``, in
-    front of / behind follow the depth rule."""
-    return _hear(
-        expression, boxes, labels, None, DEFAULT_SIGMA, 0.0, image_size, box_format, frame, depth
-    )[1]
+    front of / behind follow the depth rule. Arguments as for `resolve`."""
+    opts, scene = split(kwargs, options, "resolve_strict")
+    return hear(expression, _scene(boxes, labels, scene), None, opts.replace(min_lead=0.0))[1]
 
 
-def decide(scores: dict[int, float], margin: float) -> Resolution:
+def decide(scores: dict[int, float], min_lead: float, floor: float = 0.0) -> Resolution:
     """A listener's verdict on per-object scores: the best one, unless the runner-up scores
-    at least ``(1 - margin)`` of it (the rule both listeners and the checked speaker use)."""
-    referent, score, lead, _ = _refexp.decide(list(scores.items()), margin)
-    return Resolution(referent, score, referent is None, dict(scores), lead)
+    at least ``(1 - min_lead)`` of it, or the best is below ``floor`` (the rule both
+    listeners and the checked speaker use)."""
+    referent, score, lead, _, fits = _refexp.decide(list(scores.items()), min_lead, floor)
+    reason = None if referent is not None else (AMBIGUOUS if fits else NOTHING_FITS)
+    return Resolution(referent, score, referent is None, dict(scores), lead, reason)
 
 
 @dataclass(frozen=True)
@@ -360,33 +350,33 @@ class Clarification:
 def clarify(
     expression: Any,
     boxes: Any,
-    labels: Any,
+    labels: Any = None,
     *,
-    image_size: tuple[float, float] | None = None,
-    box_format: str = "xyxy",
     model: Model | None = None,
-    sigma: float = DEFAULT_SIGMA,
-    margin: float = DEFAULT_MARGIN,
-    frame: str = "camera",
-    personal: bool = False,
-    depth: Any = None,
+    options: Options | None = None,
+    **kwargs: Unpack[Keywords],
 ) -> Clarification:
     """Ask back when `resolve` finds ``expression`` unclear: a question that names each
     candidate by the checked speaker's unambiguous words for it.
 
-    The candidates are the objects of the class said whose soft score reaches ``(1 -
-    margin)`` of the best (the ones the listener cannot tell apart); when nothing fits the
-    words at all, every object of the class. When the scene has no object of the class, the
-    question says so and there are no candidates. The same ``model`` listens and speaks
-    (default: the bundled model); ``frame``, ``personal`` and ``depth`` apply to both.
+    * Several objects fit about equally: "Do you mean the cup on the left or the cup to the
+      right of the laptop?", the candidates being those whose soft score reaches
+      ``(1 - min_lead)`` of the best.
+    * Nothing fits the words: "I don't see a cup behind the laptop. Do you mean ...?",
+      naming every object of the class.
+    * The scene has no object of the class: "I don't see an apple. Which object do you
+      mean?", with no candidates.
+
+    The same ``model`` listens and speaks (default: the bundled model); the settings (as for
+    `resolve`: ``frame``, ``personal``, ``sigma``, ...) and ``depth`` apply to both.
     """
+    opts, scene = split(kwargs, options, "clarify")
     judge = model if model is not None else Model.default()
-    said, heard = _hear(
-        expression, boxes, labels, judge, sigma, margin, image_size, box_format, frame, depth
-    )
-    if not heard.unclear and heard.referent is not None:
+    prepared = _scene(boxes, labels, dict(scene))
+    said, heard = hear(expression, prepared, judge, opts)
+    if heard.referent is not None:
         return Clarification(None, (heard.referent,), (), heard)
-    if not heard.scores:
+    if heard.reason == NOT_SEEN:
         return Clarification(
             f"I don't see {_article(said.target_label)} {said.target_label}. "
             "Which object do you mean?",
@@ -394,24 +384,33 @@ def clarify(
             (),
             heard,
         )
+    lead = opts.min_lead if opts.min_lead is not None else DEFAULT_LISTEN_LEAD
     best = max(heard.scores.values())
-    open_ = [i for i, v in heard.scores.items() if best <= 0.0 or v >= (1.0 - margin) * best]
-    open_.sort(key=lambda i: (-heard.scores[i], i))
-    every = describe_all(
-        boxes,
-        labels,
-        image_size=image_size,
-        box_format=box_format,
-        model=judge,
-        sigma=sigma,
-        frame=frame,
-        personal=personal,
-        depth=depth,
-    )
+    if heard.reason == NOTHING_FITS:
+        open_ = sorted(heard.scores, key=lambda i: (-heard.scores[i], i))
+    else:
+        open_ = [i for i, v in heard.scores.items() if v >= (1.0 - lead) * best]
+        open_.sort(key=lambda i: (-heard.scores[i], i))
+    every = prepared.describe_all(compiled(judge), opts)
     exprs = tuple(every[i] for i in open_)
     words = [e.text for e in exprs]
     listed = words[0] if len(words) == 1 else ", ".join(words[:-1]) + " or " + words[-1]
+    if heard.reason == NOTHING_FITS:
+        missing = _words_of(expression)
+        return Clarification(
+            f"I don't see {_article(said.target_label)} {missing}. Do you mean {listed}?",
+            tuple(open_),
+            exprs,
+            heard,
+        )
     return Clarification(f"Do you mean {listed}?", tuple(open_), exprs, heard)
+
+
+def _words_of(expression: Any) -> str:
+    """The words of an expression without their article: "cup behind the laptop"."""
+    text = expression if isinstance(expression, str) else str(getattr(expression, "text", ""))
+    text = " ".join(text.split()).rstrip(".!?")
+    return text[4:] if text.lower().startswith("the ") else text
 
 
 def _article(word: str) -> str:

@@ -16,7 +16,7 @@ from . import _refexp
 from ._convert import as_array
 from .errors import InputError, ModelError, ModelNotFoundError
 
-__all__ = ["DEFAULT_MODEL_FILE", "Model"]
+__all__ = ["DEFAULT_MODEL_FILE", "Model", "compiled"]
 
 #: Name of the bundled model inside the package's ``data`` folder.
 DEFAULT_MODEL_FILE = "default.safetensors"
@@ -57,7 +57,7 @@ class Model:
     @classmethod
     def from_bytes(cls, data: bytes) -> Model:
         """A model from the bytes of a weights file."""
-        return cls._wrap(_refexp.Model.from_bytes(bytes(data)))
+        return cls._wrap(_refexp.Model.from_bytes(data))
 
     @classmethod
     def from_layers(
@@ -93,11 +93,11 @@ class Model:
         global _default
         with _default_lock:
             if _default is None:
-                ref = resources.files("refexp") / "data" / DEFAULT_MODEL_FILE
+                ref = resources.files("refexp") / "weights" / DEFAULT_MODEL_FILE
                 if not ref.is_file():
                     raise ModelNotFoundError(
                         "this installation of refexp has no bundled default model "
-                        f"(refexp/data/{DEFAULT_MODEL_FILE}); load one with "
+                        f"(refexp/weights/{DEFAULT_MODEL_FILE}); load one with "
                         "refexp.Model('path/to/model.safetensors') and pass model=..., or "
                         "convert the paper authors' networks with `refexp convert-keras`"
                     )
@@ -224,3 +224,8 @@ def _relation_index(r: Any) -> int:
         return int(r.__index__())
     except (AttributeError, TypeError):
         raise InputError(f"relations must be indices or relation keys, got {r!r}") from None
+
+
+def compiled(model: Model | None) -> _refexp.Model:
+    """The compiled networks of ``model`` (default: the bundled model)."""
+    return (model if model is not None else Model.default())._core

@@ -35,10 +35,11 @@ from .names import coco91_names
 from .onnx import OnnxDetector
 from .run import detect
 from .torchvision import TorchvisionDetector
-from .types import DEFAULT_SCORE_THRESHOLD, Detections
+from .types import DEFAULT_SCORE_THRESHOLD, OVERLAP_IOU, Detections
 
 __all__ = [
     "DEFAULT_SCORE_THRESHOLD",
+    "OVERLAP_IOU",
     "Detections",
     "DetectorError",
     "OnnxDetector",

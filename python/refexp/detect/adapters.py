@@ -8,7 +8,6 @@ from __future__ import annotations
 import json
 import os
 from collections.abc import Mapping, Sequence
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -89,37 +88,38 @@ def from_supervision(
     return Detections(xyxy, labels, scores, image_size)
 
 
-def from_coco(annotations: Any, image_id: int | None = None) -> Detections:
-    """One image's annotations from a COCO file (a path or the decoded dict): boxes
-    `[x, y, w, h]` pixels, names from `categories`, size from `images`. `image_id` picks the
-    image (default: the only one)."""
-    doc = annotations
+def from_coco(annotations: Any, image_id: Any = None) -> Detections:
+    """One image's annotations from a COCO file (a path or the decoded dict), read by the one
+    COCO reader (the engine's, as ``refexp scenes --from coco``) with its one rule: crowd
+    annotations (``iscrowd``) are left out, and a ``category_id`` missing from
+    ``categories`` is an error that names it. Boxes ``[x, y, w, h]`` pixels, names from
+    ``categories``, size from ``images``, scores from a results file's ``score`` (else 1).
+    `image_id` picks the image (default: the only one)."""
+    from .. import _refexp
+
     if isinstance(annotations, (str, os.PathLike)):
+        coco = _refexp.Coco(str(annotations))
+    else:
         try:
-            doc = json.loads(Path(annotations).read_text(encoding="utf-8"))
-        except (OSError, ValueError) as e:
-            raise InputError(f"cannot read COCO file {str(annotations)!r}: {e}") from e
-    try:
-        images = {im["id"]: im for im in doc["images"]}
-        cats = {c["id"]: c["name"] for c in doc["categories"]}
-        anns = doc["annotations"]
-    except (KeyError, TypeError) as e:
-        raise InputError(
-            f"not a COCO annotation file (images, categories, annotations): {e}"
-        ) from e
+            text = json.dumps(annotations)
+        except (TypeError, ValueError) as e:
+            raise InputError(f"the COCO document is not JSON data: {e}") from e
+        coco = _refexp.Coco.from_text(text)
     if image_id is None:
-        if len(images) != 1:
-            raise InputError(f"the file has {len(images)} images: pass image_id=...")
-        image_id = next(iter(images))
-    if image_id not in images:
-        raise InputError(f"image_id {image_id} is not in the file")
-    mine = [a for a in anns if a.get("image_id") == image_id]
-    boxes = np.array([a["bbox"] for a in mine], dtype=np.float32).reshape(-1, 4)
+        if len(coco) != 1:
+            raise InputError(f"the file has {len(coco)} images: pass image_id=...")
+        k = 0
+    else:
+        found = coco.find(str(image_id))
+        if found is None:
+            raise InputError(f"image_id {image_id} is not in the file")
+        k = found
+    labels, xywh, scores, _ = coco.objects(k)
+    boxes = np.array(xywh, dtype=np.float32).reshape(-1, 4)
     boxes[:, 2:] += boxes[:, :2]
-    labels = class_names(np.array([a["category_id"] for a in mine]), cats, "COCO")
-    scores = np.array([a.get("score", 1.0) for a in mine], dtype=np.float32)
-    im = images[image_id]
-    return Detections(boxes, labels, scores, (im["width"], im["height"]))
+    score = np.nan_to_num(np.array(scores, dtype=np.float32), nan=1.0)
+    size, _ = coco.image(k)
+    return Detections(boxes, labels, score, size)
 
 
 def from_tf_object_detection(

@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import MissingExtraError, ModelError, ModelNotFoundError
+from ..errors import DetectorError, MissingExtraError, ModelError, ModelNotFoundError
 from .adapters import from_torchvision
 from .image import load_image
 from .names import coco91_names
@@ -45,7 +45,14 @@ class TorchvisionDetector:
             ) from e
         self.torch = torch
         if weights == "DEFAULT":
-            net = maskrcnn_resnet50_fpn_v2(weights=MaskRCNN_ResNet50_FPN_V2_Weights.DEFAULT)
+            try:
+                net = maskrcnn_resnet50_fpn_v2(weights=MaskRCNN_ResNet50_FPN_V2_Weights.DEFAULT)
+            except (OSError, RuntimeError, ValueError) as e:  # URLError is an OSError
+                raise DetectorError(
+                    "cannot fetch torchvision's Mask R-CNN weights (no network?): "
+                    f"{type(e).__name__}: {e}; download them once on a connected machine, "
+                    "or pass weights='model.pth'"
+                ) from None
         else:
             net = maskrcnn_resnet50_fpn_v2(weights=None, weights_backbone=None, num_classes=91)
             if weights is not None:

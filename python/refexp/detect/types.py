@@ -11,11 +11,17 @@ import numpy as np
 from .._convert import ious
 from ..errors import InputError
 
-__all__ = ["DEFAULT_SCORE_THRESHOLD", "Detections", "as_numpy", "class_names"]
+__all__ = ["DEFAULT_SCORE_THRESHOLD", "OVERLAP_IOU", "Detections", "as_numpy", "class_names"]
 
 #: Detections below this score are dropped, by every adapter of scored output and by both
 #: detectors, unless told otherwise (the paper authors' code used 0.3).
 DEFAULT_SCORE_THRESHOLD = 0.3
+
+#: Two detections of any classes whose boxes overlap by more than this IoU are taken as one
+#: object reported twice ("fork" and "spoon" for one fork): `detect` keeps the higher score
+#: (`Detections.suppress_overlaps`), unless ``keep_overlaps=True``. Two real objects rarely
+#: overlap this much in a table-top view.
+OVERLAP_IOU = 0.7
 
 
 @dataclass(frozen=True)
@@ -85,25 +91,32 @@ class Detections:
                 kept.append(int(i))
         return self.select(kept)
 
+    def suppress_overlaps(self, iou: float = OVERLAP_IOU) -> Detections:
+        """One object reported under two classes, once: of detections overlapping by more
+        than ``iou`` (whatever their classes), the higher score stays."""
+        return self.nms(iou, class_agnostic=True)
+
     def describe(self, target: int, **kwargs: Any) -> Any:
         """`refexp.describe` on these detections."""
-        from ..api import describe
+        from ..describe import describe
 
         return describe(self.boxes, self.labels, target, image_size=self.image_size, **kwargs)
 
     def describe_all(self, **kwargs: Any) -> Any:
         """`refexp.describe_all` on these detections."""
-        from ..api import describe_all
+        from ..describe import describe_all
 
         return describe_all(self.boxes, self.labels, image_size=self.image_size, **kwargs)
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready: `{"image_size": [w, h], "objects": [{"label", "box", "score"}]}`."""
+        """A scene file (`refexp.data.scene_file`): ``{"image_size": [w, h], "box_format":
+        "xyxy", "objects": [{"label", "box", "_score"}]}`` (the score as ``_score``, a key
+        the scene-file reader keeps out of the scene)."""
         return {
             "image_size": list(self.image_size),
             "box_format": "xyxy",
             "objects": [
-                {"label": lab, "box": [round(float(v), 2) for v in b], "score": round(float(s), 4)}
+                {"label": lab, "box": [round(float(v), 2) for v in b], "_score": round(float(s), 4)}
                 for lab, b, s in zip(self.labels, self.boxes, self.scores)
             ],
         }

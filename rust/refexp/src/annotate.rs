@@ -8,13 +8,12 @@
 use rayon::prelude::*;
 
 use crate::error::{input_err, Result};
-use crate::nets::model::Model;
 use crate::expression::Expression;
-use crate::options::Method;
-use crate::scene::Scene;
-use crate::options::Options;
 use crate::io::scene_file;
+use crate::nets::model::Model;
+use crate::options::Options;
 use crate::parallel;
+use crate::scene::Scene;
 
 /// Which objects of a scene are described.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -57,7 +56,6 @@ pub struct Annotated {
 pub fn annotate_line(
     model: &Model,
     line: &str,
-    method: Method,
     opts: &Options,
     targets: Targets,
 ) -> Result<Annotated> {
@@ -75,7 +73,7 @@ pub fn annotate_line(
     }
     let wanted = |o: usize| targets == Targets::All || count[scene.class(o) as usize] > 1;
     // describe_all shares the work between targets (per class, or all pairs).
-    let expressions = crate::describe_all(model, &scene, method, opts)?
+    let expressions = crate::describe_all(model, &scene, opts)?
         .into_iter()
         .filter(|e| wanted(e.target))
         .collect();
@@ -94,15 +92,13 @@ pub fn annotate_line(
 pub fn annotate_lines<S: AsRef<str> + Sync>(
     model: &Model,
     lines: &[S],
-    method: Method,
     opts: &Options,
     targets: Targets,
 ) -> Vec<Result<Annotated>> {
-    let one = |l: &S| annotate_line(model, l.as_ref(), method, opts, targets);
+    let one = |l: &S| annotate_line(model, l.as_ref(), opts, targets);
     if parallel::enabled() && lines.len() > 1 {
         parallel::install(|| lines.par_iter().map(one).collect())
     } else {
         lines.iter().map(one).collect()
     }
 }
-

@@ -6,7 +6,7 @@ use crate::relation::Relation;
 use crate::scene::Scene;
 
 /// Why a stateful speaker's words for an object are what they are (see [`crate::stream`]).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
 pub enum Continuity {
     /// The object's first words.
     New,
@@ -39,7 +39,7 @@ impl Continuity {
 }
 
 /// A referring expression for one target.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Expression {
     /// The object described.
     pub target: usize,
@@ -55,7 +55,7 @@ pub struct Expression {
     /// The shape of the words.
     pub form: Form,
     /// The soft listener's lead, `(best - second) / best`, of the words (checked method).
-    pub margin: Option<f32>,
+    pub lead: Option<f32>,
     /// RPN presence p of the relation (KRREG with several relations: the smallest).
     pub presence: Option<f32>,
     /// RIN informativeness c of the relation (learned method only).
@@ -84,7 +84,7 @@ impl Expression {
             references: Vec::new(),
             position: None,
             form: Form::Type,
-            margin: None,
+            lead: None,
             presence: None,
             informativeness: None,
             unique,
@@ -107,7 +107,7 @@ impl Expression {
             references: Vec::new(),
             position: None,
             form: Form::Type,
-            margin: None,
+            lead: None,
             presence: None,
             informativeness: None,
             unique: false,
@@ -233,8 +233,8 @@ impl Expression {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::relation::Frame;
     use crate::geom::BoxFormat;
+    use crate::relation::Frame;
 
     #[test]
     fn words() {

@@ -147,8 +147,14 @@ mod tests {
 
     #[test]
     fn formats_convert_to_xywh() {
-        assert_eq!(BoxFormat::Xyxy.to_xywh([1.0, 2.0, 4.0, 6.0]), [1.0, 2.0, 3.0, 4.0]);
-        assert_eq!(BoxFormat::Cxcywh.to_xywh([2.0, 3.0, 2.0, 2.0]), [1.0, 2.0, 2.0, 2.0]);
+        assert_eq!(
+            BoxFormat::Xyxy.to_xywh([1.0, 2.0, 4.0, 6.0]),
+            [1.0, 2.0, 3.0, 4.0]
+        );
+        assert_eq!(
+            BoxFormat::Cxcywh.to_xywh([2.0, 3.0, 2.0, 2.0]),
+            [1.0, 2.0, 2.0, 2.0]
+        );
         assert!("xxyy".parse::<BoxFormat>().is_err());
     }
 }

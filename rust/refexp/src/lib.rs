@@ -57,7 +57,13 @@ pub fn check_budget(scene: &Scene, target: Option<usize>) -> Result<()> {
         Some(t) => {
             let c = scene.class(t);
             let m = scene.classes().iter().filter(|&&k| k == c).count();
-            (m, format!("describing object {t} ({m} objects of its class x {} others)", n - 1))
+            (
+                m,
+                format!(
+                    "describing object {t} ({m} objects of its class x {} others)",
+                    n - 1
+                ),
+            )
         }
         None => (n, format!("describing all {n} objects ({n} x {})", n - 1)),
     };
@@ -71,33 +77,25 @@ pub fn check_budget(scene: &Scene, target: Option<usize>) -> Result<()> {
     Ok(())
 }
 
-/// Describes `target` in `scene` with `method`, in the camera's frame.
+/// Describes `target` in `scene` with `opts.method`, in the camera's frame.
 pub fn describe_in_camera_frame(
     model: &Model,
     scene: &Scene,
     target: usize,
-    method: Method,
     opts: &Options,
 ) -> Result<Expression> {
     scene.check_target(target)?;
     check_budget(scene, Some(target))?;
-    match method {
+    match opts.method {
         Method::Learned => speak::learned::describe(model, scene, target, opts),
         Method::Krreg => speak::krreg::describe(model, scene, target, opts),
         Method::Checked => speak::checked::describe(model, scene, target, opts),
     }
 }
 
-/// Describes `target` in `scene` with `method`, said from `opts.view`.
-pub fn describe(
-    model: &Model,
-    scene: &Scene,
-    target: usize,
-    method: Method,
-    opts: &Options,
-) -> Result<Expression> {
-    describe_in_camera_frame(model, scene, target, method, opts)
-        .map(|e| e.seen_from(scene, opts.view))
+/// Describes `target` in `scene` with `opts.method`, said from `opts.view`.
+pub fn describe(model: &Model, scene: &Scene, target: usize, opts: &Options) -> Result<Expression> {
+    describe_in_camera_frame(model, scene, target, opts).map(|e| e.seen_from(scene, opts.view))
 }
 
 /// Describes `target` of each `(scene, target)`, spread over refexp's thread pool when
@@ -105,11 +103,10 @@ pub fn describe(
 pub fn describe_batch(
     model: &Model,
     items: &[(Scene, usize)],
-    method: Method,
     opts: &Options,
 ) -> Vec<Result<Expression>> {
     use rayon::prelude::*;
-    let one = |(scene, t): &(Scene, usize)| describe(model, scene, *t, method, opts);
+    let one = |(scene, t): &(Scene, usize)| describe(model, scene, *t, opts);
     if parallel::enabled() && items.len() > 1 {
         parallel::install(|| items.par_iter().map(one).collect())
     } else {
@@ -117,15 +114,10 @@ pub fn describe_batch(
     }
 }
 
-/// Describes every object of `scene` with `method` (refused beyond [`MAX_PAIRS`]).
-pub fn describe_all(
-    model: &Model,
-    scene: &Scene,
-    method: Method,
-    opts: &Options,
-) -> Result<Vec<Expression>> {
+/// Describes every object of `scene` with `opts.method` (refused beyond [`MAX_PAIRS`]).
+pub fn describe_all(model: &Model, scene: &Scene, opts: &Options) -> Result<Vec<Expression>> {
     check_budget(scene, None)?;
-    let all = match method {
+    let all = match opts.method {
         Method::Learned => speak::learned::describe_all(model, scene, opts),
         Method::Checked => speak::checked::describe_all(model, scene, opts),
         Method::Krreg => (0..scene.len())

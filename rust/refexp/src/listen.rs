@@ -26,9 +26,9 @@
 //! expression wins by.
 
 use crate::grammar::{Axis, Position};
+use crate::nets::Networks;
 use crate::relation::{Relation, COUNT};
 use crate::scene::Scene;
-use crate::nets::Networks;
 
 /// Smallest gap between centres, in mean box extents along the axis, that the strict
 /// listener accepts as a clear ordering.
@@ -412,11 +412,21 @@ mod tests {
             rank: 0,
         });
         assert_eq!(
-            decide(scores(&s, &[0, 1], &left, 0.3, true, |_, _| [0.0; 6]), 0.1, 0.0).referent,
+            decide(
+                scores(&s, &[0, 1], &left, 0.3, true, |_, _| [0.0; 6]),
+                0.1,
+                0.0
+            )
+            .referent,
             Some(0)
         );
         assert_eq!(
-            decide(scores(&s, &[0, 1], &left, 0.3, false, |_, _| [0.0; 6]), 0.1, 0.0).referent,
+            decide(
+                scores(&s, &[0, 1], &left, 0.3, false, |_, _| [0.0; 6]),
+                0.1,
+                0.0
+            )
+            .referent,
             Some(0)
         );
         let second = Heard::Position(Position {
@@ -428,7 +438,7 @@ mod tests {
             decide(
                 scores(&s, &[0, 1], &second, 0.3, true, |_, _| [0.0; 6]),
                 0.1,
-            0.0
+                0.0
             )
             .referent,
             Some(1)
@@ -439,8 +449,18 @@ mod tests {
             from_end: false,
             rank: 0,
         });
-        assert!(decide(scores(&s, &[0, 1], &top, 0.3, true, |_, _| [0.0; 6]), 0.1, 0.0).unclear());
-        assert!(decide(scores(&s, &[0, 1], &top, 0.3, false, |_, _| [0.0; 6]), 0.1, 0.0).unclear());
+        assert!(decide(
+            scores(&s, &[0, 1], &top, 0.3, true, |_, _| [0.0; 6]),
+            0.1,
+            0.0
+        )
+        .unclear());
+        assert!(decide(
+            scores(&s, &[0, 1], &top, 0.3, false, |_, _| [0.0; 6]),
+            0.1,
+            0.0
+        )
+        .unclear());
         // A rank past the class: nobody.
         let third = Heard::Position(Position {
             axis: Axis::X,

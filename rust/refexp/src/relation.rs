@@ -8,7 +8,9 @@
 use crate::geom::BoxXywh;
 
 /// A spatial relation "target REL reference".
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize,
+)]
 #[repr(u8)]
 pub enum Relation {
     RightOf = 0,
@@ -27,7 +29,9 @@ pub const COUNT: usize = 6;
 pub const DEPTH_GAP: f32 = 0.1;
 
 /// Whose left and whose front the words mean.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+#[derive(
+    Clone, Copy, Debug, Default, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize,
+)]
 pub enum Frame {
     /// The camera's (the image's): "to the left of" is image-left, "in front of" nearer to
     /// the camera.

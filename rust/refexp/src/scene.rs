@@ -1,8 +1,8 @@
 //! A validated scene: boxes in the networks' encoding ([`crate::geom`]) plus class ids, class
 //! keys and each object's own spelling ([`crate::grammar::label`]), and optional depth.
 
-use std::collections::HashMap;
 use nalgebra::Point2;
+use std::collections::HashMap;
 
 use crate::error::{input_err, Result};
 use crate::geom::{encode_boxes, BoxFormat, BoxXywh};

@@ -4,7 +4,7 @@
 //! scratch makes the words for one cup flip between "left of the laptop" and "in front of the
 //! plate" several times a second. [`Speaker`] keeps, per tracked object, the words it said
 //! last and says them again while they still pass the listener check: the soft listener picks
-//! the target with a lead of at least [`StreamOptions::hold_margin`] (a lower threshold than
+//! the target with a lead of at least [`StreamOptions::hold_lead`] (a lower threshold than
 //! the speaking margin: hysteresis) and the strict listener picks it alone. It changes the
 //! words when:
 //! * the old words fail that check (wrong or too unclear): [`Continuity::Replaced`];
@@ -33,27 +33,26 @@
 //! in the expression is then `>= N`).
 //!
 //! **The check on held words** is the one every fresh expression passes: the soft listener's
-//! lead at least `hold_margin`, the strict listener picks the target alone, on every frame.
+//! lead at least `hold_lead`, the strict listener picks the target alone, on every frame.
 
 use std::collections::HashMap;
 
 use crate::error::{input_err, Result};
+use crate::expression::{Continuity, Expression};
+use crate::geom::{BoxFormat, BoxXywh};
+use crate::grammar::Form;
 use crate::grammar::Position;
 use crate::listen::{self, Clause, Heard};
 use crate::nets::model::Model;
-use crate::expression::{Continuity, Expression};
-use crate::grammar::Form;
-use crate::options::Method;
-use crate::relation::Relation;
-use crate::geom::{BoxFormat, BoxXywh};
-use crate::scene::{Scene, MAX_OBJECTS};
 use crate::options::Options;
+use crate::relation::Relation;
+use crate::scene::{Scene, MAX_OBJECTS};
 
 /// The stateful speaker's settings.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct StreamOptions {
     /// The soft lead old words must keep to be said again (the speaking margin is higher).
-    pub hold_margin: f32,
+    pub hold_lead: f32,
     /// Frames a much better expression must be the fresh choice before the words change.
     pub switch_after: u32,
     /// How much wider a fresh expression's soft lead must be to count as much better.
@@ -67,7 +66,7 @@ pub struct StreamOptions {
 impl Default for StreamOptions {
     fn default() -> Self {
         StreamOptions {
-            hold_margin: 0.1,
+            hold_lead: 0.1,
             switch_after: 5,
             better_by: 0.3,
             min_iou: 0.3,
@@ -80,10 +79,10 @@ impl StreamOptions {
     /// Checks the ranges.
     pub fn checked(self) -> Result<StreamOptions> {
         let unit = |v: f32| v.is_finite() && (0.0..=1.0).contains(&v);
-        if !(unit(self.hold_margin) && self.hold_margin < 1.0) {
+        if !(unit(self.hold_lead) && self.hold_lead < 1.0) {
             return Err(input_err!(
-                "hold_margin must be in [0, 1), got {}",
-                self.hold_margin
+                "hold_lead must be in [0, 1), got {}",
+                self.hold_lead
             ));
         }
         if !unit(self.better_by) {
@@ -215,7 +214,6 @@ impl Speaker {
         track_ids: Option<&[i64]>,
         frame_id: Option<&str>,
         target: Target,
-        method: Method,
         opts: &Options,
     ) -> Result<Expression> {
         if let Target::Index(t) = target {
@@ -235,11 +233,11 @@ impl Speaker {
         };
         let id = ids[t];
         let key = work.class_key(work.class(t)).to_string();
-        let fresh = crate::describe_in_camera_frame(model, work, t, method, opts)?;
+        let fresh = crate::describe_in_camera_frame(model, work, t, opts)?;
         let fresh_words = words_of(&fresh, work);
         let held = self.held.get(&id).filter(|h| h.key == key);
         let hold = Options {
-            margin: self.opts.hold_margin,
+            min_lead: self.opts.hold_lead,
             ..*opts
         };
         let mut challenger = None;
@@ -247,7 +245,7 @@ impl Speaker {
             None => (fresh, Continuity::New),
             // The same words as before are kept words, whatever the method's check says.
             Some(h) if fresh_words.as_ref() == Some(&h.words) => (fresh, Continuity::Kept),
-            Some(h) => match check(model, work, t, &h.words, method, &hold) {
+            Some(h) => match check(model, work, t, &h.words, &hold) {
                 // The old words fail: new ones, unless the fresh ones fail as well (nothing
                 // is unambiguous now; changing words would not help the listener). Then the
                 // old words are said again, marked not unique.
@@ -255,8 +253,8 @@ impl Speaker {
                 None | Some((_, false)) => (fresh, Continuity::Replaced),
                 Some((kept, true)) => {
                     let better = fresh_words.as_ref().filter(|_| fresh.unique).and_then(|w| {
-                        let (f, passes) = check(model, work, t, w, method, opts)?;
-                        let (lf, lk) = (f.margin.unwrap_or(0.0), kept.margin.unwrap_or(0.0));
+                        let (f, passes) = check(model, work, t, w, opts)?;
+                        let (lf, lk) = (f.lead.unwrap_or(0.0), kept.lead.unwrap_or(0.0));
                         let much = rank(f.form) < rank(kept.form) || lf - lk >= self.opts.better_by;
                         (passes && much).then_some(w)
                     });
@@ -491,9 +489,9 @@ fn check(
     scene: &Scene,
     t: usize,
     words: &Words,
-    method: Method,
     opts: &Options,
 ) -> Option<(Expression, bool)> {
+    let method = opts.method;
     let ct = scene.class(t);
     let members: Vec<usize> = (0..scene.len()).filter(|&o| scene.class(o) == ct).collect();
     let of_class = |key: &str| -> Vec<usize> {
@@ -518,7 +516,7 @@ fn check(
     let strict = listen::scores(scene, &members, &heard, opts.sigma, true, |_, _| {
         [0.0; crate::relation::COUNT]
     });
-    let verdict = listen::decide(soft, opts.margin, listen::floor(&heard));
+    let verdict = listen::decide(soft, opts.min_lead, listen::floor(&heard));
     let strict_ok = listen::decide(strict, 0.0, 0.0).referent == Some(t);
     let passes = verdict.referent == Some(t) && strict_ok;
     let mut e = match (words, &heard) {
@@ -552,7 +550,7 @@ fn check(
         _ => Expression::bare(scene, t, true, method),
     };
     e.unique = passes;
-    e.margin = Some(if verdict.referent == Some(t) {
+    e.lead = Some(if verdict.referent == Some(t) {
         verdict.lead
     } else {
         0.0
@@ -579,7 +577,7 @@ mod tests {
         assert!(StreamOptions::default().checked().is_ok());
         for bad in [
             StreamOptions {
-                hold_margin: 1.0,
+                hold_lead: 1.0,
                 ..Default::default()
             },
             StreamOptions {

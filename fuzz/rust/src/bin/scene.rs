@@ -4,7 +4,7 @@
 use refexp::annotate::{annotate_line, Targets};
 use refexp::{Method, Model, Options};
 
-static WEIGHTS: &[u8] = include_bytes!("../../../../python/refexp/data/default.safetensors");
+static WEIGHTS: &[u8] = include_bytes!("../../../../python/refexp/weights/default.safetensors");
 
 fn main() {
     let model = Model::from_bytes(WEIGHTS).expect("the bundled model");
@@ -12,11 +12,15 @@ fn main() {
         let Ok(text) = std::str::from_utf8(data) else {
             return;
         };
-        if refexp::scene_file::parse(text).is_err() {
+        if refexp::io::scene_file::parse(text).is_err() {
             return;
         }
         for method in [Method::Learned, Method::Krreg, Method::Checked] {
-            if let Ok(a) = annotate_line(&model, text, method, &Options::default(), Targets::All) {
+            let opts = Options {
+                method,
+                ..Options::default()
+            };
+            if let Ok(a) = annotate_line(&model, text, &opts, Targets::All) {
                 assert_eq!(a.expressions.len(), a.scene.len());
             }
         }

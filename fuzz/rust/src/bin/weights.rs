@@ -18,8 +18,11 @@ fn main() {
     afl::fuzz!(|data: &[u8]| {
         if let Ok(model) = Model::from_bytes(data) {
             for method in [Method::Learned, Method::Krreg, Method::Checked] {
-                let e = refexp::describe(&model, &scene, 0, method, &Options::default())
-                    .expect("a valid target");
+                let opts = Options {
+                    method,
+                    ..Options::default()
+                };
+                let e = refexp::describe(&model, &scene, 0, &opts).expect("a valid target");
                 assert!(e.text.is_empty() || e.text.starts_with("the "));
             }
         }

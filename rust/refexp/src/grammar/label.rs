@@ -48,7 +48,10 @@ pub fn display_label(label: &str) -> String {
 /// lower-case ASCII in display form (the usual detector label: no work, no allocation).
 pub fn key(label: &str) -> Cow<'_, str> {
     let shown = display_form(label);
-    if shown.bytes().all(|b| b.is_ascii() && !b.is_ascii_uppercase()) {
+    if shown
+        .bytes()
+        .all(|b| b.is_ascii() && !b.is_ascii_uppercase())
+    {
         return shown;
     }
     let folded = caseless::default_case_fold_str(&shown.nfd().collect::<String>());
@@ -83,6 +86,9 @@ mod tests {
         assert_eq!(key("ΣΟΦΙΑ"), key("σοφια"));
         assert_ne!(key("cup"), key("cups"));
         assert!(matches!(key("wine glass"), Cow::Borrowed(_)));
-        assert_eq!(normalise_text("The  Cup_on the LEFT"), "the cup on the left");
+        assert_eq!(
+            normalise_text("The  Cup_on the LEFT"),
+            "the cup on the left"
+        );
     }
 }

@@ -13,7 +13,7 @@ pub mod render;
 use crate::relation::Frame;
 
 /// The shape of an expression.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
 pub enum Form {
     /// "the cup"
     Type,
@@ -39,7 +39,7 @@ impl Form {
 }
 
 /// An axis of the image.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
 pub enum Axis {
     /// Left to right.
     X,
@@ -48,7 +48,7 @@ pub enum Axis {
 }
 
 /// "the k-th from the left / right / top / bottom".
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
 pub struct Position {
     pub axis: Axis,
     /// Counting from the right (X) or from the bottom (Y).
@@ -109,4 +109,3 @@ pub const ORDINALS: [Option<&str>; 5] = [
     Some("fourth"),
     Some("fifth"),
 ];
-

@@ -117,7 +117,10 @@ impl Coco {
     /// Reads a COCO instances file (a regular file).
     pub fn read(path: &Path) -> Result<Coco> {
         let f = crate::io::open_regular(path, None)?;
-        Self::from_reader(BufReader::with_capacity(1 << 20, f), &path.display().to_string())
+        Self::from_reader(
+            BufReader::with_capacity(1 << 20, f),
+            &path.display().to_string(),
+        )
     }
 
     /// Parses the text of a COCO instances document.
@@ -272,7 +275,10 @@ mod tests {
         assert_eq!(own[1].score, Some(0.5));
         assert_eq!(c.line(1), None);
         let line = c.line(0).unwrap();
-        assert!(line.contains(r#""id":"11""#) && !line.contains("\"12\""), "{line}");
+        assert!(
+            line.contains(r#""id":"11""#) && !line.contains("\"12\""),
+            "{line}"
+        );
         assert_eq!(c.find("2"), Some(1));
     }
 

@@ -60,7 +60,7 @@ pub struct Columns {
     pub reference: Vec<i64>,
     pub unique: Vec<bool>,
     /// The soft listener's lead, NaN for none.
-    pub margin: Vec<f32>,
+    pub lead: Vec<f32>,
 }
 
 impl Default for Columns {
@@ -80,7 +80,7 @@ impl Default for Columns {
             relation_offsets: vec![0],
             reference: Vec::new(),
             unique: Vec::new(),
-            margin: Vec::new(),
+            lead: Vec::new(),
         }
     }
 }
@@ -117,7 +117,7 @@ impl Columns {
             self.reference
                 .push(e.reference.map_or(-1, |r| i64::try_from(r).unwrap_or(-1)));
             self.unique.push(e.unique);
-            self.margin.push(e.margin.unwrap_or(f32::NAN));
+            self.lead.push(e.lead.unwrap_or(f32::NAN));
         }
         Ok(())
     }

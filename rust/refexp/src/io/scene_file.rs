@@ -196,9 +196,11 @@ pub fn parse(text: &str) -> Result<SceneDoc> {
         });
         ids.push(match o.get("id") {
             None | Some(Value::Null) => None,
-            Some(v) => Some(id_of(v).ok_or_else(|| {
-                fail(format!("objects[{i}].id must be a string or an integer"))
-            })?),
+            Some(v) => {
+                Some(id_of(v).ok_or_else(|| {
+                    fail(format!("objects[{i}].id must be a string or an integer"))
+                })?)
+            }
         });
         depths.push(match o.get("depth") {
             None | Some(Value::Null) => None,
@@ -260,10 +262,15 @@ mod tests {
         assert_eq!(s.track_ids, Some(vec![5]));
         assert_eq!(s.depth, None);
         assert_eq!(s.object_ids, None);
-        let ids = parse(r#"{"objects": [{"label": "a", "box": [0,0,1,1], "id": 11},
-                                        {"label": "b", "box": [0,0,1,1], "id": "x"}]}"#)
+        let ids = parse(
+            r#"{"objects": [{"label": "a", "box": [0,0,1,1], "id": 11},
+                                        {"label": "b", "box": [0,0,1,1], "id": "x"}]}"#,
+        )
         .unwrap();
-        assert_eq!(ids.object_ids, Some(vec!["11".to_string(), "x".to_string()]));
+        assert_eq!(
+            ids.object_ids,
+            Some(vec!["11".to_string(), "x".to_string()])
+        );
     }
 
     #[test]

@@ -29,12 +29,12 @@ use safetensors::tensor::{Dtype, TensorView};
 use safetensors::SafeTensors;
 
 use crate::error::{model_err, Error, Result};
+use crate::geom::BoxXywh;
 use crate::nets::kernel::{Engine, Isa, Work};
 use crate::nets::mlp::{Activation, Dense, Mlp};
-use crate::relation::{self, Relation, COUNT};
-use crate::geom::BoxXywh;
-use crate::scene::Scene;
 use crate::nets::{Candidate, Networks, Query};
+use crate::relation::{self, Relation, COUNT};
+use crate::scene::Scene;
 
 /// Value of the `format` metadata key.
 pub const FORMAT: &str = "refexp-weights";
@@ -505,7 +505,11 @@ fn read_net(st: &SafeTensors<'_>, net: &str, activations: &str) -> Result<Mlp> {
                 w.shape()
             ));
         };
-        if out == 0 || inp == 0 || out > crate::nets::mlp::MAX_WIDTH || inp > crate::nets::mlp::MAX_WIDTH {
+        if out == 0
+            || inp == 0
+            || out > crate::nets::mlp::MAX_WIDTH
+            || inp > crate::nets::mlp::MAX_WIDTH
+        {
             return Err(model_err!(
                 "tensor {wname} has shape {:?}; widths must be 1..={}",
                 w.shape(),

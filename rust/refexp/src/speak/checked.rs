@@ -21,14 +21,14 @@
 //! with `unique = false`: the method always speaks.
 
 use crate::error::Result;
+use crate::expression::Expression;
 use crate::grammar::{Axis, Position};
 use crate::listen::{self, Heard};
-use crate::expression::Expression;
+use crate::nets::{Candidate, Networks};
 use crate::options::Method;
+use crate::options::Options;
 use crate::relation::{Relation, COUNT};
 use crate::scene::Scene;
-use crate::nets::{Candidate, Networks};
-use crate::options::Options;
 
 /// How many of the target's best-fitting one-relation candidates are paired into
 /// two-relation candidates.
@@ -104,7 +104,7 @@ pub fn describe<N: Networks>(
     let members: Vec<usize> = (0..scene.len()).filter(|&o| scene.class(o) == ct).collect();
     if members.len() == 1 {
         let mut e = Expression::bare(scene, t, true, Method::Checked);
-        e.margin = Some(1.0);
+        e.lead = Some(1.0);
         return Ok(e);
     }
     Ok(nets.with_work(scene, |w| {
@@ -233,7 +233,7 @@ fn speak<N: Networks>(
                 continue;
             }
             let (s, st) = (column(c, r, false), column(c, r, true));
-            let v = verdict(&s, st.clone(), t, opts.margin, listen::floor_of(1));
+            let v = verdict(&s, st.clone(), t, opts.min_lead, listen::floor_of(1));
             heard.push((s, st));
             ones.push(OneRelation {
                 relation: r,
@@ -276,7 +276,7 @@ fn speak<N: Networks>(
             Method::Checked,
         );
         e.unique = true;
-        e.margin = Some(pass[best].verdict.lead);
+        e.lead = Some(pass[best].verdict.lead);
         return e;
     }
     // Positions.
@@ -288,7 +288,7 @@ fn speak<N: Networks>(
     {
         let mut e = Expression::position(scene, t, pos, Method::Checked);
         e.unique = true;
-        e.margin = Some(v.lead);
+        e.lead = Some(v.lead);
         return e;
     }
     // Two relations, from the candidates that fit the target best: both clauses must hold,
@@ -307,7 +307,7 @@ fn speak<N: Networks>(
             let st = times(&heard[a].1, &heard[c].1);
             twos.push((
                 [&ones[a], &ones[c]],
-                verdict(&s, st, t, opts.margin, listen::floor_of(2)),
+                verdict(&s, st, t, opts.min_lead, listen::floor_of(2)),
             ));
         }
     }
@@ -324,7 +324,7 @@ fn speak<N: Networks>(
             Method::Checked,
         );
         e.unique = unique;
-        e.margin = Some(v.lead);
+        e.lead = Some(v.lead);
         e
     };
     if let Some(&(pair, v)) = twos
@@ -340,7 +340,7 @@ fn speak<N: Networks>(
         if fallback.as_ref().is_none_or(|f| lead > f.0) {
             let mut e = make();
             e.unique = false;
-            e.margin = Some(lead);
+            e.lead = Some(lead);
             fallback = Some((lead, e));
         }
     };
@@ -368,7 +368,7 @@ fn speak<N: Networks>(
         Some((_, e)) => e,
         None => {
             let mut e = Expression::bare(scene, t, false, Method::Checked);
-            e.margin = Some(0.0);
+            e.lead = Some(0.0);
             e
         }
     }
@@ -401,7 +401,7 @@ fn position_candidates(
             };
             out.push((
                 Position { rank, ..probe },
-                verdict(&hear(false), hear(true), t, opts.margin, 0.0),
+                verdict(&hear(false), hear(true), t, opts.min_lead, 0.0),
             ));
         }
     }
@@ -443,7 +443,7 @@ pub fn describe_all<N: Networks>(nets: &N, scene: &Scene, opts: &Options) -> Vec
             let members: Vec<usize> = (0..scene.len()).filter(|&o| scene.class(o) == c).collect();
             if let [only] = members.as_slice() {
                 let mut e = Expression::bare(scene, *only, true, Method::Checked);
-                e.margin = Some(1.0);
+                e.lead = Some(1.0);
                 out[*only] = Some(e);
                 continue;
             }
@@ -462,9 +462,9 @@ pub fn describe_all<N: Networks>(nets: &N, scene: &Scene, opts: &Options) -> Vec
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::listen::Clause;
-    use crate::grammar::Form;
     use crate::geom::BoxFormat;
+    use crate::grammar::Form;
+    use crate::listen::Clause;
     use crate::nets::testnet::RuleNet;
 
     fn scene(boxes: &[[f32; 4]], labels: &[&str]) -> Scene {
@@ -524,7 +524,7 @@ mod tests {
             let h = heard(&e, &s);
             let soft = listen::soft_with(&RuleNet, &s, &members, &h, opts.sigma);
             assert_eq!(
-                listen::decide(soft, opts.margin, listen::floor(&h)).referent,
+                listen::decide(soft, opts.min_lead, listen::floor(&h)).referent,
                 Some(t),
                 "{}",
                 e.text

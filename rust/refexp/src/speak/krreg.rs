@@ -21,11 +21,11 @@
 
 use crate::error::Result;
 use crate::expression::Expression;
+use crate::nets::Networks;
 use crate::options::Method;
+use crate::options::Options;
 use crate::relation::{Relation, COUNT};
 use crate::scene::Scene;
-use crate::nets::Networks;
-use crate::options::Options;
 
 /// Relation priority, highest first: the paper's example puts "behind" before "to the left of";
 /// Kunze's "close"/"distant" are replaced by "on top of"/"at the bottom of", last.

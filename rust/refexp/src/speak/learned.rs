@@ -32,11 +32,11 @@ use rayon::prelude::*;
 
 use crate::error::Result;
 use crate::expression::Expression;
+use crate::nets::{Candidate, Networks, Query};
 use crate::options::Method;
+use crate::options::Options;
 use crate::relation::COUNT;
 use crate::scene::Scene;
-use crate::nets::{Candidate, Networks, Query};
-use crate::options::Options;
 
 /// Eq. 2: for each relation, the candidate with the highest informativeness (first on ties).
 pub fn kept(cands: &[Candidate]) -> [Option<Candidate>; COUNT] {
@@ -245,10 +245,10 @@ pub fn describe_all<N: Networks>(net: &N, scene: &Scene, opts: &Options) -> Vec<
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::nets::model::tests::toy_model;
-    use crate::relation::Relation;
     use crate::geom::BoxFormat;
+    use crate::nets::model::tests::toy_model;
     use crate::nets::testnet::RuleNet;
+    use crate::relation::Relation;
 
     fn scene(boxes: &[[f32; 4]], labels: &[&str]) -> Scene {
         Scene::new(boxes, BoxFormat::Xywh, None, labels).unwrap()

@@ -26,10 +26,10 @@
 use std::sync::atomic::{AtomicU8, Ordering};
 
 use crate::error::{model_err, Result};
-use crate::nets::mlp::{Activation, Mlp};
-use crate::relation::{Relation, COUNT};
 use crate::geom::BoxXywh;
+use crate::nets::mlp::{Activation, Mlp};
 use crate::nets::{Candidate, Query};
+use crate::relation::{Relation, COUNT};
 
 /// Calls `$f` of the path's module with its token; every path's functions are compiled from
 /// the same generic bodies.

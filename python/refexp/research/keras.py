@@ -16,9 +16,9 @@ from typing import Any
 
 import numpy as np
 
-from . import _refexp
-from .errors import ModelError, ModelNotFoundError
-from .model import Model
+from .. import _refexp
+from ..errors import ModelError, ModelNotFoundError
+from ..model import Model
 
 __all__ = ["AUTHORS_ORDER", "convert_keras", "read_keras_sequential"]
 

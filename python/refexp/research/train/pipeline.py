@@ -10,9 +10,9 @@ from typing import Any
 
 import numpy as np
 
-from .._version import __version__
-from ..model import Model
-from .data import RELATIONS, AnnotatedImage, detect_format, load_images, load_mapping
+from ..._version import __version__
+from ...data.annotations import RELATIONS, AnnotatedImage, detect_format, load_images, load_mapping
+from ...model import Model
 from .datasets import PairSet, rin_set, rpn_multilabel_set, rpn_set, split_by_image
 from .fit import (
     FitConfig,

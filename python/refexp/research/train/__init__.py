@@ -3,7 +3,14 @@ extra (torch, tqdm) for fitting; loading and dataset building need numpy only.""
 
 from __future__ import annotations
 
-from .data import AnnotatedImage, Mapping, load_images, load_mapping, load_vg, load_vrd
+from ...data.annotations import (
+    AnnotatedImage,
+    Mapping,
+    load_images,
+    load_mapping,
+    load_vg,
+    load_vrd,
+)
 from .datasets import (
     PairSet,
     mirror_images,

@@ -9,8 +9,8 @@ from typing import Any
 
 import numpy as np
 
-from ..model import Model
-from .data import RELATIONS
+from ...data.annotations import RELATIONS
+from ...model import Model
 from .datasets import PairSet, split_by_image
 
 

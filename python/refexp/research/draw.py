@@ -5,14 +5,19 @@ among), and the words as a caption (Pillow, extra `viz`)."""
 from __future__ import annotations
 
 import os
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from .errors import InputError, MissingExtraError
+from ..errors import InputError, MissingExtraError
 
-__all__ = ["PEER_COLOUR", "REFERENCE_COLOUR", "TARGET_COLOUR", "draw_expression"]
+__all__ = [
+    "PEER_COLOUR",
+    "REFERENCE_COLOUR",
+    "TARGET_COLOUR",
+    "draw_expression",
+    "tag_places",
+]
 
 #: Outline colours (RGB): the target green, the references orange, the objects a position is
 #: counted among ("the second cup from the left": the other cups) blue, the others grey.
@@ -38,7 +43,7 @@ def draw_expression(
         from PIL import Image, ImageDraw, ImageFont
     except ImportError as e:
         raise MissingExtraError("drawing", "viz") from e
-    from .detect import load_image
+    from ..detect import load_image
 
     if image is None:
         w, h = (round(v) for v in (image_size or (640, 480)))
@@ -67,22 +72,72 @@ def draw_expression(
     # The highlighted ones last, so they are drawn on top; the target at the very end.
     order = [i for i in range(len(b)) if i not in colour_of]
     order += [i for i in colour_of if i != target] + [target]
+    tags = {i: f"{i}: {labels[i]}" for i in order}
+    sizes = {}
+    for i, tag in tags.items():
+        x0, y0, x1, y1 = draw.textbbox((0, 0), tag, font=font)
+        sizes[i] = (x1 - x0, y1 - y0)
+    places = tag_places(b, [sizes[i] for i in range(len(b))], order, (w, h))
     for i in order:
         colour = colour_of.get(i, OTHER_COLOUR)
         width = line * 2 if i in colour_of else line
         x0, y0, x1, y1 = (float(v) for v in b[i])
         draw.rectangle([x0, y0, max(x0, x1), max(y0, y1)], outline=colour, width=width)
-        tag = f"{i}: {labels[i]}"
-        tx, ty = x0 + width, max(0.0, y0 - font.size - 2) if hasattr(font, "size") else y0
-        box = draw.textbbox((tx, ty), tag, font=font)
-        draw.rectangle(box, fill=colour)
-        draw.text((tx, ty), tag, fill=(0, 0, 0) if i != target else (255, 255, 255), font=font)
+    for i in order:
+        colour = colour_of.get(i, OTHER_COLOUR)
+        tx, ty, tx1, ty1 = places[i]
+        draw.rectangle([tx, ty, tx1, ty1], fill=colour)
+        ink = (0, 0, 0) if i != target else (255, 255, 255)
+        draw.text((tx, ty), tags[i], fill=ink, font=font, anchor="lt")
     words = expression.text or "(no expression)"
     draw.text((line * 2, h + caption_h * 0.2), words, fill=(0, 0, 0), font=font)
     if out is not None:
-        Path(out).parent.mkdir(parents=True, exist_ok=True)
         canvas.save(out)
     return canvas
+
+
+def tag_places(
+    boxes: Any, sizes: list[tuple[float, float]], order: list[int], image: tuple[float, float]
+) -> dict[int, tuple[float, float, float, float]]:
+    """Where each box's tag goes (x0, y0, x1, y1), so that no tag hides another: the first
+    free place of, in turn, above the box's top-left corner, inside it, below it, above its
+    right end; failing all, stacked above the last tried place until free. Tags are placed
+    in ``order`` (the highlighted ones last, so they get the places nearest their boxes
+    only when free)."""
+    w_im, h_im = image
+    placed: dict[int, tuple[float, float, float, float]] = {}
+
+    def free(r: tuple[float, float, float, float]) -> bool:
+        return all(r[2] <= q[0] or q[2] <= r[0] or r[3] <= q[1] or q[3] <= r[1]
+                   for q in placed.values())  # fmt: skip
+
+    for i in order:
+        x0, y0, x1, y1 = (float(v) for v in boxes[i])
+        tw, th = sizes[i]
+        pad = 2.0
+        tries = [
+            (x0, y0 - th - pad),
+            (x0 + pad, y0 + pad),
+            (x0, y1 + pad),
+            (x1 - tw, y0 - th - pad),
+        ]
+        spot = None
+        for tx, ty in tries:
+            tx = min(max(0.0, tx), max(0.0, w_im - tw))
+            ty = min(max(0.0, ty), max(0.0, h_im - th))
+            r = (tx, ty, tx + tw, ty + th)
+            if free(r):
+                spot = r
+                break
+        if spot is None:
+            tx = min(max(0.0, x0), max(0.0, w_im - tw))
+            ty = y0 + pad
+            spot = (tx, ty, tx + tw, ty + th)
+            while not free(spot):
+                ty += th + pad
+                spot = (tx, ty, tx + tw, ty + th)
+        placed[i] = spot
+    return placed
 
 
 def _font(image_font: Any, size: int) -> Any:

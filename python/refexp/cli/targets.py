@@ -12,8 +12,9 @@ from typing import Any
 
 import numpy as np
 
-from ._convert import ious, to_xyxy
-from .errors import InputError
+from .._convert import ious, to_xyxy
+from .._refexp import label_key
+from ..errors import InputError
 
 __all__ = ["select_target"]
 
@@ -54,7 +55,8 @@ def select_target(
         return int(index)
     candidates = list(range(n))
     if label is not None:
-        candidates = [i for i in range(n) if labels[i] == label]
+        key = label_key(label)
+        candidates = [i for i in range(n) if label_key(labels[i]) == key]
         if not candidates:
             known = ", ".join(sorted(set(labels))) or "none"
             raise InputError(f"no object is labelled {label!r} (labels: {known})")

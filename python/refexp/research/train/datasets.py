@@ -16,9 +16,9 @@ from typing import Any
 
 import numpy as np
 
-from .._refexp import MIRRORED, rule_relations
-from ..errors import InputError
-from .data import RELATIONS, AnnotatedImage
+from ..._refexp import MIRRORED, rule_relations
+from ...data.annotations import RELATIONS, AnnotatedImage
+from ...errors import InputError
 
 #: The relation each relation index becomes in a mirrored image (the engine's table).
 MIRROR = [RELATIONS.index(k) for k in MIRRORED]

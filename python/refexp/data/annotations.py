@@ -24,7 +24,7 @@ RELATIONS: tuple[str, ...] = _refexp.RELATIONS
 
 @dataclass(frozen=True)
 class Mapping:
-    """A declared predicate → relation table (kept as JSON in ``refexp/train/mappings``)."""
+    """A declared predicate → relation table (kept as JSON in ``refexp/data/mappings``)."""
 
     name: str
     dataset: str
@@ -61,7 +61,7 @@ def load_mapping(name_or_path: str) -> Mapping:
     if p.suffix == ".json" and p.is_file():
         doc = json.loads(p.read_text())
     else:
-        ref = resources.files("refexp.train") / "mappings" / f"{name_or_path}.json"
+        ref = resources.files("refexp.data") / "mappings" / f"{name_or_path}.json"
         if not ref.is_file():
             raise InputError(
                 f"unknown mapping {name_or_path!r} "
@@ -99,6 +99,9 @@ class AnnotatedImage:
     #: The relations this image's annotators were asked about (None: all six). A relation
     #: outside it is unknown here, so it yields no "not annotated" negatives.
     covers: frozenset[int] | None = None
+    #: The source's id of each object (Visual Genome's object_id, 2.5VRD's object_id), when
+    #: the source has ids (VRD has none).
+    ids: list[str] | None = None
 
 
 class _Objects:
@@ -109,18 +112,23 @@ class _Objects:
         self.index: dict[tuple[str, tuple[float, ...]], int] = {}
         self.boxes: list[list[float]] = []
         self.labels: list[str] = []
+        self.ids: list[str | None] = []
 
-    def add(self, label: str, x: float, y: float, w: float, h: float) -> int:
+    def add(self, label: str, x: float, y: float, w: float, h: float, source_id: Any = None) -> int:
+        """The object's index; an object seen again keeps its first source id."""
         key = (label, (x, y, w, h))
         if key not in self.index:
             self.index[key] = len(self.boxes)
             self.boxes.append([x / self.w, y / self.h, w / self.w, h / self.h])
             self.labels.append(label)
+            self.ids.append(None if source_id is None else str(source_id))
         return self.index[key]
 
     def image(self, name: str, rels: set[tuple[int, int, int]]) -> AnnotatedImage:
         boxes = np.asarray(self.boxes, dtype=np.float32).reshape(-1, 4)
-        return AnnotatedImage(name, self.w, self.h, boxes, self.labels, rels)
+        ids = [i for i in self.ids if i is not None]
+        known = ids if len(ids) == len(self.ids) else None
+        return AnnotatedImage(name, self.w, self.h, boxes, self.labels, rels, ids=known)
 
 
 def _valid(x: float, y: float, w: float, h: float, W: float, H: float) -> bool:
@@ -215,7 +223,7 @@ def load_vg(root: Any, mapping: Mapping | None = None, split: str = "all") -> li
                 box = (float(o["x"]), float(o["y"]), float(o["w"]), float(o["h"]))
                 if not label or not _valid(*box, W, H):
                     break
-                ids.append(objs.add(_norm(label), *box))
+                ids.append(objs.add(_norm(label), *box, source_id=o.get("object_id")))
             if len(ids) != 2 or ids[0] == ids[1]:
                 continue
             r = mapping.relation_of(rel.get("predicate", ""))
@@ -293,7 +301,7 @@ def load_25vrd(
             index = {}
             for oid, (label, x, y, w, h) in sorted(objects[iid].items()):
                 if _valid(x, y, w, h, 1.0, 1.0):
-                    index[oid] = objs.add(label, x, y, w, h)
+                    index[oid] = objs.add(label, x, y, w, h, source_id=oid)
             rels: set[tuple[int, int, int]] = set()
             negs: set[tuple[int, int, int]] = set()
             for a, b, d in pairs[iid]:

@@ -6,19 +6,24 @@ JSON Lines, in one file or in shards. ``refexp scenes`` is the command-line form
 
 Sources (``source=``):
 
-* ``coco``: a COCO instances JSON, read by the engine: deserialised from a buffered reader
-  straight into compact records (serde), so the document is never held in memory; what is
-  kept is what the format forces, since annotations are not grouped by image: per
-  annotation its image, class and box (about 48 bytes). Boxes are COCO's pixel ``xywh``;
-  crowd annotations (``iscrowd``) and images without any annotation are left out.
-* ``vrd``, ``vg``, ``25vrd``: the training loaders' formats (``refexp.train.data``), one scene
-  per image with its de-duplicated objects (those loaders read their files whole: the
-  formats are single JSON documents).
+* ``coco``: a COCO instances JSON, read by the engine's one COCO reader (the same that
+  `refexp.detect.from_coco` uses): deserialised from a buffered reader straight into compact
+  records (serde), so the document is never held in memory; what is kept is what the format
+  forces, since annotations are not grouped by image: per annotation its image, class, box,
+  id and score (about 64 bytes). Boxes are COCO's pixel ``xywh``; each object keeps its
+  annotation ``id``, each scene its ``image`` (file name) and ``image_size``. One rule: crowd
+  annotations (``iscrowd``) and images without any annotation are left out, and a
+  ``category_id`` that ``categories`` does not list is an error that names it.
+* ``vrd``, ``vg``, ``25vrd``: the training loaders' formats (``refexp.data.annotations``), one
+  scene per image with its de-duplicated objects (those loaders read their files whole: the
+  formats are single JSON documents). The scene's ``id`` is the image's name or id; Visual
+  Genome and 2.5VRD objects keep their ``object_id`` as ``id`` (VRD has no object ids).
 * ``openimages``: an Open Images style boxes CSV (``ImageID,...,LabelName,...,XMin,XMax,YMin,
   YMax``) or 2.5VRD's objects CSV (``image_id,object_id,entity,xmin,xmax,ymin,ymax``), rows
   grouped by image (the files are sorted by image id; an image id that comes back later is
-  an error), with the class names from ``classes=`` (``MID,name`` rows). Streamed row by
-  row. Boxes are normalised ``xywh``.
+  an error), with the class names from ``classes=`` (``MID,name`` rows: a class missing
+  from it is an error that names the line; without ``classes=`` the labels are the MIDs).
+  Streamed row by row. Boxes are normalised ``xywh``; 2.5VRD's ``object_id`` is kept.
 * ``folder``: a folder of scene files (``*.json``, in name order); the id is the file's stem
   unless the file has one.
 """
@@ -31,8 +36,8 @@ from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import Any, TextIO
 
-from . import _refexp
-from .errors import InputError
+from .. import _refexp
+from ..errors import InputError
 from .scene_file import load_scene
 
 __all__ = ["SOURCES", "iter_lines", "iter_scenes", "write_scenes"]
@@ -87,7 +92,7 @@ def _coco(path: Path) -> Iterator[str]:
 
 
 def _loader(path: Path, fmt: str, split: str) -> Iterator[dict[str, Any]]:
-    from .train.data import load_images
+    from .annotations import load_images
 
     for im in load_images(path, fmt, split):
         if not im.labels:
@@ -102,6 +107,9 @@ def _loader(path: Path, fmt: str, split: str) -> Iterator[dict[str, Any]]:
             {"label": lab, "box": [round(float(v) * s, 4) for v, s in zip(b, scale)]}
             for lab, b in zip(im.labels, im.boxes)
         ]
+        if im.ids is not None:
+            for o, i in zip(doc["objects"], im.ids):
+                o["id"] = i
         yield doc
 
 
@@ -114,6 +122,7 @@ def _openimages(path: Path, classes: str | Path | None) -> Iterator[dict[str, An
         rows = csv.DictReader(f)
         fields = {k.lower(): k for k in rows.fieldnames or []}
         need = {"image": ("imageid", "image_id"), "label": ("labelname", "entity")}
+        object_id = fields.get("object_id")
         col = {}
         for key, options in need.items():
             found = next((fields[o] for o in options if o in fields), None)
@@ -145,7 +154,17 @@ def _openimages(path: Path, classes: str | Path | None) -> Iterator[dict[str, An
             except ValueError as e:
                 raise InputError(f"{path}:{line}: {e}") from e
             label = row[col["label"]]
-            objects.append({"label": names.get(label, label), "box": [x0, y0, x1 - x0, y1 - y0]})
+            if classes is not None:
+                if label not in names:
+                    raise InputError(
+                        f"{path}:{line}: class {label!r} is not in {str(classes)!r}; "
+                        "every class needs a name there"
+                    )
+                label = names[label]
+            obj: dict[str, Any] = {"label": label, "box": [x0, y0, x1 - x0, y1 - y0]}
+            if object_id is not None:
+                obj["id"] = row[object_id]
+            objects.append(obj)
         if current is not None:
             yield _open_scene(current, objects)
 
@@ -166,6 +185,12 @@ def _folder(path: Path) -> Iterator[dict[str, Any]]:
             doc["image_size"] = list(s.image_size)
         doc["box_format"] = s.box_format
         doc["objects"] = [{"label": lab, "box": b} for lab, b in zip(s.labels, s.boxes)]
+        if s.object_ids is not None:
+            for o, i in zip(doc["objects"], s.object_ids):
+                o["id"] = i
+        if s.depth is not None:
+            for o, d in zip(doc["objects"], s.depth):
+                o["depth"] = d
         yield doc
 
 

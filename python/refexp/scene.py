@@ -1,0 +1,88 @@
+"""`Scene`: a scene checked and prepared once, for many calls.
+
+A robot that describes several objects of one frame, or describes and then listens, pays the
+conversion and checks of the boxes, the labels (interned into classes) and the image size
+once: ``scene = refexp.Scene(boxes, labels, image_size=(640, 480))``, then
+``scene.describe(target)``, ``scene.describe_all()``, ``scene.resolve(words)``. The answers
+are those of `refexp.describe`, `refexp.describe_all` and `refexp.resolve` on the same input.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+from . import _refexp
+from ._convert import scene_args, unpack
+from ._refexp import Expression
+from .listen import Resolution, hear
+from .model import Model, compiled
+from .options import Names, Options, split
+
+if TYPE_CHECKING:
+    from typing_extensions import Unpack
+
+    from .options import Settings
+
+__all__ = ["Scene"]
+
+
+class Scene:
+    """A prepared scene (see the module docs). The scene's arguments as for
+    `refexp.describe`; ``boxes`` may be a `refexp.Detections` (then no labels). Immutable;
+    safe to share across threads. The settings belong to each call.
+
+    Raises:
+        InputError: malformed input, as `refexp.describe` reports it.
+    """
+
+    __slots__ = ("_core",)
+
+    def __init__(
+        self,
+        boxes: Any,
+        labels: Any = None,
+        *,
+        image_size: tuple[float, float] | None = None,
+        box_format: str = "xyxy",
+        names: Names = None,
+        depth: Any = None,
+    ) -> None:
+        scene = {"image_size": image_size, "box_format": box_format, "names": names}
+        boxes, labels, _ = unpack(boxes, labels, None, scene)
+        self._core = _refexp.Scene(*scene_args(boxes, labels, {**scene, "depth": depth}))
+
+    def __len__(self) -> int:
+        return len(self._core)
+
+    @property
+    def labels(self) -> list[str]:
+        """Every object's label as said (its own spelling, in display form)."""
+        return self._core.labels
+
+    def describe(
+        self,
+        target: int,
+        *,
+        model: Model | None = None,
+        options: Options | None = None,
+        **settings: Unpack[Settings],
+    ) -> Expression:
+        """`refexp.describe` of object ``target``."""
+        opts, _ = split(settings, options, "Scene.describe", scene=False)
+        return self._core.describe(compiled(model), target, opts)
+
+    def describe_all(
+        self, *, model: Model | None = None, options: Options | None = None, **settings: Any
+    ) -> list[Expression]:
+        """`refexp.describe_all` of the scene (settings as for `describe`)."""
+        opts, _ = split(settings, options, "Scene.describe_all", scene=False)
+        return self._core.describe_all(compiled(model), opts)
+
+    def resolve(
+        self, expression: Any, *, model: Model | None = None, options: Options | None = None,
+        **settings: Any,
+    ) -> Resolution:  # fmt: skip
+        """`refexp.resolve` of ``expression`` in this scene (settings as for `describe`)."""
+        opts, _ = split(settings, options, "Scene.resolve", scene=False)
+        judge = model if model is not None else Model.default()
+        return hear(expression, self._core, judge, opts)[1]

@@ -1,0 +1,310 @@
+//! Python values into the core's types, once, with errors that name the argument.
+
+use std::collections::HashMap;
+
+use numpy::{AllowTypeChange, PyArrayLikeDyn, PyUntypedArrayMethods};
+use pyo3::prelude::*;
+use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyString};
+use refexp::geom::{encode_boxes, BoxFormat, BoxXywh};
+use refexp::scene::{Scene, MAX_OBJECTS};
+
+use crate::errors::{input, to_py};
+
+/// The Python type name of `v`, for messages.
+fn type_name(v: &Bound<'_, PyAny>) -> String {
+    v.get_type()
+        .name()
+        .map_or_else(|_| "?".to_string(), |n| n.to_string())
+}
+
+/// A number (int or float, not bool) as f32.
+pub fn arg_f32(v: &Bound<'_, PyAny>, name: &str) -> PyResult<f32> {
+    let number = (v.is_instance_of::<PyFloat>() || v.is_instance_of::<PyInt>())
+        && !v.is_instance_of::<PyBool>();
+    let x: Option<f64> = if number {
+        v.extract().ok()
+    } else {
+        // numpy scalars and other objects with __float__, but never strings or bools
+        (!v.is_instance_of::<PyString>()
+            && !v.is_instance_of::<PyBool>()
+            && v.hasattr("__float__")?)
+        .then(|| v.extract().ok())
+        .flatten()
+    };
+    x.map(|x| x as f32).ok_or_else(|| {
+        input(format!(
+            "{name} must be a number, got {} {}",
+            type_name(v),
+            repr(v)
+        ))
+    })
+}
+
+/// A bool (not an int).
+pub fn arg_bool(v: &Bound<'_, PyAny>, name: &str) -> PyResult<bool> {
+    if v.is_instance_of::<PyBool>() {
+        return v.extract();
+    }
+    Err(input(format!(
+        "{name} must be True or False, got {} {}",
+        type_name(v),
+        repr(v)
+    )))
+}
+
+/// A str.
+pub fn arg_str(v: &Bound<'_, PyAny>, name: &str) -> PyResult<String> {
+    if v.is_instance_of::<PyString>() {
+        return v.extract();
+    }
+    Err(input(format!(
+        "{name} must be a string, got {} {}",
+        type_name(v),
+        repr(v)
+    )))
+}
+
+/// An integer (not a bool, not a float) in `lo..=hi`.
+pub fn arg_int(v: &Bound<'_, PyAny>, name: &str, lo: i64, hi: i64) -> PyResult<i64> {
+    let int = v.is_instance_of::<PyInt>() && !v.is_instance_of::<PyBool>();
+    let x: Option<i64> = if int { v.extract().ok() } else { None };
+    match x {
+        Some(x) if (lo..=hi).contains(&x) => Ok(x),
+        Some(_) | None if int => Err(input(format!(
+            "{name} must be an integer in [{lo}, {hi}], got {}",
+            repr(v)
+        ))),
+        _ => Err(input(format!(
+            "{name} must be an integer, got {} {}",
+            type_name(v),
+            repr(v)
+        ))),
+    }
+}
+
+/// `repr(v)`, shortened.
+pub fn repr(v: &Bound<'_, PyAny>) -> String {
+    let r = v.repr().map_or_else(|_| "?".to_string(), |r| r.to_string());
+    if r.chars().count() > 60 {
+        format!("{}...", r.chars().take(57).collect::<String>())
+    } else {
+        r
+    }
+}
+
+/// Any array-like of shape (N, 4) → rows. An empty input gives no rows.
+pub fn extract_boxes(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Vec<[f32; 4]>> {
+    let arr: PyArrayLikeDyn<'_, f32, AllowTypeChange> = obj.extract().map_err(|e: PyErr| {
+        input(format!(
+            "{what} must be an array-like of numbers with shape (N, 4): {}",
+            e.value(obj.py())
+        ))
+    })?;
+    let shape = arr.shape().to_vec();
+    if arr.len() == 0 {
+        return Ok(Vec::new());
+    }
+    if shape.len() != 2 || shape[1] != 4 {
+        return Err(input(format!(
+            "{what} must have shape (N, 4), got shape {}",
+            fmt_shape(&shape)
+        )));
+    }
+    // as_slice accepts Fortran order too: only take the flat path for C order.
+    if let (true, Ok(flat)) = (arr.is_c_contiguous(), arr.as_slice()) {
+        return Ok(flat
+            .chunks_exact(4)
+            .map(|c| [c[0], c[1], c[2], c[3]])
+            .collect());
+    }
+    let view = arr.as_array();
+    Ok((0..shape[0])
+        .map(|i| [view[[i, 0]], view[[i, 1]], view[[i, 2]], view[[i, 3]]])
+        .collect())
+}
+
+pub fn fmt_shape(shape: &[usize]) -> String {
+    match shape {
+        [n] => format!("({n},)"),
+        _ => format!(
+            "({})",
+            shape
+                .iter()
+                .map(|s| s.to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+    }
+}
+
+/// N strings, or N integers looked up in `names` (a dict or a sequence).
+pub fn extract_labels(
+    obj: &Bound<'_, PyAny>,
+    names: Option<&Bound<'_, PyAny>>,
+) -> PyResult<Vec<String>> {
+    if obj.is_instance_of::<PyString>() {
+        return Err(input(
+            "labels must be a sequence of N strings (or N integers with names=...), not one string",
+        ));
+    }
+    let Some(names) = names.filter(|n| !n.is_none()) else {
+        return obj.extract::<Vec<String>>().map_err(|_| {
+            if obj.extract::<Vec<i64>>().is_ok() {
+                input("labels are integers: pass names=... (a dict or a sequence mapping each id to a class name)")
+            } else {
+                input("labels must be a sequence of N strings (or N integers with names=...)")
+            }
+        });
+    };
+    let ids: Vec<i64> = obj
+        .extract()
+        .map_err(|_| input("with names=..., labels must be a sequence of N integers"))?;
+    let bad_names = || {
+        input("names must map integer ids to strings (dict[int, str]) or be a sequence of strings")
+    };
+    let lookup: Box<dyn Fn(i64) -> Option<String>> = if let Ok(d) = names.cast::<PyDict>() {
+        let map: HashMap<i64, String> = d.extract().map_err(|_| bad_names())?;
+        Box::new(move |i| map.get(&i).cloned())
+    } else {
+        if names.is_instance_of::<PyString>() {
+            return Err(bad_names());
+        }
+        let seq: Vec<String> = names.extract().map_err(|_| bad_names())?;
+        Box::new(move |i| usize::try_from(i).ok().and_then(|i| seq.get(i).cloned()))
+    };
+    ids.iter()
+        .enumerate()
+        .map(|(k, &i)| {
+            lookup(i).ok_or_else(|| {
+                input(format!(
+                    "label {k} has id {i}, which names does not contain"
+                ))
+            })
+        })
+        .collect()
+}
+
+pub fn extract_image_size(obj: Option<&Bound<'_, PyAny>>) -> PyResult<Option<(f32, f32)>> {
+    let Some(obj) = obj.filter(|o| !o.is_none()) else {
+        return Ok(None);
+    };
+    if obj.is_instance_of::<PyString>() {
+        return Err(input(
+            "image_size must be a pair (width, height) of numbers, not a string",
+        ));
+    }
+    let v: Vec<f32> = obj
+        .extract()
+        .map_err(|_| input("image_size must be a pair (width, height) of numbers"))?;
+    match v.as_slice() {
+        [w, h] => Ok(Some((*w, *h))),
+        _ => Err(input(format!(
+            "image_size must be a pair (width, height), got {} numbers",
+            v.len()
+        ))),
+    }
+}
+
+/// A non-negative integer index (not a bool, not a float).
+pub fn extract_index(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<usize> {
+    if obj.is_instance_of::<PyBool>() {
+        return Err(input(format!(
+            "{what} must be an integer index, not a bool"
+        )));
+    }
+    let i: i64 = obj.extract().map_err(|_| {
+        input(format!(
+            "{what} must be an integer index, got {}",
+            repr(obj)
+        ))
+    })?;
+    usize::try_from(i).map_err(|_| input(format!("{what} must be a non-negative index, got {i}")))
+}
+
+pub fn parse_format(s: &str) -> PyResult<BoxFormat> {
+    s.parse().map_err(to_py)
+}
+
+/// N integer track ids: a sequence of ints or an integer array (floats are refused, not
+/// rounded).
+pub fn extract_track_ids(obj: &Bound<'_, PyAny>) -> PyResult<Vec<i64>> {
+    if obj.is_instance_of::<PyString>() {
+        return Err(input("track_ids must be N integers, not a string"));
+    }
+    obj.extract::<Vec<i64>>()
+        .map_err(|_| input("track_ids must be N integers, one per object"))
+}
+
+/// Any array-like of shape (N,): the depth per object.
+pub fn extract_depth(obj: &Bound<'_, PyAny>) -> PyResult<Vec<f32>> {
+    let arr: PyArrayLikeDyn<'_, f32, AllowTypeChange> = obj.extract().map_err(|e: PyErr| {
+        input(format!(
+            "depth must be an array-like of N numbers (metres): {}",
+            e.value(obj.py())
+        ))
+    })?;
+    if arr.shape().len() != 1 {
+        return Err(input(format!(
+            "depth must have shape (N,), got shape {}",
+            fmt_shape(arr.shape())
+        )));
+    }
+    Ok(arr.as_array().iter().copied().collect())
+}
+
+/// The inputs that make a scene, as every function takes them.
+pub struct SceneArgs<'a, 'py> {
+    pub boxes: &'a Bound<'py, PyAny>,
+    pub labels: &'a Bound<'py, PyAny>,
+    pub names: Option<&'a Bound<'py, PyAny>>,
+    pub image_size: Option<&'a Bound<'py, PyAny>>,
+    pub box_format: &'a str,
+    pub depth: Option<&'a Bound<'py, PyAny>>,
+}
+
+/// The scene of `args`, checked.
+pub fn build_scene(args: &SceneArgs<'_, '_>) -> PyResult<Scene> {
+    let format = parse_format(args.box_format)?;
+    let size = extract_image_size(args.image_size)?;
+    let raw = extract_boxes(args.boxes, "boxes")?;
+    if raw.len() > MAX_OBJECTS {
+        return Err(input(format!(
+            "the scene has {} objects; at most {MAX_OBJECTS} are supported",
+            raw.len()
+        )));
+    }
+    let labels = extract_labels(args.labels, args.names)?;
+    let scene = Scene::new(&raw, format, size, &labels).map_err(to_py)?;
+    match args.depth.filter(|d| !d.is_none()) {
+        None => Ok(scene),
+        Some(d) => scene.with_depth(&extract_depth(d)?).map_err(to_py),
+    }
+}
+
+/// Target and reference boxes of pairs, encoded.
+pub fn pair_boxes(
+    t: &Bound<'_, PyAny>,
+    r: &Bound<'_, PyAny>,
+    image_size: Option<&Bound<'_, PyAny>>,
+    box_format: &str,
+) -> PyResult<(Vec<BoxXywh>, Vec<BoxXywh>)> {
+    let format = parse_format(box_format)?;
+    let size = extract_image_size(image_size)?;
+    let t = extract_boxes(t, "target_boxes")?;
+    let r = extract_boxes(r, "reference_boxes")?;
+    if t.len() != r.len() {
+        return Err(input(format!(
+            "got {} target boxes but {} reference boxes: they must have the same length",
+            t.len(),
+            r.len()
+        )));
+    }
+    let t = encode_boxes(&t, format, size, "target box").map_err(to_py)?;
+    let r = encode_boxes(&r, format, size, "reference box").map_err(to_py)?;
+    Ok((t, r))
+}
+
+/// An f32 constant as the Python float of its shortest decimal (0.2, not 0.20000000298...).
+pub fn decimal(v: f32) -> f64 {
+    v.to_string().parse().unwrap_or(f64::from(v))
+}
