@@ -14,6 +14,7 @@ import pytest
 
 import refexp
 from refexp import InputError
+from refexp.cli.targets import select_target
 from refexp.detect import (
     Detections,
     from_coco,
@@ -23,7 +24,6 @@ from refexp.detect import (
     from_ultralytics,
     from_vision_msgs,
 )
-from refexp.cli.targets import select_target
 
 from conftest import need_module, need_shared
 

@@ -14,8 +14,15 @@ import pytest
 
 import refexp
 from refexp import InputError
-from refexp.research.evaluate import BenchScene, Said, Table, benchmark_scenes, bootstrap_interval, evaluate
 from refexp.listen import parse
+from refexp.research.evaluate import (
+    BenchScene,
+    Said,
+    Table,
+    benchmark_scenes,
+    bootstrap_interval,
+    evaluate,
+)
 
 from conftest import need_module, need_shared
 

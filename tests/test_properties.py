@@ -59,6 +59,15 @@ def well_formed(e: Any, n: int) -> None:
     assert isinstance(e.to_dict(), dict) and isinstance(repr(e), str)
 
 
+def reached(outcomes: list[bool], at_least: float = 0.2) -> None:
+    """The examples reached both branches: at least ``at_least`` of them succeeded (so that
+    the well-formedness checks ran), and some failed."""
+    n, ok = len(outcomes), sum(outcomes)
+    assert n >= 100, n
+    assert ok >= at_least * n, f"only {ok} of {n} examples reached the success branch"
+    assert ok < n, "no example reached the error branch"
+
+
 def call(fn: Any, *args: Any, **kwargs: Any) -> tuple[bool, Any]:
     """(True, result) or (False, message); anything but a RefexpError fails the test."""
     try:
@@ -68,55 +77,81 @@ def call(fn: Any, *args: Any, **kwargs: Any) -> tuple[bool, Any]:
         return False, str(e)
 
 
-@SETTINGS
-@given(
-    box_arrays,
-    label_lists,
-    targets,
-    formats,
-    sizes,
-    st.sampled_from(["checked", "learned", "krreg"]),
-)
-def test_describe_any_input(
-    toy_model: refexp.Model, boxes: Any, labels: Any, t: Any, fmt: str, size: Any, method: str
-) -> None:
-    kw = dict(box_format=fmt, image_size=size, method=method, model=toy_model)
-    ok, out = call(refexp.describe, boxes, labels, t, **kw)
-    again = call(refexp.describe, boxes, labels, t, **kw)
-    assert (ok, out) == again, "same input, same output"
-    if ok:
-        well_formed(out, len(labels))
+@st.composite
+def any_scene(draw: Any) -> tuple[Any, Any, Any, str, Any]:
+    """Boxes, labels, a target, a box format and an image size: half of the time a valid
+    scene (of `valid_scenes`), otherwise anything at all."""
+    if draw(st.booleans()):
+        boxes, labels, t, fmt, size = draw(valid_scenes())
+        return boxes, labels, t, fmt, size
+    return draw(box_arrays), draw(label_lists), draw(targets), draw(formats), draw(sizes)
 
 
-@SETTINGS
-@given(box_arrays, label_lists, formats, sizes, st.floats(-1, 2) | st.just(math.nan))
-def test_describe_all_any_input(
-    toy_model: refexp.Model, boxes: Any, labels: Any, fmt: str, size: Any, th: float
-) -> None:
-    kw = dict(box_format=fmt, image_size=size, model=toy_model, threshold=th)
-    ok, out = call(refexp.describe_all, boxes, labels, **kw)
-    if ok:
-        assert len(out) == len(labels)
-        for t, e in enumerate(out):
-            well_formed(e, len(labels))
-            assert e.target == t
+def test_describe_any_input(toy_model: refexp.Model) -> None:
+    outcomes: list[bool] = []
+
+    @SETTINGS
+    @given(any_scene(), st.sampled_from(["checked", "learned", "krreg"]))
+    def run(scene: Any, method: str) -> None:
+        boxes, labels, t, fmt, size = scene
+        kw = dict(box_format=fmt, image_size=size, method=method, model=toy_model)
+        ok, out = call(refexp.describe, boxes, labels, t, **kw)
+        again = call(refexp.describe, boxes, labels, t, **kw)
+        assert (ok, out) == again, "same input, same output"
+        if ok:
+            well_formed(out, len(labels))
+        outcomes.append(ok)
+
+    run()
+    reached(outcomes)
 
 
-@SETTINGS
-@given(box_arrays, box_arrays, st.lists(st.integers(-1, 7), max_size=6), formats)
-def test_networks_any_input(
-    toy_model: refexp.Model, t: Any, r: Any, rels: list[int], fmt: str
-) -> None:
-    ok, p = call(toy_model.presence, t, r, box_format=fmt)
-    if ok:
-        assert p.ndim == 2 and p.shape[1] == 6 and np.all((p >= 0) & (p <= 1))
-        assert np.allclose(p.sum(axis=1), 1.0, atol=1e-5) if len(p) else True
-    ok, c = call(toy_model.informativeness, t, r, rels, box_format=fmt)
-    if ok:
-        assert c.ndim == 1 and np.all((c >= 0) & (c <= 1))
-    ok, m = call(refexp.rule_relations, t, r, box_format=fmt)
-    if ok:
-        assert m.dtype == bool and m.shape[1:] == (6,)
+def test_describe_all_any_input(toy_model: refexp.Model) -> None:
+    outcomes: list[bool] = []
+
+    @SETTINGS
+    @given(any_scene(), st.floats(-1, 2) | st.just(math.nan) | st.just(0.5))
+    def run(scene: Any, th: float) -> None:
+        boxes, labels, _, fmt, size = scene
+        kw = dict(box_format=fmt, image_size=size, model=toy_model, threshold=th)
+        ok, out = call(refexp.describe_all, boxes, labels, **kw)
+        if ok:
+            assert len(out) == len(labels)
+            for t, e in enumerate(out):
+                well_formed(e, len(labels))
+                assert e.target == t
+        outcomes.append(ok)
+
+    run()
+    reached(outcomes)
+
+
+def test_networks_any_input(toy_model: refexp.Model) -> None:
+    outcomes: list[bool] = []
+    valid_pairs = valid_scenes().map(lambda s: (s[0], s[0][::-1].copy(), s[3]))
+
+    @SETTINGS
+    @given(
+        valid_pairs | st.tuples(box_arrays, box_arrays, formats),
+        st.lists(st.integers(-1, 7), max_size=6) | st.lists(st.integers(0, 5), min_size=12),
+    )
+    def run(pair: Any, rels: list[int]) -> None:
+        t, r, fmt = pair
+        ok, p = call(toy_model.presence, t, r, box_format=fmt)
+        if ok:
+            assert p.ndim == 2 and p.shape[1] == 6 and np.all((p >= 0) & (p <= 1))
+            assert np.allclose(p.sum(axis=1), 1.0, atol=1e-5) if len(p) else True
+        outcomes.append(ok)
+        n = len(t) if isinstance(t, (list, tuple)) or getattr(t, "ndim", 0) > 0 else 0
+        ok, c = call(toy_model.informativeness, t, r, rels[: n or None], box_format=fmt)
+        if ok:
+            assert c.ndim == 1 and np.all((c >= 0) & (c <= 1))
+        ok, m = call(refexp.rule_relations, t, r, box_format=fmt)
+        if ok:
+            assert m.dtype == bool and m.shape[1:] == (6,)
+
+    run()
+    reached(outcomes)
 
 
 @SETTINGS
@@ -197,29 +232,38 @@ def test_labels_unicode_and_whitespace(toy_model: refexp.Model) -> None:
         refexp.describe(boxes, ["  ", "本"], 0, model=toy_model)
 
 
-@SETTINGS
-@given(
-    st.text(max_size=60) | st.sampled_from(["the cup to the left of the book", "the cup"]),
-    box_arrays,
-    label_lists,
-    st.floats(-1, 5) | st.just(math.nan),
-    st.floats(-0.5, 1.5),
-)
-def test_resolve_any_input(
-    toy_model: refexp.Model, text: str, boxes: Any, labels: Any, sigma: float, margin: float
-) -> None:
-    for fn, kw in (
-        (refexp.resolve, {"model": toy_model, "sigma": sigma, "min_lead": margin}),
-        (refexp.resolve_strict, {}),
-    ):
-        ok, res = call(fn, text, boxes, labels, box_format="xywh", **kw)
-        if ok:
-            assert isinstance(res, refexp.Resolution)
-            assert res.unclear == (res.referent is None)
-            assert res.referent is None or res.referent in res.scores
+def test_resolve_any_input(toy_model: refexp.Model) -> None:
+    outcomes: list[bool] = []
+    words = st.text(max_size=60) | st.sampled_from(
+        ["the cup to the left of the book", "the cup", "the Cup on the left", "the STRASSE"]
+    )
+
+    @SETTINGS
+    @given(words, any_scene(), st.floats(-1, 5) | st.just(math.nan) | st.just(0.3),
+           st.floats(-0.5, 1.5) | st.just(0.1))  # fmt: skip
+    def run(text: str, scene: Any, sigma: float, lead: float) -> None:
+        boxes, labels, _, fmt, size = scene
+        for fn, kw in (
+            (refexp.resolve, {"model": toy_model, "sigma": sigma, "min_lead": lead}),
+            (refexp.resolve_strict, {}),
+        ):
+            ok, res = call(fn, text, boxes, labels, box_format=fmt, image_size=size, **kw)
+            if ok:
+                assert isinstance(res, refexp.Resolution)
+                assert res.unclear == (res.referent is None)
+                assert res.referent is None or res.referent in res.scores
+                assert (res.reason is None) == (res.referent is not None)
+            outcomes.append(ok)
+
+    run()
+    reached(outcomes, 0.1)
 
 
 # ---- valid scenes: the answer's invariants ---------------------------------------------------
+
+
+#: Labels of valid scenes: mixed case, underscores and non-ASCII (one class each per key).
+VOCABULARY = ["cup", "Cup", "book", "sports_ball", "Sports Ball", "Straße", "STRASSE", "本"]
 
 
 @st.composite
@@ -235,7 +279,7 @@ def valid_scenes(draw: Any) -> tuple[np.ndarray, list[str], int, str, tuple[floa
         h = draw(st.floats(0.0, 1.0 - y, allow_nan=False))
         corners.append([x, y, x + w, y + h])
     xyxy = np.clip(np.asarray(corners, dtype=np.float64), 0.0, 1.0)
-    labels = draw(st.lists(st.sampled_from(["cup", "book", "sports_ball"]), min_size=n, max_size=n))
+    labels = draw(st.lists(st.sampled_from(VOCABULARY), min_size=n, max_size=n))
     fmt = draw(st.sampled_from(["xyxy", "xywh", "cxcywh"]))
     size = draw(st.sampled_from([None, (640.0, 480.0)]))
     boxes = xyxy.copy()
@@ -261,7 +305,7 @@ def test_valid_scenes_give_answers_with_their_invariants(
     well_formed(e, n)
     assert e.method == method and e.frame == frame
     assert e.found or method == "krreg"  # only KRREG may be silent
-    shown = labels[t].replace("_", " ")
+    shown = " ".join(labels[t].replace("_", " ").split())
     assert e.target_label == shown
     if e.found:
         assert e.text.startswith(f"the {shown}") or e.form == "position"
@@ -272,7 +316,8 @@ def test_valid_scenes_give_answers_with_their_invariants(
     # A unique class is said by its type (checked), and what checked marks unique the strict
     # listener (in the same frame) resolves to the target.
     if method == "checked":
-        if labels.count(labels[t]) == 1:
+        key = refexp.label_key(labels[t])
+        if [refexp.label_key(v) for v in labels].count(key) == 1:
             assert (e.form, e.unique) == ("type", True)
         if e.unique:
             heard = refexp.resolve_strict(

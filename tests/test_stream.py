@@ -270,28 +270,37 @@ def test_speaker_expressions_pickle_with_their_continuity() -> None:
 
 
 def test_one_speaker_shared_by_threads_stays_consistent() -> None:
+    # Four threads, one target each, on the same stream of frames (track ids given): the
+    # shared state must stay whole whatever the interleaving.
     speaker = refexp.Speaker()
     frames = jittered(3, 40)
+    ids = [10, 11, 12, 13]
+    results: dict[int, list[tuple[int, refexp.Expression]]] = {t: [] for t in range(4)}
     errors: list[BaseException] = []
 
-    def work() -> None:
+    def work(t: int) -> None:
         try:
-            for b in frames:
-                e = speaker.describe(b, TABLE_LABELS, 0)
-                assert e.target == 0 and e.found
+            for k, b in enumerate(frames):
+                results[t].append((k, speaker.describe(b, TABLE_LABELS, t, track_ids=ids)))
         except BaseException as ex:
             errors.append(ex)
 
-    threads = [threading.Thread(target=work) for _ in range(4)]
+    threads = [threading.Thread(target=work, args=(t,)) for t in range(4)]
     for t in threads:
         t.start()
     for t in threads:
         t.join()
     assert not errors
-    # Same stream, same words, whatever the interleaving.
-    alone = refexp.Speaker()
-    texts = {alone.describe(b, TABLE_LABELS, 0).text for b in frames}
-    assert speaker.describe(frames[-1], TABLE_LABELS, 0).text in texts
+    for t, said in results.items():
+        assert len(said) == len(frames)
+        # Each track is new once: its held words were never lost or mixed with another's.
+        assert [e.continuity for _, e in said].count("new") == 1, t
+        assert said[0][1].continuity == "new"
+        for k, e in said:
+            assert e.target == t and e.target_label == TABLE_LABELS[t]
+            if e.unique and e.form != "type":
+                assert refexp.resolve_strict(e, frames[k], TABLE_LABELS).referent == t, e
+    assert speaker.track_ids == ids
 
 
 # ---- clarify --------------------------------------------------------------------------------

@@ -121,14 +121,20 @@ _LAZY = {
 }
 
 
-def __getattr__(name: str) -> Any:
-    if name in _LAZY:
-        import importlib
+#: Subpackages loaded on first use (``refexp.detect.detect(...)`` works without an import).
+_SUBPACKAGES = ("cli", "data", "detect", "research")
 
+
+def __getattr__(name: str) -> Any:
+    import importlib
+
+    if name in _LAZY:
         module, attr = _LAZY[name]
         value = getattr(importlib.import_module(module), attr)
         globals()[name] = value
         return value
+    if name in _SUBPACKAGES:
+        return importlib.import_module(f"refexp.{name}")
     raise AttributeError(f"module 'refexp' has no attribute {name!r}")
 
 

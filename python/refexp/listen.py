@@ -30,7 +30,7 @@ the checked speaker, so that what the speaker checks is what the listener does):
   ``refexp.listen.POSITION_GAP`` box sizes away;
 * the best object is the referent, unless the runner-up scores at least ``(1 - min_lead)`` of
   it (then the words are ambiguous), or the best soft score is below ``MIN_FIT`` per clause
-  (0.05: then nothing fits the words, and no object is picked). ``lead`` is
+  (0.03: then nothing fits the words, and no object is picked). ``lead`` is
   ``(best - second) / best``; ``reason`` says why an answer is unclear.
 
 Labels match by their class key (`refexp.label_key`): Unicode case, white space and
