@@ -120,7 +120,7 @@ def run(scenes: list[Any], judge: refexp.Model, count: int) -> dict[str, Any]:
         kind = "dynamic" if dynamic else "stable"
         speakers = {"speaker (IoU)": refexp.Speaker(), "speaker (ids)": refexp.Speaker()}
         last: dict[tuple[str, int], str] = {}
-        for fr in frames:
+        for f, fr in enumerate(frames):
             for j, tid in enumerate(fr.ids):
                 if fr.labels.count(fr.labels[j]) < 2 and fr.true_labels.count(fr.labels[j]) < 2:
                     continue
@@ -131,7 +131,7 @@ def run(scenes: list[Any], judge: refexp.Model, count: int) -> dict[str, Any]:
                     else:
                         ids = fr.ids if m == "speaker (ids)" else None
                         e = speakers[m].describe(
-                            fr.boxes, fr.labels, j, track_ids=ids, box_format="xywh"
+                            fr.boxes, fr.labels, j, track_ids=ids, frame_id=f, box_format="xywh"
                         )
                     tallies[m]["ns"].append(time.perf_counter_ns() - t0)
                     key = (m, tid)

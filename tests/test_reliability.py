@@ -333,7 +333,7 @@ def test_rows_join_back_to_their_source(tmp_path: Path) -> None:
 
 def test_a_huge_one_class_scene_is_refused_at_once_in_bounded_memory() -> None:
     code = (
-        "import numpy as np, refexp, resource\n"
+        "import numpy as np, refexp\n"
         "rng = np.random.default_rng(0); xy = rng.random((10000, 2)) * 0.9\n"
         "b = np.hstack([xy, xy + 0.01]).astype(np.float32)\n"
         "for call in (lambda: refexp.describe(b, ['cup'] * 10000, 0),\n"
@@ -342,7 +342,9 @@ def test_a_huge_one_class_scene_is_refused_at_once_in_bounded_memory() -> None:
         "        call(); print('no error')\n"
         "    except refexp.InputError as e:\n"
         "        print(e)\n"
-        "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss // 1024)\n"
+        # The peak of this process's own memory (ru_maxrss would include the parent's at fork).
+        "hwm = [v for v in open('/proc/self/status') if v.startswith('VmHWM')][0]\n"
+        "print(int(hwm.split()[1]) // 1024)\n"
     )
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr

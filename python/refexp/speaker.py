@@ -78,7 +78,7 @@ class Speaker:
         model: Model | None = None,
         options: Options | None = None,
         hold_lead: float = 0.1,
-        switch_after: int = 5,
+        switch_after: int = 10,
         better_by: float = 0.3,
         min_iou: float = 0.3,
         memory: int = 5,

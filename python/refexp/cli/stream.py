@@ -36,7 +36,7 @@ def add(sub: Any) -> None:
     r.add_argument("--target-track", type=int, required=True, help="track id of the object")
     r.add_argument("--iou", action="store_true", help="match objects by IoU, not by track id")
     add_speaking(r, threshold=False)
-    r.add_argument("--switch-after", type=int, default=5, help="frames a better choice holds")
+    r.add_argument("--switch-after", type=int, default=10, help="frames a better choice holds")
     r.add_argument("--json", action="store_true", help="print one JSON object per frame")
     r.set_defaults(run=run_replay)
 

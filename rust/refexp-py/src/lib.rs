@@ -105,7 +105,7 @@ fn refexp_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
         PyTuple::new(py, Relation::ALL.map(Relation::phrase))?,
     )?;
     m.add("OPTION_NAMES", PyTuple::new(py, options::NAMES)?)?;
-    m.add("FORMAT_VERSION", refexp::nets::model::FORMAT_VERSION)?;
+    m.add("FORMAT_VERSION", refexp::nets::weights::FORMAT_VERSION)?;
     m.add("MAX_OBJECTS", refexp::scene::MAX_OBJECTS)?;
     m.add("MAX_PAIRS", refexp::MAX_PAIRS)?;
     m.add("MAX_SCENE_BYTES", refexp::io::MAX_SCENE_BYTES)?;

@@ -67,7 +67,7 @@ impl Default for StreamOptions {
     fn default() -> Self {
         StreamOptions {
             hold_lead: 0.1,
-            switch_after: 5,
+            switch_after: 10,
             better_by: 0.3,
             min_iou: 0.3,
             memory: 5,

@@ -2,12 +2,13 @@
 //!
 //! * [`Networks`]: what the speakers and listeners ask of them (a trait, so that tests plug in
 //!   rule-based stand-ins);
-//! * [`mlp`]: dense layers; [`model`]: RPN + RIN with their weights file; [`kernel`]: their
-//!   batched evaluation, with the instruction set chosen at run time.
+//! * [`mlp`]: dense layers; [`model`]: RPN + RIN; [`weights`]: their file format;
+//!   [`kernel`]: their batched evaluation, with the instruction set chosen at run time.
 
 pub mod kernel;
 pub mod mlp;
 pub mod model;
+pub mod weights;
 
 use crate::relation::{Relation, COUNT};
 use crate::scene::Scene;
