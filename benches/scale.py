@@ -1,7 +1,8 @@
 """Large scenes and many threads.
 
-* Time and peak memory of `describe` and `describe_all` at N = 1,000 and 10,000 objects (the
-  largest supported, `refexp.MAX_OBJECTS`), and the error one object beyond it.
+* Time and peak memory of `describe` at N = 1,000 and 10,000 objects (the largest supported,
+  `refexp.MAX_OBJECTS`) and of `describe_all` at 1,000 and 1,414 objects (the most within
+  `refexp.MAX_PAIRS`), the refusal beyond, and the error one object past MAX_OBJECTS.
 * Threads: 8 Python threads calling `describe` on one shared `Model`, against the same calls
   on one thread (the GIL is released, so the threads run in parallel on the cores there are).
 
@@ -45,12 +46,17 @@ def main(argv: list[str] | None = None) -> int:
         for k in range(reps):
             refexp.describe(boxes, labels, k, model=model)
         one = (time.perf_counter() - t0) / reps
-        line = f"N={n:>6,}: describe {one * 1e3:8.2f} ms"
-        if not (args.quick and n == 10_000):
-            t0 = time.perf_counter()
+        print(f"N={n:>6,}: describe {one * 1e3:8.2f} ms, peak RSS so far {peak_mib():.0f} MiB")
+    for n in (1000, 1414, 10_000):
+        boxes, labels = scene(n)
+        t0 = time.perf_counter()
+        try:
             refexp.describe_all(boxes, labels, model=model)
-            line += f", describe_all {time.perf_counter() - t0:7.2f} s"
-        print(line + f", peak RSS so far {peak_mib():.0f} MiB")
+            said = "described"
+        except refexp.InputError as e:
+            said = f"refused ({str(e).split(',')[0]})"
+        took = time.perf_counter() - t0
+        print(f"N={n:>6,}: describe_all {took:8.3f} s, {said}, peak RSS {peak_mib():.0f} MiB")
     boxes, labels = scene(refexp.MAX_OBJECTS + 1)
     try:
         refexp.describe(boxes, labels, 0, model=model)

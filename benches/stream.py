@@ -215,8 +215,8 @@ def main() -> None:
         return
     if not (args.data and args.authors):
         ap.error("--data and --authors are needed (or --example)")
-    from refexp.research.evaluate import benchmark_scenes
     from refexp.data.annotations import load_images
+    from refexp.research.evaluate import benchmark_scenes
 
     a = Path(args.authors)
     judge = refexp.convert_keras(a / "RPN.hdf5", a / "RIN.hdf5") if a.is_dir() else refexp.Model(a)

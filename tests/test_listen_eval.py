@@ -22,6 +22,7 @@ from refexp.research.evaluate import (
     benchmark_scenes,
     bootstrap_interval,
     evaluate,
+    markdown_report,
 )
 
 from conftest import need_module, need_shared
@@ -256,20 +257,7 @@ def test_eval_cli_refuses_self_judging_unless_asked(tmp_path: Path) -> None:
     assert r.returncode == 2 and "outside judge" in r.stderr
 
 
-def readme_table(name: str) -> dict[str, tuple[float, float]]:
-    """(soft correct, strict correct) per method from the README's table for speaker `name`."""
-    lines = (Path(__file__).parents[1] / "README.md").read_text().splitlines()
-    at = lines.index(f"<!-- eval-table: {name} -->")
-    rows: dict[str, tuple[float, float]] = {}
-    for line in lines[at + 3 :]:
-        if not line.startswith("|"):
-            break
-        cells = [c.strip() for c in line.strip("|").split("|")]
-        rows[cells[0]] = (float(cells[1].split()[0]), float(cells[5].split()[0]))
-    return rows
-
-
-def test_the_benchmark_reproduces_the_readme_figures(tmp_path: Path) -> None:
+def test_the_benchmark_reproduces_the_documented_figures(tmp_path: Path) -> None:
     data = need_shared("data", "vrd")
     authors = need_shared("models", "dogan2019")
     need_module("h5py")
@@ -278,14 +266,13 @@ def test_the_benchmark_reproduces_the_readme_figures(tmp_path: Path) -> None:
     assert r.returncode == 0, r.stderr
     report = json.loads(out.read_text())
     assert report["scenes"] == 594 and report["targets"] == 2432
-    for name, table in report["tables"].items():
-        readme = readme_table(name)
-        assert set(readme) == set(table["methods"]), name
-        for method, (soft, strict) in readme.items():
-            got = table["methods"][method]
-            for listener, figure in (("soft", soft), ("strict", strict)):
-                lo, hi = got[f"{listener}_correct_ci95"]
-                assert lo <= figure <= hi, (name, method, listener, figure, (lo, hi))
+    # The computation is deterministic: every table row of docs/evaluation.md is this run's,
+    # figure for figure (rounded as printed).
+    doc = (Path(__file__).parents[1] / "docs" / "evaluation.md").read_text().splitlines()
+    rows = [line for line in markdown_report(report).splitlines() if line.startswith("| ")]
+    assert len(rows) > 30
+    missing = [row for row in rows if row not in doc]
+    assert not missing, "docs/evaluation.md differs from the run:\n" + "\n".join(missing)
     # The paper's ordering on the authors' networks: learned beats KRREG and random, clearly.
     theirs = report["tables"]["authors"]["methods"]
     for other in ("krreg", "random"):

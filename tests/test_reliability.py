@@ -72,11 +72,16 @@ NOTHING_BEHIND = (
 
 def test_words_that_nothing_fits_pick_no_object_and_clarify_says_so() -> None:
     boxes, labels = NOTHING_BEHIND
+    # "behind" hardly holds for any cup: presence below MIN_FIT everywhere. Scored anyway
+    # (P x proximity), cup 0 would win by a wide lead: 0.023 / 0.003 / 0.002.
+    p = refexp.Model.default().presence(boxes[:3], [boxes[3]] * 3)[:, 5]
+    assert p.max() < refexp.MIN_FIT
+    c = np.array([[(b[0] + b[2]) / 2, (b[1] + b[3]) / 2] for b in boxes])
+    raw = {i: float(p[i] * np.exp(-np.linalg.norm(c[i] - c[3]) / 0.3)) for i in range(3)}
+    assert refexp.listen.decide(raw, 0.1).referent == 0
     r = refexp.resolve("the cup behind the laptop", boxes, labels)
-    assert max(r.scores.values()) < refexp.MIN_FIT
-    # Without the floor cup 0 would win by a wide lead: scores like 0.023 / 0.003 / 0.002.
-    assert refexp.listen.decide(r.scores, 0.1).referent == 0
     assert r.referent is None and r.unclear and r.reason == "nothing fits"
+    assert set(r.scores.values()) == {0.0}
     c = refexp.clarify("the cup behind the laptop", boxes, labels)
     assert c.question is not None
     assert c.question.startswith("I don't see a cup behind the laptop. Do you mean ")

@@ -174,11 +174,11 @@ def test_words_that_become_wrong_are_replaced() -> None:
     ids = [0, 1, 2, 3]
     speaker = refexp.Speaker()
     first = speaker.describe(TABLE, TABLE_LABELS, 0, track_ids=ids)
-    # The other cup (the same track) moves next to the target: the old words no longer
-    # tell the two apart for the soft listener.
+    # The other cup (the same track) moves between the target and the book: the old words
+    # now point the soft listener at it, or leave it unsure.
     moved = TABLE.copy()
-    moved[1] = [0.12, 0.20, 0.22, 0.32]
-    assert refexp.resolve(first.text, moved, TABLE_LABELS, min_lead=0.1).unclear
+    moved[1] = [0.21, 0.40, 0.31, 0.55]
+    assert refexp.resolve(first.text, moved, TABLE_LABELS, min_lead=0.1).referent != 0
     again = speaker.describe(moved, TABLE_LABELS, 0, track_ids=ids)
     assert again.continuity == "replaced" and again.text != first.text
     assert again.text == refexp.describe(moved, TABLE_LABELS, 0).text
@@ -370,7 +370,7 @@ def test_cli_describe_facing(capsys: pytest.CaptureFixture[str]) -> None:
 # ---- the stream benchmark -------------------------------------------------------------------
 
 
-def test_the_stream_benchmark_meets_its_targets_and_matches_the_readme(tmp_path: Path) -> None:
+def test_the_stream_benchmark_meets_its_targets_and_matches_the_docs(tmp_path: Path) -> None:
     from conftest import need_module, need_shared
 
     data = need_shared("data", "vrd")
@@ -386,8 +386,8 @@ def test_the_stream_benchmark_meets_its_targets_and_matches_the_readme(tmp_path:
     speaker, stateless = rows["speaker (IoU)"], rows["stateless"]
     assert speaker["changes_per_100_stable"] <= 2.0
     assert speaker["correct"] >= stateless["correct"]
-    # The README's table is this run's (the cost column is a timing, not compared here).
-    lines = (REPO / "README.md").read_text().splitlines()
+    # The documented table is this run's (the cost column is a timing, not compared here).
+    lines = (REPO / "docs" / "robot-loop.md").read_text().splitlines()
     at = lines.index("<!-- stream-table -->")
     for line in lines[at + 3 : at + 6]:
         cells = [c.strip() for c in line.strip("|").split("|")]

@@ -28,10 +28,11 @@ the checked speaker, so that what the speaker checks is what the listener does):
 * strict: 1 when every clause has a reference for which the paper's rule of every relation
   holds; a position only when the ranked object's neighbours are at least
   ``refexp.listen.POSITION_GAP`` box sizes away;
+* a relation fits a reference only with a presence of at least ``MIN_FIT`` (0.1); below it the
+  reference adds nothing, so words that no object fits score 0 everywhere and pick no object;
 * the best object is the referent, unless the runner-up scores at least ``(1 - min_lead)`` of
-  it (then the words are ambiguous), or the best soft score is below ``MIN_FIT`` per clause
-  (0.03: then nothing fits the words, and no object is picked). ``lead`` is
-  ``(best - second) / best``; ``reason`` says why an answer is unclear.
+  it (then the words are ambiguous), or nothing scores (then nothing fits the words).
+  ``lead`` is ``(best - second) / best``; ``reason`` says why an answer is unclear.
 
 Labels match by their class key (`refexp.label_key`): Unicode case, white space and
 underscores do not matter, so "Cup", "cup" and "CUP" are one class.
@@ -82,7 +83,7 @@ DEFAULT_SIGMA: float = _refexp.DEFAULT_SIGMA
 DEFAULT_LISTEN_LEAD: float = _refexp.DEFAULT_LISTEN_LEAD
 #: The old name of DEFAULT_LISTEN_LEAD.
 DEFAULT_MARGIN = DEFAULT_LISTEN_LEAD
-#: The smallest soft score per clause that fits the words at all.
+#: The smallest presence P(REL | o, v) with which a relation fits a reference at all.
 MIN_FIT: float = _refexp.MIN_FIT
 #: Smallest gap (in mean box sizes) the strict listener takes as a clear ordering.
 POSITION_GAP: float = _refexp.POSITION_GAP
@@ -142,8 +143,9 @@ class Resolution:
         lead: ``(best - second) / best``: how clearly the best one wins (0 when nothing
             scores).
         reason: None when clear; else why not: ``"ambiguous"`` (several objects fit about
-            equally), ``"nothing fits"`` (no object fits the words well enough: the best
-            soft score is below ``MIN_FIT`` per clause, or no object fits the rules) or
+            equally), ``"nothing fits"`` (no object fits the words: for no reference does
+            the relation have a presence of ``MIN_FIT`` or more, or no object fits the
+            rules) or
             ``"not seen"`` (the scene has no object of the class said).
     """
 
@@ -320,11 +322,11 @@ def resolve_strict(
     return hear(expression, _scene(boxes, labels, scene), None, opts.replace(min_lead=0.0))[1]
 
 
-def decide(scores: dict[int, float], min_lead: float, floor: float = 0.0) -> Resolution:
+def decide(scores: dict[int, float], min_lead: float) -> Resolution:
     """A listener's verdict on per-object scores: the best one, unless the runner-up scores
-    at least ``(1 - min_lead)`` of it, or the best is below ``floor`` (the rule both
-    listeners and the checked speaker use)."""
-    referent, score, lead, _, fits = _refexp.decide(list(scores.items()), min_lead, floor)
+    at least ``(1 - min_lead)`` of it, or nothing scores (the rule both listeners and the
+    checked speaker use)."""
+    referent, score, lead, _, fits = _refexp.decide(list(scores.items()), min_lead)
     reason = None if referent is not None else (AMBIGUOUS if fits else NOTHING_FITS)
     return Resolution(referent, score, referent is None, dict(scores), lead, reason)
 

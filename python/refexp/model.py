@@ -89,7 +89,7 @@ class Model:
     @classmethod
     def default(cls) -> Model:
         """The model bundled with the package: multi-label, mirror-equivariant, trained on
-        VRD and 2.5VRD (see the README)."""
+        VRD and 2.5VRD (see docs/training.md)."""
         global _default
         with _default_lock:
             if _default is None:

@@ -111,7 +111,7 @@ def add(sub: Any) -> None:
         "--input-dropout",
         type=float,
         default=0.0,
-        help="dropout on RPN's inputs (the paper: 0.2; see README)",
+        help="dropout on RPN's inputs (the paper: 0.2; see docs/training.md)",
     )
     t.set_defaults(run=run_train)
 
@@ -161,7 +161,7 @@ def add(sub: Any) -> None:
     v.add_argument("--limit", type=int, help="only the first N scenes")
     v.add_argument("--json", help="write the full report here")
     v.add_argument("--plot", help="write the bar chart here (PNG; needs matplotlib)")
-    v.add_argument("--markdown", help="write the tables as Markdown here (as in the README)")
+    v.add_argument("--markdown", help="write the tables as Markdown (as in docs/evaluation.md)")
     v.add_argument("--dump", help="write one JSON line per target here")
     v.set_defaults(run=run_eval)
 

@@ -303,35 +303,28 @@ impl PyScene {
             ),
         };
         let r = py.detach(|| {
-            let (scores, floor) = match model {
-                Some(m) => (
-                    listen::soft_with(&m.inner, scene, &candidates, &heard, opts.sigma),
-                    listen::floor(&heard),
-                ),
-                None => (
-                    listen::scores(scene, &candidates, &heard, opts.sigma, true, |_, _| {
-                        [0.0; refexp::relation::COUNT]
-                    }),
-                    0.0,
-                ),
+            let scores = match model {
+                Some(m) => listen::soft_with(&m.inner, scene, &candidates, &heard, opts.sigma),
+                None => listen::scores(scene, &candidates, &heard, opts.sigma, true, |_, _| {
+                    [0.0; refexp::relation::COUNT]
+                }),
             };
-            listen::decide(scores, opts.min_lead, floor)
+            listen::decide(scores, opts.min_lead)
         });
         Ok((r.referent, r.score, r.lead, r.scores, r.fits))
     }
 }
 
 /// A listener's verdict on scores: the best candidate unless the runner-up reaches
-/// (1 - min_lead) of its score, or the best is below `floor`; see `refexp.listen`.
+/// (1 - min_lead) of its score, or nothing scores; see `refexp.listen`.
 #[pyfunction]
-#[pyo3(signature = (scores, min_lead, floor=0.0))]
-pub fn decide(scores: Vec<(usize, f32)>, min_lead: f32, floor: f32) -> PyResult<ListenResult> {
+pub fn decide(scores: Vec<(usize, f32)>, min_lead: f32) -> PyResult<ListenResult> {
     if !(min_lead.is_finite() && (0.0..1.0).contains(&min_lead)) {
         return Err(input(format!(
             "min_lead must be a number in [0, 1), got {min_lead}"
         )));
     }
-    let r = listen::decide(scores, min_lead, floor);
+    let r = listen::decide(scores, min_lead);
     Ok((r.referent, r.score, r.lead, r.scores, r.fits))
 }
 

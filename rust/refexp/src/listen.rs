@@ -19,11 +19,13 @@
 //!   relation holds, else 0; a position is 1 for the ranked object when its neighbours along
 //!   the axis are at least [`POSITION_GAP`] extents away (a clear ordering), else 0 for all.
 //!
+//! A relation whose presence is below [`MIN_FIT`] does not fit at all: that reference adds
+//! nothing to the soft score, so words that no object fits score 0 for every object and pick
+//! none, however the scores of the misfits would compare.
+//!
 //! [`decide`] turns scores into a referent: the best object, unless the runner-up reaches
-//! `(1 - margin)` of its score (then it is unclear), or the best score is below the floor
-//! (then nothing fits the words: with relations, [`MIN_FIT`] per clause, so that words no
-//! object fits never pick one). The lead `(best - second) / best` is the margin an
-//! expression wins by.
+//! `(1 - margin)` of its score (then it is unclear), or nothing scores (nothing fits the
+//! words). The lead `(best - second) / best` is the margin an expression wins by.
 
 use crate::grammar::{Axis, Position};
 use crate::nets::Networks;
@@ -34,28 +36,22 @@ use crate::scene::Scene;
 /// listener accepts as a clear ordering.
 pub const POSITION_GAP: f32 = 0.5;
 
-/// The smallest soft score, per clause, that counts as fitting the words: a clause scores
-/// `P(r | o, v) * exp(-d / sigma)`, so 0.03 is, for example, a presence of 0.5 to a reference
-/// 0.85 image widths away, or of 0.1 to one a third of the image away. Below it, nothing fits
-/// and no object is picked. Measured with the bundled model on the 2,360 VRD test triples
-/// people annotated ("the <subject> <relation> the <object>"): 6.7 % of their subjects score
-/// below 0.03 (the model disagrees with the annotator), while 79.7 % of the same pairs said
-/// with the opposite relation do (at 0.05: 10.4 % and 84.5 %).
-pub const MIN_FIT: f32 = 0.03;
+/// The smallest presence P(r | o, v) with which a relation fits at all: below it, the soft
+/// listener counts the reference as not fitting (score 0), so that words nothing fits pick no
+/// object. Measured with the bundled model on the 2,360 VRD test triples people annotated
+/// ("the <subject> <relation> the <object>", the subject's best reference of the object's
+/// class): 8.4 % of them have P below 0.1 (the model disagrees with the annotator), while
+/// 83.3 % of the same pairs said with the opposite relation do (at 0.05: 5.6 % and 75.9 %).
+pub const MIN_FIT: f32 = 0.1;
 
-/// The floor [`decide`] applies to the soft scores of `heard`: [`MIN_FIT`] for each clause
-/// (clause scores multiply); 0 for the class alone and for positions (the ranked object
-/// scores 1).
-pub fn floor(heard: &Heard) -> f32 {
-    match heard {
-        Heard::Clauses(c) => floor_of(c.len()),
-        _ => 0.0,
+/// `p` when the relation fits ([`MIN_FIT`]), else 0.
+#[inline]
+pub fn fitted(p: f32) -> f32 {
+    if p >= MIN_FIT {
+        p
+    } else {
+        0.0
     }
-}
-
-/// The floor for words of `clauses` clauses.
-pub fn floor_of(clauses: usize) -> f32 {
-    MIN_FIT.powi(i32::try_from(clauses).unwrap_or(i32::MAX))
 }
 
 /// One clause: every relation in `relations` holds to some object among `references`.
@@ -85,7 +81,7 @@ pub struct Resolution {
     pub lead: f32,
     /// Every candidate's score, in the order of the candidates given.
     pub scores: Vec<(usize, f32)>,
-    /// False when no candidate reaches the floor: nothing fits the words.
+    /// False when no candidate scores at all: nothing fits the words.
     pub fits: bool,
 }
 
@@ -97,9 +93,9 @@ impl Resolution {
 }
 
 /// The best candidate, unless the runner-up scores at least `(1 - margin)` times as much, or
-/// the best scores nothing or less than `floor` (nothing fits). Ties between equal scores go
-/// to the earlier candidate.
-pub fn decide(scores: Vec<(usize, f32)>, margin: f32, floor: f32) -> Resolution {
+/// nothing scores above 0 (nothing fits). Ties between equal scores go to the earlier
+/// candidate.
+pub fn decide(scores: Vec<(usize, f32)>, margin: f32) -> Resolution {
     let mut best: Option<(usize, f32)> = None;
     let mut second = 0.0f32;
     for &(i, s) in &scores {
@@ -122,14 +118,13 @@ pub fn decide(scores: Vec<(usize, f32)>, margin: f32, floor: f32) -> Resolution 
         };
     };
     let lead = (s1 - second) / s1;
-    let fits = s1 >= floor;
-    let clear = fits && second < (1.0 - margin) * s1;
+    let clear = second < (1.0 - margin) * s1;
     Resolution {
         referent: clear.then_some(i),
         score: s1,
         lead,
         scores,
-        fits,
+        fits: true,
     }
 }
 
@@ -155,7 +150,7 @@ pub fn soft_clauses(
                 let mut best = 0.0f32;
                 for &v in c.references.iter().filter(|&&v| v != o) {
                     let p = presence(o, v);
-                    let fit: f32 = c.relations.iter().map(|r| p[r.index()]).product();
+                    let fit: f32 = c.relations.iter().map(|r| fitted(p[r.index()])).product();
                     best = best.max(fit * (-distance(scene, o, v) / sigma).exp());
                 }
                 score *= best;
@@ -328,7 +323,11 @@ pub fn ground<N: Networks>(
             let mut best: Option<(usize, f32, f32)> = None;
             for &v in c.references.iter().filter(|&&v| v != o) {
                 let k = pairs.binary_search(&(o, v)).ok()?;
-                let fit: f32 = c.relations.iter().map(|r| p[k][r.index()]).product();
+                let fit: f32 = c
+                    .relations
+                    .iter()
+                    .map(|r| fitted(p[k][r.index()]))
+                    .product();
                 let score = fit * (-distance(scene, o, v) / sigma).exp();
                 if score > 0.0 && best.is_none_or(|b| score > b.1) {
                     let least = c
@@ -368,21 +367,19 @@ mod tests {
 
     #[test]
     fn decide_needs_a_lead() {
-        let r = decide(vec![(0, 0.5), (1, 1.0)], 0.1, 0.0);
+        let r = decide(vec![(0, 0.5), (1, 1.0)], 0.1);
         assert_eq!(r.referent, Some(1));
         assert!((r.lead - 0.5).abs() < 1e-6);
-        assert!(decide(vec![(0, 0.95), (1, 1.0)], 0.1, 0.0).unclear());
-        assert!(decide(vec![(0, 0.0), (1, 0.0)], 0.1, 0.0).unclear());
-        assert_eq!(decide(vec![(3, 1.0)], 0.1, 0.0).referent, Some(3));
+        assert!(decide(vec![(0, 0.95), (1, 1.0)], 0.1).unclear());
+        assert!(decide(vec![(0, 0.0), (1, 0.0)], 0.1).unclear());
+        assert_eq!(decide(vec![(3, 1.0)], 0.1).referent, Some(3));
         // Equal scores: unclear, whatever the margin.
-        assert!(decide(vec![(0, 1.0), (1, 1.0)], 0.0, 0.0).unclear());
-        // A clear lead on scores nobody fits: unclear, and said so.
-        let weak = decide(vec![(0, 0.020), (1, 0.014), (3, 0.022)], 0.1, MIN_FIT);
-        assert!(weak.unclear() && !weak.fits);
-        let lone = decide(vec![(0, 0.001), (1, 0.0)], 0.1, MIN_FIT);
-        assert!(lone.unclear() && !lone.fits);
-        assert!(decide(vec![(0, 0.3), (1, 0.0)], 0.1, MIN_FIT).fits);
-        assert!((floor_of(2) - MIN_FIT * MIN_FIT).abs() < 1e-9);
+        assert!(decide(vec![(0, 1.0), (1, 1.0)], 0.0).unclear());
+        // Nothing scores: unclear, and said so.
+        let none = decide(vec![(0, 0.0), (1, 0.0)], 0.1);
+        assert!(none.unclear() && !none.fits);
+        assert!(decide(vec![(0, 0.3), (1, 0.0)], 0.1).fits);
+        assert_eq!((fitted(0.09), fitted(0.1), fitted(0.7)), (0.0, 0.1, 0.7));
     }
 
     #[test]
@@ -398,13 +395,13 @@ mod tests {
         // The soft one prefers the nearer cup.
         let soft = soft_with(&RuleNet, &s, &[0, 1], &left_of_book, 0.3);
         assert!(soft[1].1 > soft[0].1 && soft[0].1 > 0.0);
-        assert_eq!(decide(soft, 0.1, 0.0).referent, Some(1));
+        assert_eq!(decide(soft, 0.1).referent, Some(1));
         // Nothing of the class said: nobody fits.
         let none = Heard::Clauses(vec![Clause {
             relations: vec![Relation::LeftOf],
             references: vec![],
         }]);
-        assert!(decide(soft_with(&RuleNet, &s, &[0, 1], &none, 0.3), 0.1, 0.0).unclear());
+        assert!(decide(soft_with(&RuleNet, &s, &[0, 1], &none, 0.3), 0.1).unclear());
     }
 
     #[test]
@@ -416,21 +413,11 @@ mod tests {
             rank: 0,
         });
         assert_eq!(
-            decide(
-                scores(&s, &[0, 1], &left, 0.3, true, |_, _| [0.0; 6]),
-                0.1,
-                0.0
-            )
-            .referent,
+            decide(scores(&s, &[0, 1], &left, 0.3, true, |_, _| [0.0; 6]), 0.1).referent,
             Some(0)
         );
         assert_eq!(
-            decide(
-                scores(&s, &[0, 1], &left, 0.3, false, |_, _| [0.0; 6]),
-                0.1,
-                0.0
-            )
-            .referent,
+            decide(scores(&s, &[0, 1], &left, 0.3, false, |_, _| [0.0; 6]), 0.1).referent,
             Some(0)
         );
         let second = Heard::Position(Position {
@@ -441,8 +428,7 @@ mod tests {
         assert_eq!(
             decide(
                 scores(&s, &[0, 1], &second, 0.3, true, |_, _| [0.0; 6]),
-                0.1,
-                0.0
+                0.1
             )
             .referent,
             Some(1)
@@ -453,18 +439,8 @@ mod tests {
             from_end: false,
             rank: 0,
         });
-        assert!(decide(
-            scores(&s, &[0, 1], &top, 0.3, true, |_, _| [0.0; 6]),
-            0.1,
-            0.0
-        )
-        .unclear());
-        assert!(decide(
-            scores(&s, &[0, 1], &top, 0.3, false, |_, _| [0.0; 6]),
-            0.1,
-            0.0
-        )
-        .unclear());
+        assert!(decide(scores(&s, &[0, 1], &top, 0.3, true, |_, _| [0.0; 6]), 0.1).unclear());
+        assert!(decide(scores(&s, &[0, 1], &top, 0.3, false, |_, _| [0.0; 6]), 0.1).unclear());
         // A rank past the class: nobody.
         let third = Heard::Position(Position {
             axis: Axis::X,
@@ -473,8 +449,7 @@ mod tests {
         });
         assert!(decide(
             scores(&s, &[0, 1], &third, 0.3, false, |_, _| [0.0; 6]),
-            0.1,
-            0.0
+            0.1
         )
         .unclear());
         assert_eq!(

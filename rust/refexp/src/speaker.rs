@@ -480,7 +480,7 @@ fn words_of(e: &Expression, scene: &Scene) -> Option<Words> {
 }
 
 /// The listener check of `words` for target `t`: the soft listener picks `t` with a lead
-/// above `opts.margin` (and a score above the listener's floor), and the strict listener
+/// of at least `opts.min_lead`, and the strict listener
 /// picks `t` alone. Returns the expression of those words in `scene` (each clause grounded
 /// on the reference that fits `t` best, `unique` when the check passes) and whether it
 /// passes; None when a clause has no reference that fits at all.
@@ -516,8 +516,8 @@ fn check(
     let strict = listen::scores(scene, &members, &heard, opts.sigma, true, |_, _| {
         [0.0; crate::relation::COUNT]
     });
-    let verdict = listen::decide(soft, opts.min_lead, listen::floor(&heard));
-    let strict_ok = listen::decide(strict, 0.0, 0.0).referent == Some(t);
+    let verdict = listen::decide(soft, opts.min_lead);
+    let strict_ok = listen::decide(strict, 0.0).referent == Some(t);
     let passes = verdict.referent == Some(t) && strict_ok;
     let mut e = match (words, &heard) {
         (Words::Position(p), _) => Expression::position(scene, t, *p, method),

@@ -1,4 +1,4 @@
-"""The benchmark's report as terminal tables, Markdown (as in the README), a bar chart, and
+"""The benchmark's report as terminal tables, Markdown (as in docs/evaluation.md), a bar chart, and
 the per-target dump."""
 
 from __future__ import annotations
@@ -76,8 +76,8 @@ GRID_COLUMNS = (
 
 
 def markdown_report(report: dict[str, Any]) -> str:
-    """The README's tables: per speaker model the outcomes under both listeners, with 95 %
-    intervals on "correct", then the soft listener's sigma/margin grid. Each outcome table
+    """The tables of docs/evaluation.md: per speaker model the outcomes under both listeners,
+    with 95 % intervals on "correct", then the soft listener's sigma/margin grid. Each outcome table
     follows an ``<!-- eval-table: NAME -->`` marker, which the regression test reads."""
 
     def ci(r: dict[str, Any], listener: str) -> str:

@@ -12,7 +12,7 @@ import numpy as np
 
 from ..._refexp import RELATIONS
 from ...errors import InputError
-from ...listen import NOTHING_FITS, decide, resolve, resolve_strict
+from ...listen import decide, resolve, resolve_strict
 from ...model import Model
 from .methods import Method
 from .scenes import FORMS, MARGINS, OUTCOMES, SIGMAS, BenchScene, Said
@@ -154,12 +154,10 @@ def judge_one(
         res = resolve(
             said, scene.boxes, scene.labels, box_format="xywh", model=judge, sigma=s, min_lead=0.0
         )
-        # Words nothing fits pick no object, whatever the lead asked for.
-        fits = res.reason != NOTHING_FITS
         for m in MARGINS:
-            tally.grid[(s, m)] += fits and _outcome(decide(res.scores, m), t) == "correct"
+            tally.grid[(s, m)] += _outcome(decide(res.scores, m), t) == "correct"
         if s == sigma:
-            row["soft"] = _outcome(decide(res.scores, margin), t) if fits else "unclear"
+            row["soft"] = _outcome(decide(res.scores, margin), t)
             tally.soft[row["soft"]] += 1
     # Naturalness against the people's annotations of this target.
     rels = {RELATIONS.index(r) for r in said.relations}

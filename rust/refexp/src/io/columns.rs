@@ -17,19 +17,27 @@ impl StrColumn {
     /// Appends a string, or a null; an error when the column's bytes would pass Arrow's
     /// 32-bit offsets (2 GiB).
     pub fn push(&mut self, s: Option<&str>) -> Result<()> {
+        self.push_within(s, i32::MAX as usize)
+    }
+
+    /// [`StrColumn::push`] with a column limit of `limit` bytes (nothing is appended when the
+    /// string would pass it).
+    fn push_within(&mut self, s: Option<&str>, limit: usize) -> Result<()> {
+        let text = s.unwrap_or("");
+        let end = self.data.len() + text.len();
+        if end > limit {
+            return Err(input_err!(
+                "a column of the annotation would hold more than {limit} bytes of text (Arrow's \
+                 32-bit offsets): annotate fewer lines per call"
+            ));
+        }
         if self.offsets.is_empty() {
             self.offsets.push(0);
         }
         self.valid.push(s.is_some());
-        let s = s.unwrap_or("");
-        let end = i32::try_from(self.data.len() + s.len()).map_err(|_| {
-            input_err!(
-                "a column of the annotation would hold more than 2 GiB of text (Arrow's 32-bit \
-                 offsets): annotate fewer lines per call"
-            )
-        })?;
-        self.data.extend_from_slice(s.as_bytes());
-        self.offsets.push(end);
+        self.data.extend_from_slice(text.as_bytes());
+        // `end <= limit <= i32::MAX`, so the offset fits.
+        self.offsets.push(end as i32);
         Ok(())
     }
 
@@ -120,5 +128,27 @@ impl Columns {
             self.lead.push(e.lead.unwrap_or(f32::NAN));
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn strings_are_laid_out_with_nulls_and_never_overflow() {
+        let mut c = StrColumn::default();
+        c.push(Some("cup")).unwrap();
+        c.push(None).unwrap();
+        c.push(Some("book")).unwrap();
+        assert_eq!(c.data, b"cupbook");
+        assert_eq!(c.offsets, vec![0, 3, 3, 7]);
+        assert_eq!(c.valid, vec![true, false, true]);
+        assert!(c.has_nulls());
+        // Past the limit: an error, and the column unchanged (no saturated offset).
+        let before = c.clone();
+        let err = c.push_within(Some("plate"), 10).unwrap_err();
+        assert!(err.to_string().contains("more than 10 bytes"), "{err}");
+        assert_eq!(c, before);
     }
 }

@@ -2,8 +2,6 @@
 //! kind, declared mirror symmetry) and their batched evaluation through the kernels. The file
 //! format they are read from and written to is [`crate::nets::weights`].
 
-use std::cell::RefCell;
-use std::collections::BTreeMap;
 use crate::error::{model_err, Result};
 use crate::geom::BoxXywh;
 use crate::nets::kernel::{Engine, Isa, Work};
@@ -11,10 +9,12 @@ use crate::nets::mlp::{Activation, Mlp};
 use crate::nets::{Candidate, Networks, Query};
 use crate::relation::{Relation, COUNT};
 use crate::scene::Scene;
+use std::cell::RefCell;
+use std::collections::BTreeMap;
 
 pub use crate::nets::weights::{
-    FORMAT, FORMAT_VERSION, INPUT_ENCODING, MAX_FILE_BYTES, MIRROR, MIRROR_EQUIVARIANT,
-    RIN_INPUTS, RPN_OUTPUT,
+    FORMAT, FORMAT_VERSION, INPUT_ENCODING, MAX_FILE_BYTES, MIRROR, MIRROR_EQUIVARIANT, RIN_INPUTS,
+    RPN_OUTPUT,
 };
 
 /// Largest deviation from exact mirror equivariance a model declaring it may show on the
@@ -132,7 +132,6 @@ impl Model {
         }
         Ok(())
     }
-
 
     /// The relation presence network.
     pub fn rpn(&self) -> &Mlp {
@@ -312,8 +311,6 @@ pub(crate) mod tests {
         Model::new(rpn, rin, BTreeMap::new()).unwrap()
     }
 
-
-
     /// Seeded boxes in [0, 1] for the kernel tests.
     pub(crate) fn random_boxes(n: usize, seed: u32) -> Vec<BoxXywh> {
         let mut state = seed;
@@ -376,8 +373,6 @@ pub(crate) mod tests {
         }
     }
 
-
-
     pub(crate) fn constant_net(sizes: &[usize], last: Activation, bias: &[f32]) -> Mlp {
         let layers = sizes
             .windows(2)
@@ -402,7 +397,4 @@ pub(crate) mod tests {
             .map(|(k, v)| (k.to_string(), v.to_string()))
             .collect()
     }
-
-
-
 }

@@ -75,20 +75,13 @@ fn signed_lead(scores: &[(usize, f32)], t: usize) -> f32 {
     }
 }
 
-/// Both listeners' verdicts; `floor` is the soft listener's for the words
-/// ([`listen::floor`]).
-fn verdict(
-    soft: &[(usize, f32)],
-    strict: Vec<(usize, f32)>,
-    t: usize,
-    margin: f32,
-    floor: f32,
-) -> Verdict {
+/// Both listeners' verdicts.
+fn verdict(soft: &[(usize, f32)], strict: Vec<(usize, f32)>, t: usize, margin: f32) -> Verdict {
     let lead = signed_lead(soft, t);
-    let strict_ok = listen::decide(strict, 0.0, 0.0).referent == Some(t);
+    let strict_ok = listen::decide(strict, 0.0).referent == Some(t);
     Verdict {
         lead,
-        passes: strict_ok && listen::decide(soft.to_vec(), margin, floor).referent == Some(t),
+        passes: strict_ok && listen::decide(soft.to_vec(), margin).referent == Some(t),
     }
 }
 
@@ -162,7 +155,7 @@ impl Tables {
                 let pv = t.p[t.row(m, v)];
                 for r in Relation::ALL {
                     let k = (m * classes + c) * COUNT + r.index();
-                    let s = pv[r.index()] * near;
+                    let s = listen::fitted(pv[r.index()]) * near;
                     if s > t.soft[k] {
                         t.soft[k] = s;
                         t.best_ref[k] = v;
@@ -233,7 +226,7 @@ fn speak<N: Networks>(
                 continue;
             }
             let (s, st) = (column(c, r, false), column(c, r, true));
-            let v = verdict(&s, st.clone(), t, opts.min_lead, listen::floor_of(1));
+            let v = verdict(&s, st.clone(), t, opts.min_lead);
             heard.push((s, st));
             ones.push(OneRelation {
                 relation: r,
@@ -305,10 +298,7 @@ fn speak<N: Networks>(
         for &c in &pool[i + 1..] {
             let s = times(&heard[a].0, &heard[c].0);
             let st = times(&heard[a].1, &heard[c].1);
-            twos.push((
-                [&ones[a], &ones[c]],
-                verdict(&s, st, t, opts.min_lead, listen::floor_of(2)),
-            ));
+            twos.push(([&ones[a], &ones[c]], verdict(&s, st, t, opts.min_lead)));
         }
     }
     let two_words = |pair: [&OneRelation; 2], v: Verdict, unique: bool| {
@@ -401,7 +391,7 @@ fn position_candidates(
             };
             out.push((
                 Position { rank, ..probe },
-                verdict(&hear(false), hear(true), t, opts.min_lead, 0.0),
+                verdict(&hear(false), hear(true), t, opts.min_lead),
             ));
         }
     }
@@ -524,18 +514,13 @@ mod tests {
             let h = heard(&e, &s);
             let soft = listen::soft_with(&RuleNet, &s, &members, &h, opts.sigma);
             assert_eq!(
-                listen::decide(soft, opts.min_lead, listen::floor(&h)).referent,
+                listen::decide(soft, opts.min_lead).referent,
                 Some(t),
                 "{}",
                 e.text
             );
             let strict = listen::scores(&s, &members, &h, opts.sigma, true, |_, _| [0.0; 6]);
-            assert_eq!(
-                listen::decide(strict, 0.0, 0.0).referent,
-                Some(t),
-                "{}",
-                e.text
-            );
+            assert_eq!(listen::decide(strict, 0.0).referent, Some(t), "{}", e.text);
         }
         // Three cups in a row and nothing else to relate them to: positions.
         let row = scene(

@@ -25,9 +25,9 @@
 
 use std::sync::atomic::{AtomicU8, Ordering};
 
-use crate::error::{model_err, Result};
+use crate::error::Result;
 use crate::geom::BoxXywh;
-use crate::nets::mlp::{Activation, Mlp};
+use crate::nets::mlp::Mlp;
 use crate::nets::{Candidate, Query};
 use crate::relation::{Relation, COUNT};
 
@@ -142,237 +142,12 @@ impl Isa {
 
 mod body;
 mod isa;
+mod net;
 mod simd;
 
 use isa::portable::Portable;
-use simd::{exp, Simd};
-
-/// A dense layer after the first, its `out` rows padded with zeros to a multiple of
-/// [`OUT_BLOCK`] and stored block by block as `[input][OUT_BLOCK]`.
-#[derive(Clone, Debug, PartialEq)]
-struct Layer {
-    inputs: usize,
-    outputs: usize,
-    packed: Vec<f32>,
-    bias: Vec<f32>,
-    activation: Activation,
-}
-
-impl Layer {
-    fn padded(&self) -> usize {
-        self.outputs.div_ceil(OUT_BLOCK) * OUT_BLOCK
-    }
-}
-
-/// A network prepared for batched evaluation; see the module docs.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Net {
-    width: usize,
-    /// Column `c` (`width` values): what target coordinate `c` adds to each first-layer unit.
-    target_cols: Vec<f32>,
-    /// The same for the reference box.
-    reference_cols: Vec<f32>,
-    /// First-layer biases: one, or one per relation when the one-hot input is folded in.
-    biases: Vec<Vec<f32>>,
-    first: Activation,
-    tail: Vec<Layer>,
-    widest: usize,
-    outputs: usize,
-}
-
-impl Net {
-    /// Prepares `mlp`, whose inputs are the 4 target coordinates, the 4 reference ones and
-    /// then `one_hot` one-hot inputs (each folded into a bias of its own).
-    pub fn new(mlp: &Mlp, one_hot: usize) -> Result<Net> {
-        let layers = mlp.layers();
-        let first = &layers[0];
-        if first.inputs() != 8 + one_hot {
-            return Err(model_err!(
-                "a network over two boxes and {one_hot} one-hot inputs takes {} inputs, got {}",
-                8 + one_hot,
-                first.inputs()
-            ));
-        }
-        let width = first.outputs();
-        let cols = |range: std::ops::Range<usize>| -> Vec<f32> {
-            range.flat_map(|c| first.column(c).to_vec()).collect()
-        };
-        let biases = if one_hot == 0 {
-            vec![first.bias().to_vec()]
-        } else {
-            (0..one_hot)
-                .map(|h| {
-                    first
-                        .bias()
-                        .iter()
-                        .zip(first.column(8 + h))
-                        .map(|(b, w)| b + w)
-                        .collect()
-                })
-                .collect()
-        };
-        let tail: Vec<Layer> = layers[1..]
-            .iter()
-            .map(|l| {
-                let (inputs, outputs) = (l.inputs(), l.outputs());
-                let padded = outputs.div_ceil(OUT_BLOCK) * OUT_BLOCK;
-                let mut packed = vec![0.0; padded * inputs];
-                for ob in 0..padded / OUT_BLOCK {
-                    for k in 0..inputs {
-                        let col = l.column(k);
-                        for q in 0..OUT_BLOCK {
-                            let o = ob * OUT_BLOCK + q;
-                            if o < outputs {
-                                packed[(ob * inputs + k) * OUT_BLOCK + q] = col[o];
-                            }
-                        }
-                    }
-                }
-                let mut bias = l.bias().to_vec();
-                bias.resize(padded, 0.0);
-                Layer {
-                    inputs,
-                    outputs,
-                    packed,
-                    bias,
-                    activation: l.activation(),
-                }
-            })
-            .collect();
-        let widest = tail
-            .iter()
-            .map(Layer::padded)
-            .chain([width])
-            .max()
-            .unwrap_or(width);
-        Ok(Net {
-            width,
-            target_cols: cols(0..4),
-            reference_cols: cols(4..8),
-            biases,
-            first: first.activation(),
-            tail,
-            widest,
-            outputs: mlp.outputs(),
-        })
-    }
-
-    /// `out = bias[which] + sum_c target_cols[c] * b[c]`, in that order.
-    #[inline(always)]
-    fn target_with<S: Simd>(&self, s: S, b: &BoxXywh, which: usize, out: &mut [f32]) {
-        let out = &mut out[..self.width];
-        out.copy_from_slice(&self.biases[which]);
-        self.add_box(s, &self.target_cols, b, out);
-    }
-
-    /// `out = sum_c reference_cols[c] * b[c]`, in that order.
-    #[inline(always)]
-    fn reference_with<S: Simd>(&self, s: S, b: &BoxXywh, out: &mut [f32]) {
-        let out = &mut out[..self.width];
-        out.fill(0.0);
-        self.add_box(s, &self.reference_cols, b, out);
-    }
-
-    /// `out += sum_c cols[c] * b[c]`, one coordinate after the other, units in vectors.
-    #[inline(always)]
-    fn add_box<S: Simd>(&self, s: S, cols: &[f32], b: &BoxXywh, out: &mut [f32]) {
-        let l = S::LANES;
-        let whole = self.width / l * l;
-        for (c, col) in cols.chunks_exact(self.width).enumerate() {
-            let bc = s.splat(b[c]);
-            for (y, w) in out[..whole].chunks_exact_mut(l).zip(col.chunks_exact(l)) {
-                s.store(s.madd(s.load(w), bc, s.load(y)), y);
-            }
-            for (y, w) in out[whole..].iter_mut().zip(&col[whole..]) {
-                *y = s.madd1(*w, b[c], *y);
-            }
-        }
-    }
-
-    /// Scratch floats [`Net::eval_lanes`] needs.
-    fn scratch_len(&self) -> usize {
-        2 * self.widest * MAX_LANES
-    }
-
-    /// Evaluates one block whose first-layer pre-activations the caller wrote into
-    /// `scratch[..width * LANES]` as `[unit][lane]`; returns the outputs as `[output][lane]`.
-    #[inline(always)]
-    fn eval_filled<'a, S: Simd>(&self, s: S, scratch: &'a mut [f32]) -> &'a [f32] {
-        let l = S::LANES;
-        let (mut cur, mut next) = scratch.split_at_mut(self.widest * MAX_LANES);
-        activate(s, self.first, &mut cur[..self.width * l]);
-        for layer in &self.tail {
-            dense(
-                s,
-                layer,
-                &cur[..layer.inputs * l],
-                &mut next[..layer.padded() * l],
-            );
-            activate(s, layer.activation, &mut next[..layer.outputs * l]);
-            std::mem::swap(&mut cur, &mut next);
-        }
-        &cur[..self.outputs * l]
-    }
-}
-
-/// `y = W x + b` for a block of lanes (`x`: `[input][lane]`, `y`: `[padded output][lane]`).
-#[inline(always)]
-fn dense<S: Simd>(s: S, layer: &Layer, x: &[f32], y: &mut [f32]) {
-    let l = S::LANES;
-    let blocks = layer.packed.chunks_exact(layer.inputs * OUT_BLOCK);
-    for ((wb, bb), yb) in blocks
-        .zip(layer.bias.chunks_exact(OUT_BLOCK))
-        .zip(y.chunks_exact_mut(OUT_BLOCK * l))
-    {
-        let mut acc: [S::V; OUT_BLOCK] = std::array::from_fn(|q| s.splat(bb[q]));
-        for (wk, xk) in wb.chunks_exact(OUT_BLOCK).zip(x.chunks_exact(l)) {
-            let xv = s.load(xk);
-            for (a, w) in acc.iter_mut().zip(wk) {
-                *a = s.madd(s.splat(*w), xv, *a);
-            }
-        }
-        for (a, yo) in acc.iter().zip(yb.chunks_exact_mut(l)) {
-            s.store(*a, yo);
-        }
-    }
-}
-
-/// Applies an activation to values stored `[unit][lane]`.
-#[inline(always)]
-fn activate<S: Simd>(s: S, act: Activation, v: &mut [f32]) {
-    let l = S::LANES;
-    match act {
-        Activation::Identity => {}
-        Activation::Relu => {
-            for row in v.chunks_exact_mut(l) {
-                s.store(s.max(s.load(row), s.splat(0.0)), row);
-            }
-        }
-        Activation::Sigmoid => {
-            let one = s.splat(1.0);
-            for row in v.chunks_exact_mut(l) {
-                let e = exp(s, s.sub(s.splat(0.0), s.load(row)));
-                s.store(s.div(one, s.add(one, e)), row);
-            }
-        }
-        Activation::Softmax => {
-            let mut m = s.splat(f32::NEG_INFINITY);
-            for row in v.chunks_exact(l) {
-                m = s.max(s.load(row), m);
-            }
-            let mut sum = s.splat(0.0);
-            for row in v.chunks_exact_mut(l) {
-                let e = exp(s, s.sub(s.load(row), m));
-                sum = s.add(sum, e);
-                s.store(e, row);
-            }
-            let inv = s.div(s.splat(1.0), sum);
-            for row in v.chunks_exact_mut(l) {
-                s.store(s.mul(s.load(row), inv), row);
-            }
-        }
-    }
-}
+pub use net::Net;
+use simd::Simd;
 
 /// RPN and RIN prepared for batched evaluation.
 #[derive(Clone, Debug, PartialEq)]
@@ -398,6 +173,21 @@ pub struct Work {
     /// The boxes this memory was prepared for: every entry point checks them, so a stale or
     /// foreign `Work` is prepared again instead of giving wrong numbers.
     boxes: Vec<BoxXywh>,
+}
+
+impl Work {
+    /// The bytes this working memory holds (docs/performance.md quotes the part that grows
+    /// with the scene: 528 bytes per object with the paper's layer sizes).
+    pub fn bytes(&self) -> usize {
+        let floats = self.rpn_ref.len()
+            + self.rpn_ref_t.len()
+            + self.rin_ref.len()
+            + self.rpn_target.len()
+            + self.rin_target.len()
+            + self.lane_targets.len()
+            + self.scratch.len();
+        floats * std::mem::size_of::<f32>() + self.boxes.len() * std::mem::size_of::<BoxXywh>()
+    }
 }
 
 impl Engine {
@@ -615,6 +405,17 @@ path!(avx512, isa::avx512::Avx512, "avx512f,avx2,fma");
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn working_memory_grows_by_528_bytes_per_object_with_the_papers_sizes() {
+        let m = crate::nets::model::tests::toy_model();
+        let boxes = crate::nets::model::tests::random_boxes(64, 1);
+        let e = m.engine();
+        let small = e.work_on(Isa::Portable, &boxes[..32]).bytes();
+        let large = e.work_on(Isa::Portable, &boxes).bytes();
+        assert_eq!((large - small) / 32, 528);
+    }
+    use crate::nets::kernel::simd::exp;
 
     fn exp_of<S: Simd>(s: S, x: f32) -> f32 {
         let mut buf = [0.0f32; MAX_LANES];
