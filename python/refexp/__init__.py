@@ -34,7 +34,6 @@ from ._refexp import (
     label_key,
     num_threads,
     parallel_enabled,
-    rule_relations,
     set_parallel,
     simd_path,
 )
@@ -50,7 +49,7 @@ from .errors import (
     SceneFileError,
 )
 from .listen import Clarification, Resolution, clarify, resolve, resolve_strict
-from .model import Model
+from .model import Model, rule_relations
 from .options import Options
 from .scene import Scene
 from .speaker import Speaker

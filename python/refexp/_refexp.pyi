@@ -26,14 +26,13 @@ __all__ = [
     "Expression",
     "Model",
     "Options",
+    "Pairs",
     "Scene",
     "Speaker",
     "_expression",
     "_options",
     "annotate_lines",
     "decide",
-    "describe",
-    "describe_all",
     "describe_batch",
     "label_key",
     "normalise_text",
@@ -41,7 +40,6 @@ __all__ = [
     "parallel_enabled",
     "parse_scene",
     "read_scene",
-    "rule_relations",
     "set_parallel",
     "simd_path",
 ]
@@ -184,43 +182,21 @@ class Model:
     def layers(
         self, net: str
     ) -> list[tuple[npt.NDArray[np.float32], npt.NDArray[np.float32], str]]: ...
-    def presence(
-        self,
-        target_boxes: Any,
-        reference_boxes: Any,
-        image_size: Any = None,
-        box_format: str = "xyxy",
-    ) -> npt.NDArray[np.float32]: ...
-    def informativeness(
-        self,
-        target_boxes: Any,
-        reference_boxes: Any,
-        relations: list[int],
-        image_size: Any = None,
-        box_format: str = "xyxy",
-    ) -> npt.NDArray[np.float32]: ...
+    def presence(self, pairs: Pairs) -> npt.NDArray[np.float32]: ...
+    def informativeness(self, pairs: Pairs, relations: list[int]) -> npt.NDArray[np.float32]: ...
 
-def describe(
-    model: Model,
-    boxes: Any,
-    labels: Any,
-    target: Any,
-    options: Options,
-    image_size: Any = None,
-    box_format: str = "xyxy",
-    names: Any = None,
-    depth: Any = None,
-) -> Expression: ...
-def describe_all(
-    model: Model,
-    boxes: Any,
-    labels: Any,
-    options: Options,
-    image_size: Any = None,
-    box_format: str = "xyxy",
-    names: Any = None,
-    depth: Any = None,
-) -> list[Expression]: ...
+@final
+class Pairs:
+    def __new__(
+        cls,
+        target_boxes: Any,
+        reference_boxes: Any,
+        image_size: Any = None,
+        box_format: str = "xyxy",
+    ) -> Pairs: ...
+    def __len__(self) -> int: ...
+    def rule_relations(self) -> npt.NDArray[np.bool_]: ...
+
 def describe_batch(
     model: Model,
     scenes: Any,
@@ -286,15 +262,10 @@ class Speaker:
     def describe(
         self,
         model: Model,
-        boxes: Any,
-        labels: Any,
+        scene: Scene,
         target: Any,
         options: Options,
         track_ids: Any = None,
-        image_size: Any = None,
-        box_format: str = "xyxy",
-        names: Any = None,
-        depth: Any = None,
         frame_id: str | None = None,
         target_track: Any = None,
     ) -> Expression: ...
@@ -312,12 +283,6 @@ def decide(scores: list[tuple[int, float]], min_lead: float) -> _Heard: ...
 def label_key(label: str) -> str: ...
 def normalise_text(text: str) -> str: ...
 def simd_path() -> str: ...
-def rule_relations(
-    target_boxes: Any,
-    reference_boxes: Any,
-    image_size: Any = None,
-    box_format: str = "xyxy",
-) -> npt.NDArray[np.bool_]: ...
 def num_threads() -> int: ...
 def set_parallel(enabled: bool) -> None: ...
 def parallel_enabled() -> bool: ...

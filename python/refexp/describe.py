@@ -81,8 +81,8 @@ def describe(
     boxes, labels, target = unpack(boxes, labels, target, scene)
     if target is None:
         raise InputError("describe needs the target index: describe(boxes, labels, target)")
-    b, lab, size, fmt, names, depth = scene_args(boxes, labels, scene)
-    return _refexp.describe(compiled(model), b, lab, target, opts, size, fmt, names, depth)
+    prepared = _refexp.Scene(*scene_args(boxes, labels, scene))
+    return prepared.describe(compiled(model), target, opts)
 
 
 def describe_all(
@@ -97,8 +97,8 @@ def describe_all(
     :func:`describe`; ``result[t] == describe(..., t)``."""
     opts, scene = split(kwargs, options, "describe_all")
     boxes, labels, _ = unpack(boxes, labels, None, scene)
-    b, lab, size, fmt, names, depth = scene_args(boxes, labels, scene)
-    return _refexp.describe_all(compiled(model), b, lab, opts, size, fmt, names, depth)
+    prepared = _refexp.Scene(*scene_args(boxes, labels, scene))
+    return prepared.describe_all(compiled(model), opts)
 
 
 def describe_batch(

@@ -276,14 +276,9 @@ def hear(
 
 
 def resolve(
-    expression: Any,
-    boxes: Any,
-    labels: Any = None,
-    *,
-    model: Model | None = None,
-    options: Options | None = None,
-    **kwargs: Unpack[Keywords],
-) -> Resolution:
+    expression: Any, boxes: Any, labels: Any = None, *, model: Model | None = None,
+    options: Options | None = None, **kwargs: Unpack[Keywords],
+) -> Resolution:  # fmt: skip
     """Which object `expression` means (the soft listener; see the module docs).
 
     Args:
@@ -307,13 +302,9 @@ def resolve(
 
 
 def resolve_strict(
-    expression: Any,
-    boxes: Any,
-    labels: Any = None,
-    *,
-    options: Options | None = None,
+    expression: Any, boxes: Any, labels: Any = None, *, options: Options | None = None,
     **kwargs: Unpack[Keywords],
-) -> Resolution:
+) -> Resolution:  # fmt: skip
     """Which object `expression` means by the paper's geometric rules: clear only when exactly
     one object of the target's class has every relation said to some object of the reference's
     class (for a position: when that rank's object stands clearly apart). With ``depth``, in
@@ -350,14 +341,9 @@ class Clarification:
 
 
 def clarify(
-    expression: Any,
-    boxes: Any,
-    labels: Any = None,
-    *,
-    model: Model | None = None,
-    options: Options | None = None,
-    **kwargs: Unpack[Keywords],
-) -> Clarification:
+    expression: Any, boxes: Any, labels: Any = None, *, model: Model | None = None,
+    options: Options | None = None, **kwargs: Unpack[Keywords],
+) -> Clarification:  # fmt: skip
     """Ask back when `resolve` finds ``expression`` unclear: a question that names each
     candidate by the checked speaker's unambiguous words for it.
 

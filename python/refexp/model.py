@@ -16,7 +16,7 @@ from . import _refexp
 from ._convert import as_array
 from .errors import InputError, ModelError, ModelNotFoundError
 
-__all__ = ["DEFAULT_MODEL_FILE", "Model", "compiled"]
+__all__ = ["DEFAULT_MODEL_FILE", "Model", "compiled", "pairs", "rule_relations"]
 
 #: Name of the bundled model inside the package's ``data`` folder.
 DEFAULT_MODEL_FILE = "default.safetensors"
@@ -174,9 +174,7 @@ class Model:
     ) -> np.ndarray:
         """RPN: for M (target, reference) box pairs, the (M, 6) probabilities of
         ``refexp.RELATIONS``. Boxes follow the same conventions as ``describe``."""
-        return self._core.presence(
-            as_array(target_boxes), as_array(reference_boxes), image_size, box_format
-        )
+        return self._core.presence(pairs(target_boxes, reference_boxes, image_size, box_format))
 
     def informativeness(
         self,
@@ -191,7 +189,7 @@ class Model:
         ``relations`` holds indices into ``refexp.RELATIONS`` or their keys (``"left_of"``)."""
         rels = [_relation_index(r) for r in as_array(relations, keep_lists=True)]
         return self._core.informativeness(
-            as_array(target_boxes), as_array(reference_boxes), rels, image_size, box_format
+            pairs(target_boxes, reference_boxes, image_size, box_format), rels
         )
 
     def __reduce__(self) -> tuple[Any, tuple[bytes, str | None]]:
@@ -229,3 +227,22 @@ def _relation_index(r: Any) -> int:
 def compiled(model: Model | None) -> _refexp.Model:
     """The compiled networks of ``model`` (default: the bundled model)."""
     return (model if model is not None else Model.default())._core
+
+
+def pairs(
+    target_boxes: Any, reference_boxes: Any, image_size: Any, box_format: str
+) -> _refexp.Pairs:
+    """(target, reference) box pairs, checked and encoded once."""
+    return _refexp.Pairs(as_array(target_boxes), as_array(reference_boxes), image_size, box_format)
+
+
+def rule_relations(
+    target_boxes: Any,
+    reference_boxes: Any,
+    *,
+    image_size: tuple[float, float] | None = None,
+    box_format: str = "xyxy",
+) -> np.ndarray:
+    """The paper's geometric rules: (M, 6) booleans, whether each relation's rule holds for
+    "target_boxes[k] REL reference_boxes[k]" (boxes as for `refexp.describe`)."""
+    return pairs(target_boxes, reference_boxes, image_size, box_format).rule_relations()

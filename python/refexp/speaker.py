@@ -118,18 +118,12 @@ class Speaker:
         """
         opts, scene = split(kwargs, options or self._options, "Speaker.describe")
         boxes, labels, target = unpack(boxes, labels, target, scene)
-        b, lab, size, fmt, names, depth = scene_args(boxes, labels, scene)
         return self._core.describe(
             compiled(self._model),
-            b,
-            lab,
+            _refexp.Scene(*scene_args(boxes, labels, scene)),
             target,
             opts,
             None if track_ids is None else as_array(track_ids),
-            size,
-            fmt,
-            names,
-            depth,
             None if frame_id is None else repr(frame_id),
             target_track,
         )

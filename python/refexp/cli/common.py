@@ -18,10 +18,12 @@ from ..options import Options
 
 __all__ = [
     "Help",
+    "add_detector",
     "add_input",
     "add_speaking",
     "add_target",
     "add_view",
+    "command",
     "load_input",
     "model_of",
     "options_of",
@@ -32,6 +34,15 @@ __all__ = [
 
 class Help(argparse.RawDescriptionHelpFormatter):
     """Epilogs as written (examples keep their lines)."""
+
+
+def command(sub: Any, name: str, summary: str, epilog: str, run: Any) -> argparse.ArgumentParser:
+    """A subcommand: its one-line help, its epilog of examples, and what runs it."""
+    p: argparse.ArgumentParser = sub.add_parser(
+        name, help=summary, epilog=epilog, formatter_class=Help
+    )
+    p.set_defaults(run=run)
+    return p
 
 
 def add_speaking(p: argparse.ArgumentParser, threshold: bool = True) -> None:
@@ -58,6 +69,11 @@ def add_view(p: argparse.ArgumentParser) -> None:
 def add_input(p: argparse.ArgumentParser) -> None:
     """The scene file or photo, and the detector for a photo."""
     p.add_argument("input", help="scene file (.json, schema: refexp.data.scene_file) or an image")
+    add_detector(p)
+
+
+def add_detector(p: argparse.ArgumentParser) -> None:
+    """--detector, --score and --keep-overlaps."""
     p.add_argument("--detector", help="for images: PATH.onnx or 'maskrcnn' ($REFEXP_DETECTOR)")
     p.add_argument("--score", type=score, default=None, help="detector score threshold (0.3)")
     p.add_argument(

@@ -6,7 +6,7 @@ import argparse
 import sys
 from typing import Any
 
-from .common import Help, add_speaking, model_of, options_of
+from .common import add_speaking, command, model_of, options_of
 
 SCENES = """\
 examples:
@@ -39,11 +39,12 @@ with anything different. Parquet needs the 'annotate' extra, --ray the 'scale' e
 def add(sub: Any) -> None:
     from ..data.sources import SOURCES
 
-    sc = sub.add_parser(
+    sc = command(
+        sub,
         "scenes",
-        help="convert a dataset into a scene set (JSON Lines, one scene per line)",
-        epilog=SCENES,
-        formatter_class=Help,
+        "convert a dataset into a scene set (JSON Lines, one scene per line)",
+        SCENES,
+        run_scenes,
     )
     sc.add_argument("input", help="the dataset: a file or a folder")
     sc.add_argument("--from", dest="source", required=True, choices=list(SOURCES))
@@ -51,13 +52,13 @@ def add(sub: Any) -> None:
     sc.add_argument("--split", default="all", help="for vrd (train/test), vg and 25vrd")
     sc.add_argument("--classes", help="openimages: a MID,name CSV of class names")
     sc.add_argument("--shard-size", type=int, default=100_000, help="scenes per shard")
-    sc.set_defaults(run=run_scenes)
 
-    an = sub.add_parser(
+    an = command(
+        sub,
         "annotate",
-        help="a referring expression for every ambiguous object of a scene set",
-        epilog=ANNOTATE,
-        formatter_class=Help,
+        "a referring expression for every ambiguous object of a scene set",
+        ANNOTATE,
+        run_annotate,
     )
     an.add_argument("scenes", help="a .jsonl scene set or a folder of .jsonl shards")
     an.add_argument("-o", "--out", required=True, help="output folder: NAME.parquet or NAME.jsonl")
@@ -71,7 +72,6 @@ def add(sub: Any) -> None:
         "--ray-timeout", type=float, default=60.0, help="seconds to reach the Ray cluster"
     )
     an.add_argument("--no-progress", action="store_true", help="no progress bar")
-    an.set_defaults(run=run_annotate)
 
 
 def run_scenes(args: argparse.Namespace) -> int:

@@ -9,16 +9,16 @@ from typing import Any
 
 from ..describe import describe, describe_all
 from .common import (
-    Help,
+    add_detector,
     add_input,
     add_speaking,
     add_target,
     add_view,
+    command,
     load_input,
     model_of,
     options_of,
     output_file,
-    score,
     target_of,
 )
 
@@ -84,54 +84,48 @@ left of the apple or the banana to the right of the scissors?"). Exit code 0 whe
 
 
 def add(sub: Any) -> None:
-    d = sub.add_parser(
-        "describe",
-        help="describe an object of a scene file or a photo",
-        epilog=DESCRIBE,
-        formatter_class=Help,
+    d = command(
+        sub, "describe", "describe an object of a scene file or a photo", DESCRIBE, run_describe
     )
     add_input(d)
     add_target(d, allow_all=True)
     add_speaking(d)
     d.add_argument("--json", action="store_true", help="print JSON instead of the sentence")
-    d.set_defaults(run=run_describe)
 
-    w = sub.add_parser(
+    w = command(
+        sub,
         "draw",
-        help="draw the expression over the photo (needs Pillow: the viz extra)",
-        epilog=DRAW,
-        formatter_class=Help,
+        "draw the expression over the photo (needs Pillow: the viz extra)",
+        DRAW,
+        run_draw,
     )
     add_input(w)
     add_target(w, allow_all=False)
     add_speaking(w)
     w.add_argument("--out", "-o", required=True, help="output image (.png, .jpg)")
-    w.set_defaults(run=run_draw)
 
-    x = sub.add_parser(
+    x = command(
+        sub,
         "detect",
-        help="detect objects in a photo and print them as a scene file",
-        epilog=DETECT,
-        formatter_class=Help,
+        "detect objects in a photo and print them as a scene file",
+        DETECT,
+        run_detect,
     )
     x.add_argument("image")
-    x.add_argument("--detector", help="PATH.onnx or 'maskrcnn' (default: $REFEXP_DETECTOR)")
-    x.add_argument("--score", type=score, default=None, help="score threshold (default 0.3)")
-    x.add_argument("--keep-overlaps", action="store_true", help="keep one object's twin classes")
-    x.set_defaults(run=run_detect)
+    add_detector(x)
 
-    q = sub.add_parser(
+    q = command(
+        sub,
         "clarify",
-        help="what a person's words mean, or the question to ask back when they are unclear",
-        epilog=CLARIFY,
-        formatter_class=Help,
+        "what a person's words mean, or the question to ask back when they are unclear",
+        CLARIFY,
+        run_clarify,
     )
     add_input(q)
     q.add_argument("words", help='what the person said, e.g. "the cup left of the book"')
     q.add_argument("--model", help="weights file (default: the bundled model)")
     add_view(q)
     q.add_argument("--json", action="store_true", help="print JSON")
-    q.set_defaults(run=run_clarify)
 
 
 def run_describe(args: argparse.Namespace) -> int:

@@ -9,7 +9,7 @@ from typing import Any
 
 from ..errors import InputError
 from ..model import Model
-from .common import Help
+from .common import command
 
 TRAIN = """\
 examples:
@@ -48,21 +48,22 @@ example:
 
 
 def add(sub: Any) -> None:
-    c = sub.add_parser(
+    c = command(
+        sub,
         "convert-keras",
-        help="convert the paper authors' Keras RPN/RIN into a refexp weights file",
-        epilog=CONVERT,
-        formatter_class=Help,
+        "convert the paper authors' Keras RPN/RIN into a refexp weights file",
+        CONVERT,
+        run_convert,
     )
     c.add_argument("rpn", help="RPN.hdf5")
     c.add_argument("rin", help="RIN.hdf5")
     c.add_argument("-o", "--out", required=True, help="output .safetensors file")
-    c.set_defaults(run=run_convert)
-    t = sub.add_parser(
+    t = command(
+        sub,
         "train",
-        help="train RPN and RIN on relation annotations (needs the train extra)",
-        epilog=TRAIN,
-        formatter_class=Help,
+        "train RPN and RIN on relation annotations (needs the train extra)",
+        TRAIN,
+        run_train,
     )
     t.add_argument(
         "--data",
@@ -113,13 +114,13 @@ def add(sub: Any) -> None:
         default=0.0,
         help="dropout on RPN's inputs (the paper: 0.2; see docs/training.md)",
     )
-    t.set_defaults(run=run_train)
 
-    v = sub.add_parser(
+    v = command(
+        sub,
         "eval",
-        help="benchmark the methods with simulated listeners on annotated scenes",
-        epilog=EVAL,
-        formatter_class=Help,
+        "benchmark the methods with simulated listeners on annotated scenes",
+        EVAL,
+        run_eval,
     )
     v.add_argument("--data", required=True, help="dataset folder (VRD or Visual Genome)")
     v.add_argument("--format", choices=["vrd", "vg"], default="vrd")
@@ -141,42 +142,33 @@ def add(sub: Any) -> None:
         help="let a model judge its own words (the table is marked self-judged)",
     )
     v.add_argument("--threshold", type=float, default=0.5, help="RPN presence threshold T")
-    v.add_argument(
-        "--min-lead",
-        "--check-margin",
-        dest="check_margin",
-        type=float,
-        help="the lead the checked speaker requires (default: refexp.DEFAULT_CHECK_MARGIN)",
-    )
     v.add_argument("--sigma", type=float, default=0.3, help="soft listener distance scale")
-    v.add_argument(
-        "--listen-lead",
-        "--margin",
-        dest="margin",
-        type=float,
-        default=0.1,
-        help="the lead the listeners need for a clear answer",
-    )
+    for flags, dest, default, what in (
+        (("--min-lead", "--check-margin"), "check_margin", None,
+         "the lead the checked speaker requires (default: refexp.DEFAULT_MIN_LEAD)"),
+        (("--listen-lead", "--margin"), "margin", 0.1,
+         "the lead the listeners need for a clear answer"),
+    ):  # fmt: skip
+        v.add_argument(*flags, dest=dest, type=float, default=default, help=what)
     v.add_argument("--bootstrap", type=int, default=1000, help="bootstrap resamples (CIs)")
     v.add_argument("--limit", type=int, help="only the first N scenes")
     v.add_argument("--json", help="write the full report here")
     v.add_argument("--plot", help="write the bar chart here (PNG; needs matplotlib)")
     v.add_argument("--markdown", help="write the tables as Markdown (as in docs/evaluation.md)")
     v.add_argument("--dump", help="write one JSON line per target here")
-    v.set_defaults(run=run_eval)
 
-    e = sub.add_parser(
+    e = command(
+        sub,
         "evaluate-model",
-        help="accuracy table of any refexp model on a dataset's test split",
-        epilog=EVALUATE_MODEL,
-        formatter_class=Help,
+        "accuracy table of any refexp model on a dataset's test split",
+        EVALUATE_MODEL,
+        run_evaluate_model,
     )
     e.add_argument("--data", required=True)
     e.add_argument("--format", choices=["vrd", "vg", "25vrd"], help="default: detected")
     e.add_argument("--mapping")
     e.add_argument("--model", required=True, action="append", help="repeatable")
     e.add_argument("--json", action="store_true")
-    e.set_defaults(run=run_evaluate_model)
 
 
 def run_train(args: argparse.Namespace) -> int:

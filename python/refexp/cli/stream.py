@@ -8,7 +8,7 @@ import sys
 from typing import Any
 
 from ..errors import InputError
-from .common import Help, add_speaking, model_of, options_of
+from .common import add_speaking, command, model_of, options_of
 
 REPLAY = """\
 examples:
@@ -26,11 +26,12 @@ is one frame (its line number is the frame's id).
 
 
 def add(sub: Any) -> None:
-    r = sub.add_parser(
+    r = command(
+        sub,
         "replay",
-        help="run a recorded stream of detections through refexp.Speaker",
-        epilog=REPLAY,
-        formatter_class=Help,
+        "run a recorded stream of detections through refexp.Speaker",
+        REPLAY,
+        run_replay,
     )
     r.add_argument("frames", help="JSON Lines file: one scene per frame")
     r.add_argument("--target-track", type=int, required=True, help="track id of the object")
@@ -38,7 +39,6 @@ def add(sub: Any) -> None:
     add_speaking(r, threshold=False)
     r.add_argument("--switch-after", type=int, default=10, help="frames a better choice holds")
     r.add_argument("--json", action="store_true", help="print one JSON object per frame")
-    r.set_defaults(run=run_replay)
 
 
 def run_replay(args: argparse.Namespace) -> int:

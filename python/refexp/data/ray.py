@@ -19,6 +19,7 @@ from typing import Any
 from .. import _refexp
 from ..errors import InputError, MissingExtraError
 from ..model import Model
+from .chunks import Chunk, Job, read_chunk
 
 __all__ = ["ChunkAnnotator", "connect", "run"]
 
@@ -30,15 +31,11 @@ class ChunkAnnotator:
     """A Ray worker: loads the model once, then annotates and writes whole chunks."""
 
     def __init__(self, model_bytes: bytes, out: str, options: Any, targets: str) -> None:
-        from .annotate import Job
-
         # One core per worker: Ray spreads the workers.
         _refexp.set_parallel(False)
         self.job = Job(Model.from_bytes(model_bytes), Path(out), options, targets)
 
     def __call__(self, batch: dict[str, Any]) -> dict[str, Any]:
-        from .annotate import Chunk, read_chunk
-
         metas = []
         for k in range(len(batch["index"])):
             chunk = Chunk(

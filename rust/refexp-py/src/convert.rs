@@ -5,7 +5,7 @@ use std::collections::HashMap;
 use numpy::{AllowTypeChange, PyArrayLikeDyn, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyString};
-use refexp::geom::{encode_boxes, BoxFormat, BoxXywh};
+use refexp::geom::BoxFormat;
 use refexp::scene::{Scene, MAX_OBJECTS};
 
 use crate::errors::{input, to_py};
@@ -279,29 +279,6 @@ pub fn build_scene(args: &SceneArgs<'_, '_>) -> PyResult<Scene> {
         None => Ok(scene),
         Some(d) => scene.with_depth(&extract_depth(d)?).map_err(to_py),
     }
-}
-
-/// Target and reference boxes of pairs, encoded.
-pub fn pair_boxes(
-    t: &Bound<'_, PyAny>,
-    r: &Bound<'_, PyAny>,
-    image_size: Option<&Bound<'_, PyAny>>,
-    box_format: &str,
-) -> PyResult<(Vec<BoxXywh>, Vec<BoxXywh>)> {
-    let format = parse_format(box_format)?;
-    let size = extract_image_size(image_size)?;
-    let t = extract_boxes(t, "target_boxes")?;
-    let r = extract_boxes(r, "reference_boxes")?;
-    if t.len() != r.len() {
-        return Err(input(format!(
-            "got {} target boxes but {} reference boxes: they must have the same length",
-            t.len(),
-            r.len()
-        )));
-    }
-    let t = encode_boxes(&t, format, size, "target box").map_err(to_py)?;
-    let r = encode_boxes(&r, format, size, "reference box").map_err(to_py)?;
-    Ok((t, r))
 }
 
 /// An f32 constant as the Python float of its shortest decimal (0.2, not 0.20000000298...).

@@ -9,37 +9,15 @@ mod errors;
 mod expression;
 mod model;
 mod options;
+mod pairs;
 mod scene;
 mod speaker;
 
-use numpy::{PyArray1, PyArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyTuple;
 use refexp::relation::Relation;
 
-use crate::convert::{decimal, pair_boxes};
-
-/// The paper's geometric rules: (M, 6) booleans, whether each relation's rule holds for
-/// "target_boxes[k] REL reference_boxes[k]"; see `refexp.rule_relations`.
-#[pyfunction]
-#[pyo3(signature = (target_boxes, reference_boxes, image_size=None, box_format="xyxy"))]
-fn rule_relations<'py>(
-    py: Python<'py>,
-    target_boxes: &Bound<'py, PyAny>,
-    reference_boxes: &Bound<'py, PyAny>,
-    image_size: Option<&Bound<'py, PyAny>>,
-    box_format: &str,
-) -> PyResult<Bound<'py, PyAny>> {
-    let (t, r) = pair_boxes(target_boxes, reference_boxes, image_size, box_format)?;
-    let out: Vec<bool> = t
-        .iter()
-        .zip(&r)
-        .flat_map(|(a, b)| Relation::ALL.map(|rel| rel.rule_holds(a, b)))
-        .collect();
-    Ok(PyArray1::from_vec(py, out)
-        .reshape([t.len(), Relation::ALL.len()])?
-        .into_any())
-}
+use crate::convert::decimal;
 
 /// The instruction-set path the kernels use on this CPU: "avx512", "avx2" or "portable".
 #[pyfunction]
@@ -76,8 +54,7 @@ fn refexp_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<speaker::PySpeaker>()?;
     m.add_class::<data::PyCoco>()?;
     m.add_class::<scene::PyScene>()?;
-    m.add_function(wrap_pyfunction!(scene::describe, m)?)?;
-    m.add_function(wrap_pyfunction!(scene::describe_all, m)?)?;
+    m.add_class::<pairs::PyPairs>()?;
     m.add_function(wrap_pyfunction!(scene::describe_batch, m)?)?;
     m.add_function(wrap_pyfunction!(scene::decide, m)?)?;
     m.add_function(wrap_pyfunction!(scene::label_key, m)?)?;
@@ -88,7 +65,6 @@ fn refexp_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(data::read_scene, m)?)?;
     m.add_function(wrap_pyfunction!(data::annotate_lines, m)?)?;
     m.add_function(wrap_pyfunction!(simd_path, m)?)?;
-    m.add_function(wrap_pyfunction!(rule_relations, m)?)?;
     m.add_function(wrap_pyfunction!(num_threads, m)?)?;
     m.add_function(wrap_pyfunction!(set_parallel, m)?)?;
     m.add_function(wrap_pyfunction!(parallel_enabled, m)?)?;

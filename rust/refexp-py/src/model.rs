@@ -10,8 +10,8 @@ use refexp::nets::mlp::{Activation, Dense, Mlp};
 use refexp::relation::Relation;
 use refexp::Model;
 
-use crate::convert::pair_boxes;
 use crate::errors::{input, model_error, to_py};
+use crate::pairs::PyPairs;
 
 /// One dense layer as Python hands it over: weight (out, in), bias (out,), activation name.
 type PyLayer<'py> = (
@@ -167,35 +167,22 @@ impl PyModel {
     }
 
     /// RPN presence (M, 6) for M (target, reference) box pairs.
-    #[pyo3(signature = (target_boxes, reference_boxes, image_size=None, box_format="xyxy"))]
-    fn presence<'py>(
-        &self,
-        py: Python<'py>,
-        target_boxes: &Bound<'py, PyAny>,
-        reference_boxes: &Bound<'py, PyAny>,
-        image_size: Option<&Bound<'py, PyAny>>,
-        box_format: &str,
-    ) -> PyResult<Bound<'py, PyAny>> {
-        let (t, r) = pair_boxes(target_boxes, reference_boxes, image_size, box_format)?;
-        let m = &self.inner;
-        let out: Vec<f32> = py.detach(|| m.presence(&t, &r).into_iter().flatten().collect());
+    fn presence<'py>(&self, py: Python<'py>, pairs: &PyPairs) -> PyResult<Bound<'py, PyAny>> {
+        let (m, t, r) = (&self.inner, &pairs.targets, &pairs.references);
+        let out: Vec<f32> = py.detach(|| m.presence(t, r).into_iter().flatten().collect());
         Ok(PyArray1::from_vec(py, out)
             .reshape([t.len(), 6])?
             .into_any())
     }
 
     /// RIN informativeness (M,) for M (target, reference, relation index) triples.
-    #[pyo3(signature = (target_boxes, reference_boxes, relations, image_size=None, box_format="xyxy"))]
     fn informativeness<'py>(
         &self,
         py: Python<'py>,
-        target_boxes: &Bound<'py, PyAny>,
-        reference_boxes: &Bound<'py, PyAny>,
+        pairs: &PyPairs,
         relations: Vec<i64>,
-        image_size: Option<&Bound<'py, PyAny>>,
-        box_format: &str,
     ) -> PyResult<Bound<'py, PyArray1<f32>>> {
-        let (t, r) = pair_boxes(target_boxes, reference_boxes, image_size, box_format)?;
+        let (m, t, r) = (&self.inner, &pairs.targets, &pairs.references);
         if relations.len() != t.len() {
             return Err(input(format!(
                 "got {} box pairs but {} relations: they must have the same length",
@@ -212,8 +199,7 @@ impl PyModel {
                     .ok_or_else(|| input(format!("relation index {i} is out of range 0..6")))
             })
             .collect::<PyResult<Vec<_>>>()?;
-        let m = &self.inner;
-        let out: Vec<f32> = py.detach(|| m.informativeness(&t, &r, &rels));
+        let out: Vec<f32> = py.detach(|| m.informativeness(t, r, &rels));
         Ok(PyArray1::from_vec(py, out))
     }
 }

@@ -1,5 +1,5 @@
-//! Scenes from Python: the describe functions, `refexp._refexp.Scene` (checked and prepared
-//! once), and what a listener makes of words in a scene.
+//! Scenes from Python: `refexp._refexp.Scene` (checked and prepared once, the one way a
+//! scene enters the core), what is said of it and heard in it, and `describe_batch`.
 
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyString};
@@ -14,94 +14,6 @@ use crate::errors::{input, to_py};
 use crate::expression::PyExpression;
 use crate::model::PyModel;
 use crate::options::PyOptions;
-
-/// `describe` on a built scene: the one place a single target is described.
-pub fn describe_in(
-    py: Python<'_>,
-    model: &PyModel,
-    scene: &Scene,
-    target: &Bound<'_, PyAny>,
-    options: &PyOptions,
-) -> PyResult<PyExpression> {
-    let opts = options.speaking()?;
-    let t = extract_index(target, "target")?;
-    let m = &model.inner;
-    let e = py
-        .detach(|| refexp::describe(m, scene, t, &opts))
-        .map_err(to_py)?;
-    Ok(PyExpression::new(e, scene))
-}
-
-/// `describe_all` on a built scene.
-pub fn describe_all_in(
-    py: Python<'_>,
-    model: &PyModel,
-    scene: &Scene,
-    options: &PyOptions,
-) -> PyResult<Vec<PyExpression>> {
-    let opts = options.speaking()?;
-    let m = &model.inner;
-    let all = py
-        .detach(|| refexp::describe_all(m, scene, &opts))
-        .map_err(to_py)?;
-    Ok(all
-        .into_iter()
-        .map(|e| PyExpression::new(e, scene))
-        .collect())
-}
-
-/// Describes object `target`; see `refexp.describe`.
-#[pyfunction]
-#[pyo3(signature = (model, boxes, labels, target, options, image_size=None, box_format="xyxy", names=None, depth=None))]
-#[allow(clippy::too_many_arguments)]
-pub fn describe(
-    py: Python<'_>,
-    model: &PyModel,
-    boxes: &Bound<'_, PyAny>,
-    labels: &Bound<'_, PyAny>,
-    target: &Bound<'_, PyAny>,
-    options: &PyOptions,
-    image_size: Option<&Bound<'_, PyAny>>,
-    box_format: &str,
-    names: Option<&Bound<'_, PyAny>>,
-    depth: Option<&Bound<'_, PyAny>>,
-) -> PyResult<PyExpression> {
-    let scene = build_scene(&SceneArgs {
-        boxes,
-        labels,
-        names,
-        image_size,
-        box_format,
-        depth,
-    })?;
-    describe_in(py, model, &scene, target, options)
-}
-
-/// Describes every object; see `refexp.describe_all`.
-#[pyfunction]
-#[pyo3(signature = (model, boxes, labels, options, image_size=None, box_format="xyxy", names=None, depth=None))]
-#[allow(clippy::too_many_arguments)]
-pub fn describe_all(
-    py: Python<'_>,
-    model: &PyModel,
-    boxes: &Bound<'_, PyAny>,
-    labels: &Bound<'_, PyAny>,
-    options: &PyOptions,
-    image_size: Option<&Bound<'_, PyAny>>,
-    box_format: &str,
-    names: Option<&Bound<'_, PyAny>>,
-    depth: Option<&Bound<'_, PyAny>>,
-) -> PyResult<Vec<PyExpression>> {
-    let scene = build_scene(&SceneArgs {
-        boxes,
-        labels,
-        names,
-        image_size,
-        box_format,
-        depth,
-    })?;
-    describe_all_in(py, model, &scene, options)
-}
 
 /// Describes many scenes in one call, in parallel; see `refexp.describe_batch`. Each item is
 /// (boxes, labels, target) or (boxes, labels, target, depth).
@@ -165,7 +77,7 @@ type ListenResult = (Option<usize>, f32, f32, Vec<(usize, f32)>, bool);
 /// A scene checked and prepared once, for many calls; see `refexp.Scene`.
 #[pyclass(frozen, name = "Scene", module = "refexp._refexp")]
 pub struct PyScene {
-    inner: Scene,
+    pub inner: Scene,
 }
 
 #[pymethods]
@@ -211,7 +123,7 @@ impl PyScene {
             .collect()
     }
 
-    /// Describes object `target`; see `refexp.Scene.describe`.
+    /// Describes object `target`; see `refexp.describe`.
     fn describe(
         &self,
         py: Python<'_>,
@@ -219,17 +131,31 @@ impl PyScene {
         target: &Bound<'_, PyAny>,
         options: &PyOptions,
     ) -> PyResult<PyExpression> {
-        describe_in(py, model, &self.inner, target, options)
+        let opts = options.speaking()?;
+        let t = extract_index(target, "target")?;
+        let (m, scene) = (&model.inner, &self.inner);
+        let e = py
+            .detach(|| refexp::describe(m, scene, t, &opts))
+            .map_err(to_py)?;
+        Ok(PyExpression::new(e, scene))
     }
 
-    /// Describes every object; see `refexp.Scene.describe_all`.
+    /// Describes every object; see `refexp.describe_all`.
     fn describe_all(
         &self,
         py: Python<'_>,
         model: &PyModel,
         options: &PyOptions,
     ) -> PyResult<Vec<PyExpression>> {
-        describe_all_in(py, model, &self.inner, options)
+        let opts = options.speaking()?;
+        let (m, scene) = (&model.inner, &self.inner);
+        let all = py
+            .detach(|| refexp::describe_all(m, scene, &opts))
+            .map_err(to_py)?;
+        Ok(all
+            .into_iter()
+            .map(|e| PyExpression::new(e, scene))
+            .collect())
     }
 
     /// What a listener in `options.frame` makes of an expression's parts: `candidates` (the

@@ -6,11 +6,12 @@ use std::sync::{Mutex, MutexGuard};
 use pyo3::prelude::*;
 use refexp::speaker::{Speaker, StreamOptions, Target};
 
-use crate::convert::{arg_f32, arg_int, build_scene, extract_index, extract_track_ids, SceneArgs};
+use crate::convert::{arg_f32, arg_int, extract_index, extract_track_ids};
 use crate::errors::{input, to_py};
 use crate::expression::PyExpression;
 use crate::model::PyModel;
 use crate::options::PyOptions;
+use crate::scene::PyScene;
 
 #[pyclass(frozen, name = "Speaker", module = "refexp._refexp")]
 pub struct PySpeaker {
@@ -47,35 +48,23 @@ impl PySpeaker {
         })
     }
 
-    /// Describes `target` (an index) or `target_track` of one frame; see
+    /// Describes `target` (an index) or `target_track` of one frame (a prepared scene); see
     /// `refexp.Speaker.describe`.
-    #[pyo3(signature = (model, boxes, labels, target, options, track_ids=None, image_size=None, box_format="xyxy", names=None, depth=None, frame_id=None, target_track=None))]
+    #[pyo3(signature = (model, scene, target, options, track_ids=None, frame_id=None, target_track=None))]
     #[allow(clippy::too_many_arguments)]
     fn describe(
         &self,
         py: Python<'_>,
         model: &PyModel,
-        boxes: &Bound<'_, PyAny>,
-        labels: &Bound<'_, PyAny>,
+        scene: &PyScene,
         target: Option<&Bound<'_, PyAny>>,
         options: &PyOptions,
         track_ids: Option<&Bound<'_, PyAny>>,
-        image_size: Option<&Bound<'_, PyAny>>,
-        box_format: &str,
-        names: Option<&Bound<'_, PyAny>>,
-        depth: Option<&Bound<'_, PyAny>>,
         frame_id: Option<String>,
         target_track: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<PyExpression> {
         let opts = options.speaking()?;
-        let scene = build_scene(&SceneArgs {
-            boxes,
-            labels,
-            names,
-            image_size,
-            box_format,
-            depth,
-        })?;
+        let scene = &scene.inner;
         let target = match (target.filter(|t| !t.is_none()), target_track) {
             (Some(t), None) => Target::Index(extract_index(t, "target")?),
             (None, Some(id)) => Target::Track(arg_int(id, "target_track", i64::MIN, i64::MAX)?),
@@ -93,14 +82,14 @@ impl PySpeaker {
             let mut sp = self.lock();
             let e = sp.describe(
                 m,
-                &scene,
+                scene,
                 track_ids.as_deref(),
                 frame_id.as_deref(),
                 target,
                 &opts,
             )?;
             // Labels from the scene the speaker spoke about (it may name remembered objects).
-            Ok(PyExpression::new(e, sp.work_scene().unwrap_or(&scene)))
+            Ok(PyExpression::new(e, sp.work_scene().unwrap_or(scene)))
         })
         .map_err(to_py)
     }

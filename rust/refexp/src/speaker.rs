@@ -405,7 +405,7 @@ impl Speaker {
         for k in 0..n {
             for (j, t) in self.tracks.iter().enumerate() {
                 if t.key == scene.class_key(scene.class(k)) {
-                    let v = iou(&scene.boxes()[k], &t.bx);
+                    let v = crate::geom::iou(&scene.boxes()[k], &t.bx);
                     if v >= self.opts.min_iou {
                         pairs.push((v, k, j));
                     }
@@ -430,19 +430,6 @@ impl Speaker {
                 })
             })
             .collect()
-    }
-}
-
-/// Intersection over union of two `(x, y, w, h)` boxes (0 when both are empty).
-pub fn iou(a: &BoxXywh, b: &BoxXywh) -> f32 {
-    let w = ((a[0] + a[2]).min(b[0] + b[2]) - a[0].max(b[0])).max(0.0);
-    let h = ((a[1] + a[3]).min(b[1] + b[3]) - a[1].max(b[1])).max(0.0);
-    let inter = w * h;
-    let union = a[2] * a[3] + b[2] * b[3] - inter;
-    if union > 0.0 {
-        inter / union
-    } else {
-        0.0
     }
 }
 
@@ -561,16 +548,6 @@ fn check(
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn iou_of_boxes() {
-        let a = [0.0, 0.0, 0.2, 0.2];
-        assert!((iou(&a, &a) - 1.0).abs() < 1e-6);
-        assert_eq!(iou(&a, &[0.5, 0.5, 0.1, 0.1]), 0.0);
-        let half = iou(&a, &[0.1, 0.0, 0.2, 0.2]);
-        assert!((half - 1.0 / 3.0).abs() < 1e-6, "{half}");
-        assert_eq!(iou(&[0.1, 0.1, 0.0, 0.0], &[0.1, 0.1, 0.0, 0.0]), 0.0);
-    }
 
     #[test]
     fn options_are_checked() {

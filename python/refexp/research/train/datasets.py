@@ -16,9 +16,10 @@ from typing import Any
 
 import numpy as np
 
-from ..._refexp import MIRRORED, rule_relations
+from ..._refexp import MIRRORED
 from ...data.annotations import RELATIONS, AnnotatedImage
 from ...errors import InputError
+from ...model import rule_relations
 
 #: The relation each relation index becomes in a mirrored image (the engine's table).
 MIRROR = [RELATIONS.index(k) for k in MIRRORED]
