@@ -93,6 +93,11 @@ pub(crate) mod testnet {
             .filter(move |r| p[r.index()] > threshold)
     }
 
+    /// A scene of normalised `(x, y, w, h)` boxes, for tests.
+    pub fn scene(boxes: &[[f32; 4]], labels: &[&str]) -> Scene {
+        Scene::new(boxes, crate::geom::BoxFormat::Xywh, None, labels).expect("a valid scene")
+    }
+
     /// Presence 1 wherever the paper's rule holds, informativeness decreasing with the
     /// distance between box centres.
     pub struct RuleNet;
@@ -120,12 +125,7 @@ pub(crate) mod testnet {
             out.extend(pairs.iter().map(|&(i, j)| presence_of(scene, i, j)));
         }
         fn candidates(&self, _: &mut (), scene: &Scene, q: Query, out: &mut Vec<Candidate>) {
-            let Query {
-                subject: i,
-                threshold,
-                mask,
-                scored,
-            } = q;
+            let (i, threshold, mask, scored) = (q.subject, q.threshold, q.mask, q.scored);
             let b = scene.boxes();
             for j in (0..scene.len()).filter(|&j| j != i) {
                 let p = presence_of(scene, i, j);

@@ -220,12 +220,7 @@ impl Networks for Model {
             self.engine.candidates(scene.boxes(), w, q, out);
             return;
         }
-        let Query {
-            subject: i,
-            threshold,
-            mask,
-            scored,
-        } = q;
+        let (i, threshold, mask, scored) = (q.subject, q.threshold, q.mask, q.scored);
         // With depth, presence first (with the depth rule in place), then the same filter
         // and order as the fused kernel: by reference, then relation.
         let pairs: Vec<(usize, usize)> = (0..scene.len())

@@ -452,14 +452,9 @@ pub fn describe_all<N: Networks>(nets: &N, scene: &Scene, opts: &Options) -> Vec
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::geom::BoxFormat;
     use crate::grammar::Form;
     use crate::listen::Clause;
-    use crate::nets::testnet::RuleNet;
-
-    fn scene(boxes: &[[f32; 4]], labels: &[&str]) -> Scene {
-        Scene::new(boxes, BoxFormat::Xywh, None, labels).unwrap()
-    }
+    use crate::nets::testnet::{scene, RuleNet};
 
     fn heard(e: &Expression, scene: &Scene) -> Heard {
         match e.form {

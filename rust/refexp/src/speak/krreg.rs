@@ -169,12 +169,7 @@ fn search<N: Networks>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::geom::BoxFormat;
-    use crate::nets::testnet::RuleNet;
-
-    fn scene(boxes: &[[f32; 4]], labels: &[&str]) -> Scene {
-        Scene::new(boxes, BoxFormat::Xywh, None, labels).unwrap()
-    }
+    use crate::nets::testnet::{scene, RuleNet};
 
     #[test]
     fn ranks_big_near_unique_landmarks_first() {

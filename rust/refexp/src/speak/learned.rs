@@ -245,14 +245,9 @@ pub fn describe_all<N: Networks>(net: &N, scene: &Scene, opts: &Options) -> Vec<
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::geom::BoxFormat;
     use crate::nets::model::tests::toy_model;
-    use crate::nets::testnet::RuleNet;
+    use crate::nets::testnet::{scene, RuleNet};
     use crate::relation::Relation;
-
-    fn scene(boxes: &[[f32; 4]], labels: &[&str]) -> Scene {
-        Scene::new(boxes, BoxFormat::Xywh, None, labels).unwrap()
-    }
 
     #[test]
     fn picks_a_relation_only_the_target_has() {

@@ -49,12 +49,7 @@ pub fn candidates<S: Simd>(
     q: Query,
     out: &mut Vec<Candidate>,
 ) {
-    let Query {
-        subject: i,
-        threshold,
-        mask,
-        scored,
-    } = q;
+    let (i, threshold, mask, scored) = (q.subject, q.threshold, q.mask, q.scored);
     let n = boxes.len();
     let lanes = S::LANES;
     let b = e.rin.width;
