@@ -33,31 +33,48 @@ def scenes(draw: st.DrawFn) -> tuple[np.ndarray, list[str]]:
     return np.asarray(boxes, dtype=np.float32), labels
 
 
+FORMS = ("type", "relation", "relations", "position", "next_to", "between", "to_you")
+#: Every combination of the options that change the words.
+VIEWS = [
+    {"frame": f, "personal": p, "view": v}
+    for f in ("camera", "facing")
+    for p in (False, True)
+    for v in ("image", "table")
+]
+
+
 @SETTINGS
-@given(scenes())
+@given(scenes(), st.sampled_from(VIEWS), st.booleans(), st.data())
 def test_unique_words_resolve_to_their_target(
-    toy_model: refexp.Model, scene: tuple[np.ndarray, list[str]]
+    toy_model: refexp.Model,
+    scene: tuple[np.ndarray, list[str]],
+    view: dict[str, object],
+    with_depth: bool,
+    data: st.DataObject,
 ) -> None:
     boxes, labels = scene
+    kw: dict[str, object] = {"box_format": "xywh", **view}
+    if with_depth:
+        metres = st.floats(0.5, 5.0, allow_nan=False, width=32)
+        kw["depth"] = data.draw(st.lists(metres, min_size=len(labels), max_size=len(labels)))
     for model in (refexp.Model.default(), toy_model):
-        said = refexp.describe_all(boxes, labels, box_format="xywh", model=model)
+        said = refexp.describe_all(boxes, labels, model=model, **kw)
         for t, e in enumerate(said):
             assert e.method == "checked" and e.found and e.text.startswith("the ")
-            assert e.form in ("type", "relation", "relations", "position")
+            assert e.form in FORMS
             assert e.lead is not None and -1.0 <= e.lead <= 1.0
-            assert e == refexp.describe(boxes, labels, t, box_format="xywh", model=model)
-            assert parse(e, labels).form == e.form
+            assert e == refexp.describe(boxes, labels, t, model=model, **kw)
+            assert parse(e, labels).form == e.form, e.text
             if not e.unique:
                 continue
             assert e.lead > refexp.DEFAULT_MIN_LEAD
-            soft = refexp.resolve(e, boxes, labels, box_format="xywh", model=model)
-            strict = refexp.resolve_strict(e, boxes, labels, box_format="xywh")
+            soft = refexp.resolve(e, boxes, labels, model=model, **kw)
+            strict = refexp.resolve_strict(e, boxes, labels, **kw)
             assert soft.referent == t, (e.text, soft)
             assert strict.referent == t, (e.text, strict)
-            # The same words as a string, as a person would say them.
-            assert (
-                refexp.resolve(e.text, boxes, labels, box_format="xywh", model=model).referent == t
-            )
+            # The same words as a string, as the robot says them.
+            again = refexp.resolve(e.text, boxes, labels, model=model, said_by="robot", **kw)
+            assert again.referent == t
 
 
 # Three cups in a row on a table; a book right of the middle one, a plate far below.
@@ -80,19 +97,22 @@ def test_every_form_parses_and_resolves() -> None:
     assert parse("the cup on the left").position == ("left", 0)
     assert parse("the second cup from the right").position == ("right", 1)
     assert parse("the third wine glass from the top", ["wine glass"]).target_label == "wine glass"
-    two = parse("the cup to the left of the book and behind the plate", ROW_LABELS)
-    assert two.form == "relations" and two.clauses == (
-        (("left_of",), "book"),
-        (("behind",), "plate"),
-    )
-    krreg = parse("the cup behind and to the left of the book")
-    assert krreg.form == "relations" and krreg.clauses == ((("behind", "left_of"), "book"),)
+    two = parse("the cup to the left of the book and behind the plate", ROW_LABELS).phrase
+    assert two.form == "relations" and [
+        (q.relations, q.references[0].label) for q in two.qualifiers
+    ] == [(("left_of",), "book"), (("behind",), "plate")]
+    krreg = parse("the cup behind and to the left of the book").phrase
+    assert krreg.form == "relations" and krreg.qualifiers[0].relations == ("behind", "left_of")
     # "at the bottom" alone is a position; "at the bottom of the plate" a relation.
     assert parse("the cup at the bottom").form == "position"
     assert parse("the cup at the bottom of the plate").form == "relation"
-    for bad in ("the cup on the left of", "the cup to the left of the book and", "the"):
-        with pytest.raises(refexp.InputError):
-            parse(bad, ROW_LABELS)
+    assert parse("the cup next to the book", ROW_LABELS).form == "next_to"
+    assert parse("the cup between the book and the plate", ROW_LABELS).form == "between"
+    assert parse("the cup nearest to you", ROW_LABELS).form == "to_you"
+    # Unfinished words are still read: what is there is understood, nothing raises.
+    assert parse("the cup on the left of", ROW_LABELS).form == "position"
+    assert parse("the cup to the left of the book and", ROW_LABELS).form == "relation"
+    assert not parse("the", ROW_LABELS).heard_object
     # Positions under both listeners.
     for words, want in (
         ("the cup on the left", 0),

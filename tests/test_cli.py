@@ -74,7 +74,7 @@ def test_convert_keras_cli(keras_paths: tuple[Path, Path], tmp_path: Path) -> No
     r = run("convert-keras", str(keras_paths[0]), str(keras_paths[1]), "-o", str(out))
     assert r.returncode == 0, r.stderr
     r = run("describe", str(SCENE), "--target", "2", "--model", str(out))
-    assert r.returncode == 0 and r.stdout.startswith("the banana ")
+    assert r.returncode == 0 and r.stdout.startswith("the ") and "banana" in r.stdout
 
 
 def test_scene_file_schema_errors(tmp_path: Path) -> None:

@@ -277,16 +277,19 @@ def test_photo_to_sentence_and_picture(tmp_path: Path) -> None:
     r = run_cli("describe", *common, "--label", "banana", "--point", "540,350")
     assert r.returncode == 0, r.stderr
     said = r.stdout.strip()
-    assert said == "the banana to the right of the scissors"  # as the README promises
+    assert said == "the right banana"  # as the README promises
     r = run_cli("draw", *common, "--label", "banana", "--point", "540,350", "--out", str(out))
     assert r.returncode == 0, r.stderr
     assert r.stdout.strip() == said
     im = np.asarray(Image.open(out).convert("RGB")).astype(int)
     assert im.shape[1] == 640 and im.shape[0] > 576  # the photo plus a caption strip
-    e = refexp.describe(refexp.detect.detect(photo(), str(onnx_model())), 2)
-    # The target's (green) and the reference's (orange) outlines are drawn on their boxes.
     d = refexp.detect.detect(photo(), str(onnx_model()))
-    for idx, colour in ((e.target, (0, 200, 0)), (e.reference, (255, 140, 0))):
+    e = refexp.describe(d, 2)
+    assert e.form == "position"
+    # The target's outline (green) and the other banana's, the one the position is counted
+    # against (blue), are drawn on their boxes.
+    (peer,) = [i for i, v in enumerate(d.labels) if v == "banana" and i != e.target]
+    for idx, colour in ((e.target, (0, 200, 0)), (peer, (30, 120, 255))):
         x0, y0, _, y1 = (int(v) for v in d.boxes[idx])
         edge = im[y0 + 1 : y1 - 1, x0 + 1]
         assert np.mean(np.all(np.abs(edge - colour) < 40, axis=1)) > 0.8, idx
@@ -302,7 +305,7 @@ def test_draw_a_scene_file_without_photo(tmp_path: Path) -> None:
     out = tmp_path / "scene.png"
     r = run_cli("draw", str(ROOT / "examples" / "ambiguous_scene.json"), "-t", "2", "-o", str(out))
     assert r.returncode == 0, r.stderr
-    assert r.stdout.strip() == "the banana to the right of the scissors"
+    assert r.stdout.strip() == "the right banana"
     assert out.stat().st_size > 1000
 
 
@@ -335,7 +338,7 @@ def test_draw_marks_every_object_a_position_mentions(tmp_path: Path) -> None:
     boxes = [[40, 200, 100, 260], [300, 200, 360, 260], [560, 200, 620, 260]]
     labels = ["cup", "cup", "cup"]
     e = refexp.describe(boxes, labels, 0, image_size=(640, 480))
-    assert e.form == "position" and e.text == "the cup on the left"
+    assert e.form == "position" and e.text == "the leftmost cup"
     draw_expression(None, boxes, labels, e, tmp_path / "p.png", image_size=(640, 480))
     im = np.asarray(Image.open(tmp_path / "p.png").convert("RGB")).astype(int)
     for idx, colour in ((0, TARGET_COLOUR), (1, PEER_COLOUR), (2, PEER_COLOUR)):

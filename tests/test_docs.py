@@ -40,8 +40,8 @@ def test_the_first_command_prints_what_the_readme_says() -> None:
          "--target", "2"],
         capture_output=True, text=True, timeout=120, cwd=REPO,
     )  # fmt: skip
-    assert r.stdout.strip() == "the banana to the right of the scissors"
-    assert "prints `the banana to the right of the scissors`" in (REPO / "README.md").read_text()
+    assert r.stdout.strip() == "the right banana"
+    assert "prints `the right banana`" in (REPO / "README.md").read_text()
 
 
 def test_no_documented_command_writes_into_the_package() -> None:

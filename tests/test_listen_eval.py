@@ -43,7 +43,7 @@ LABELS = ["cup", "cup", "book", "plate"]
 
 def test_parse_strings_and_expressions() -> None:
     assert parse("The cup to the left of the book.") == parse("the cup to the left of the book")
-    p = parse("the cup behind and to the left of the sports ball")
+    p = parse("the cup behind and to the left of the sports ball", ["cup", "sports_ball"])
     assert p.relations == ("behind", "left_of") and p.reference_label == "sports ball"
     assert parse("the wine glass behind the cup", ["wine", "wine_glass", "cup"]).target_label == (
         "wine glass"
@@ -51,9 +51,12 @@ def test_parse_strings_and_expressions() -> None:
     assert parse("the cup").relations == ()
     e = refexp.describe(SCENE, LABELS, 1, box_format="xywh")
     assert parse(e).target_label == "cup" and parse(e).relations == e.relations
-    for bad in ("a cup", "the cup beside the book", "the cup to the left of"):
-        with pytest.raises(InputError):
-            parse(bad, LABELS)
+    # What people say, with the parts the speaker never says.
+    assert parse("a cup", LABELS).form == "type"
+    assert parse("the cup beside the book", LABELS).form == "next_to"
+    assert parse("the cup to the left of", LABELS).position == ("left", 0)
+    # Without labels, each unknown single word is taken as a noun.
+    assert parse("the mug next to the laptop").reference_label == "laptop"
 
 
 def test_soft_listener_prefers_the_nearer_fit_and_knows_ties() -> None:

@@ -309,7 +309,10 @@ def test_valid_scenes_give_answers_with_their_invariants(
     assert e.target_label == shown
     if e.found:
         assert e.text.startswith(f"the {shown}") or e.form == "position"
-        assert len(e.references) == len(e.relations) or e.method == "krreg"
+        if e.method != "krreg":
+            # One reference per relation said; "next to" one, "between" two, else none.
+            want = {"next_to": 1, "between": 2}.get(e.form, len(e.relations))
+            assert len(e.references) == want, e.text
     # Same input, same output; and describe_all agrees.
     assert refexp.describe(boxes, labels, t, frame=frame, **kw) == e
     assert refexp.describe_all(boxes, labels, frame=frame, **kw)[t] == e

@@ -39,7 +39,7 @@ def cli(*args: str, env: dict[str, str] | None = None) -> subprocess.CompletedPr
 def test_labels_that_differ_in_case_are_one_class_said_as_the_user_spells_them() -> None:
     boxes = [[0.05, 0.4, 0.15, 0.5], [0.70, 0.4, 0.80, 0.5], [0.40, 0.35, 0.55, 0.55]]
     e = refexp.describe(boxes, ["Cup", "cup", "book"], 0)
-    assert e.text.startswith("the Cup ") and e.unique, e
+    assert e.text == "the left Cup" and e.unique, e
     assert e.target_label == "Cup"
     assert refexp.resolve(e, boxes, ["Cup", "cup", "book"]).referent == 0
     assert refexp.resolve_strict(e.text, boxes, ["Cup", "cup", "book"]).referent == 0
@@ -100,8 +100,8 @@ def test_held_words_that_became_ambiguous_are_replaced_in_that_frame() -> None:
     s = refexp.Speaker()
     first = s.describe(TABLE, TABLE_LABELS, 0, track_ids=[1, 2, 3])
     assert first.unique and refexp.resolve_strict(first, TABLE, TABLE_LABELS).referent == 0
-    # A new cup enters, also to the left of the laptop, next to the target.
-    now = np.vstack([TABLE, [[0.22, 0.42, 0.30, 0.56]]])
+    # A new cup enters below the target, as far left as it: "the left cup" is now unclear.
+    now = np.vstack([TABLE, [[0.105, 0.65, 0.205, 0.80]]])
     labels = [*TABLE_LABELS, "cup"]
     for frame in range(4):
         e = s.describe(now, labels, 0, track_ids=[1, 2, 3, 4])
@@ -453,7 +453,7 @@ def test_the_command_line_gives_one_line_and_a_non_zero_exit(tmp_path: Path) -> 
     r = cli("detect", scene, "--score", "1.5")
     assert r.returncode == 2 and "in [0, 1]" in r.stderr
     r = cli("describe", scene, "--point", "540,350")  # --point alone picks the object
-    assert r.returncode == 0 and r.stdout.startswith("the banana"), r.stderr
+    assert r.returncode == 0 and r.stdout == "the right banana\n", r.stderr
     r = cli("describe", str(REPO / "examples"), "-t", "0")
     assert r.returncode == 2 and "is a folder" in r.stderr
     r = cli("replay", str(REPO / "examples/stream.jsonl"), "--target-track", "99")

@@ -91,15 +91,17 @@ def test_depth_overrides_the_image_y_proxy() -> None:
     assert refexp.resolve_strict("the cup behind the book", b, lab, depth=DEPTH).referent == 0
     # The soft listener's RPN is replaced too: presence 1 or 0 by the depth rule.
     assert refexp.resolve("the cup behind the book", b, lab, depth=DEPTH).referent == 0
-    # The speakers say what depth says: cup 0 behind the book, cup 1 in front of it.
-    for method in ("checked", "krreg"):
+    # The speakers say what depth says: cup 0 at the back (behind the book), cup 1 at the
+    # front; without depth the image puts cup 0 at the bottom.
+    for method, words in (
+        ("checked", ["the back cup", "the front cup"]),
+        ("krreg", ["the cup behind the book", "the cup in front of the book"]),
+    ):
         said = [refexp.describe(b, lab, t, depth=DEPTH, method=method) for t in (0, 1)]
-        assert [e.text for e in said] == [
-            "the cup behind the book",
-            "the cup in front of the book",
-        ], method
+        assert [e.text for e in said] == words, method
         for t, e in enumerate(said):
             assert e.unique and refexp.resolve_strict(e, b, lab, depth=DEPTH).referent == t
+    assert refexp.describe(b, lab, 0).text == "the bottom cup"
     for t, wrong in ((0, "in_front_of"), (1, "behind")):
         assert wrong not in refexp.describe(b, lab, t, depth=DEPTH, method="learned").relations
     # Without depth nothing changes.
@@ -174,10 +176,11 @@ def test_words_that_become_wrong_are_replaced() -> None:
     ids = [0, 1, 2, 3]
     speaker = refexp.Speaker()
     first = speaker.describe(TABLE, TABLE_LABELS, 0, track_ids=ids)
-    # The other cup (the same track) moves between the target and the book: the old words
-    # now point the soft listener at it, or leave it unsure.
+    # The other cup (the same track) moves to the far left: "the left cup" now points the
+    # listener at it.
+    assert first.text == "the left cup"
     moved = TABLE.copy()
-    moved[1] = [0.21, 0.40, 0.31, 0.55]
+    moved[1] = [0.00, 0.40, 0.08, 0.55]
     assert refexp.resolve(first.text, moved, TABLE_LABELS, min_lead=0.1).referent != 0
     again = speaker.describe(moved, TABLE_LABELS, 0, track_ids=ids)
     assert again.continuity == "replaced" and again.text != first.text
@@ -186,33 +189,47 @@ def test_words_that_become_wrong_are_replaced() -> None:
 
 
 def test_a_much_better_expression_wins_after_switch_after_frames() -> None:
-    # Three cups in a row: a position. Then a book appears beside the left cup: a relation
-    # is a more natural form; it takes over after switch_after frames.
+    # Four cups in a row: the second from the left. Then it is lifted above the others:
+    # "the cup at the top" is shorter; it takes over after switch_after frames.
     cups = np.array(
-        [[0.1, 0.4, 0.2, 0.5], [0.4, 0.4, 0.5, 0.5], [0.7, 0.4, 0.8, 0.5]], dtype=np.float32
+        [[0.1, 0.4, 0.18, 0.5], [0.3, 0.4, 0.38, 0.5], [0.5, 0.4, 0.58, 0.5], [0.7, 0.4, 0.78, 0.5]],
+        dtype=np.float32,
     )
+    labels, ids = ["cup"] * 4, [0, 1, 2, 3]
     speaker = refexp.Speaker(switch_after=3)
-    e = speaker.describe(cups, ["cup"] * 3, 0, track_ids=[0, 1, 2])
-    assert (e.text, e.continuity) == ("the cup on the left", "new")
-    book = np.vstack([cups, [[0.22, 0.38, 0.32, 0.52]]]).astype(np.float32)
-    labels = ["cup"] * 3 + ["book"]
-    fresh = refexp.describe(book, labels, 0)
-    assert fresh.form == "relation"
-    # The book's id changes every frame so that each call is a new frame.
-    seen = [speaker.describe(book, labels, 0, track_ids=[0, 1, 2, 9 + k]) for k in range(4)]
+    e = speaker.describe(cups, labels, 1, track_ids=ids, frame_id="0")
+    assert (e.text, e.continuity) == ("the second cup from the left", "new")
+    up = cups.copy()
+    up[1] = [0.3, 0.1, 0.38, 0.2]
+    fresh = refexp.describe(up, labels, 1)
+    assert fresh.text == "the cup at the top"
+    seen = [speaker.describe(up, labels, 1, track_ids=ids, frame_id=str(k)) for k in range(1, 5)]
     assert [s.continuity for s in seen[:2]] == ["kept", "kept"]
     assert seen[0].text == e.text
     assert seen[2].continuity == "improved" and seen[2].text == fresh.text
     assert seen[3].continuity == "kept" and seen[3].text == fresh.text
 
 
+# Two overlapping cups that no position tells apart; the plate does.
+GROUNDED = np.array(
+    [
+        [0.60, 0.53, 0.76, 0.73],  # 0 cup
+        [0.63, 0.61, 0.82, 0.80],  # 1 cup
+        [0.05, 0.20, 0.16, 0.33],  # 2 book
+        [0.74, 0.43, 0.80, 0.49],  # 3 plate
+    ],
+    dtype=np.float32,
+)
+
+
 def test_a_missed_reference_is_remembered() -> None:
     speaker = refexp.Speaker(memory=3)
-    first = speaker.describe(TABLE, TABLE_LABELS, 0)
+    first = speaker.describe(GROUNDED, TABLE_LABELS, 0)
+    assert first.text == "the cup to the left of the plate"
     ref = first.reference
-    assert ref is not None
+    assert ref == 3
     keep = [i for i in range(4) if i != ref]
-    missed = speaker.describe(TABLE[keep], [TABLE_LABELS[i] for i in keep], 0)
+    missed = speaker.describe(GROUNDED[keep], [TABLE_LABELS[i] for i in keep], 0)
     assert missed.text == first.text and missed.kept
     # The remembered object follows the frame's own objects.
     assert missed.reference == 3
@@ -333,7 +350,7 @@ def test_cli_clarify(capsys: pytest.CaptureFixture[str]) -> None:
     scene = str(REPO / "examples/ambiguous_scene.json")
     assert main(["clarify", scene, "the banana"]) == 1
     out = capsys.readouterr().out
-    assert out.startswith("Do you mean the banana")
+    assert out == "Do you mean the left banana or the right banana?\n"
     assert main(["clarify", scene, "the banana on the left", "--json"]) == 0
     doc = json.loads(capsys.readouterr().out)
     assert doc["question"] is None and doc["candidates"] == [1]
@@ -364,7 +381,8 @@ def test_cli_replay_reports_a_frame_without_track_ids(tmp_path: Path) -> None:
 def test_cli_describe_facing(capsys: pytest.CaptureFixture[str]) -> None:
     scene = str(REPO / "examples/ambiguous_scene.json")
     assert main(["describe", scene, "--target", "2", "--frame", "facing"]) == 0
-    assert capsys.readouterr().out.strip() == "the banana to the left of the scissors"
+    # The right banana in the image is on the left of a person facing the camera.
+    assert capsys.readouterr().out.strip() == "the left banana"
 
 
 # ---- the stream benchmark -------------------------------------------------------------------

@@ -320,7 +320,7 @@ def test_default_model_is_bundled_and_trained_on_vrd_and_25vrd() -> None:
     e = refexp.describe(scene, labels, 0, box_format="xywh", method="learned")
     assert e.text == "the cup to the left of the book" and e.unique
     e = refexp.describe(scene, labels, 0, box_format="xywh")
-    assert e.method == "checked" and e.unique and e.relation == "left_of"
+    assert e.method == "checked" and e.unique and e.text == "the left cup"
     assert refexp.resolve(e, scene, labels, box_format="xywh").referent == 0
     # Written with sorted keys: the bytes round-trip exactly.
     path = Path(refexp.__file__).parent / "weights" / "default.safetensors"

@@ -49,6 +49,7 @@ from .errors import (
     SceneFileError,
 )
 from .listen import Clarification, Resolution, clarify, resolve, resolve_strict
+from .phrase import MAX_UTTERANCE_CHARS, Phrase, parse
 from .model import Model, rule_relations
 from .options import Options
 from .scene import Scene
@@ -74,11 +75,13 @@ __all__ = [
     "FRAMES",
     "MAX_OBJECTS",
     "MAX_PAIRS",
+    "MAX_UTTERANCE_CHARS",
     "METHODS",
     "MIN_FIT",
     "MIRRORED",
     "PHRASES",
     "RELATIONS",
+    "Phrase",
     "Clarification",
     "Detections",
     "DetectorError",
@@ -104,6 +107,7 @@ __all__ = [
     "label_key",
     "num_threads",
     "parallel_enabled",
+    "parse",
     "resolve",
     "resolve_strict",
     "rule_relations",

@@ -16,6 +16,7 @@ __all__ = [
     "MAX_OBJECTS",
     "MAX_PAIRS",
     "MAX_SCENE_BYTES",
+    "MAX_UTTERANCE_CHARS",
     "MIN_FIT",
     "MIRRORED",
     "OPTION_NAMES",
@@ -39,6 +40,7 @@ __all__ = [
     "num_threads",
     "parallel_enabled",
     "parse_scene",
+    "parse_words",
     "read_scene",
     "set_parallel",
     "simd_path",
@@ -53,6 +55,7 @@ FORMAT_VERSION: str
 MAX_OBJECTS: int
 MAX_PAIRS: int
 MAX_SCENE_BYTES: int
+MAX_UTTERANCE_CHARS: int
 COORD_TOLERANCE: float
 DEFAULT_THRESHOLD: float
 DEFAULT_SIGMA: float
@@ -88,6 +91,7 @@ class Options:
         min_lead: float | None = None,
         frame: str | None = None,
         personal: bool | None = None,
+        view: str | None = None,
     ) -> Options: ...
     def replace(self, **changes: Any) -> Options: ...
     @property
@@ -102,6 +106,8 @@ class Options:
     def frame(self) -> str: ...
     @property
     def personal(self) -> bool: ...
+    @property
+    def view(self) -> str: ...
     def to_dict(self) -> dict[str, Any]: ...
     def __hash__(self) -> int: ...
     def __reduce__(self) -> tuple[Any, tuple[Any, ...]]: ...
@@ -148,6 +154,8 @@ class Expression:
     def frame(self) -> str: ...
     @property
     def personal(self) -> bool: ...
+    @property
+    def view(self) -> str: ...
     @property
     def continuity(self) -> str | None: ...
     @property
@@ -240,14 +248,13 @@ class Scene:
     def keys(self) -> list[str]: ...
     def describe(self, model: Model, target: Any, options: Options) -> Expression: ...
     def describe_all(self, model: Model, options: Options) -> list[Expression]: ...
-    def listen(
+    def resolve(
         self,
         model: Model | None,
-        candidates: list[int],
-        clauses: list[tuple[list[str], list[int]]],
-        position: tuple[str, int] | None,
+        words: str | bytes | Expression,
         options: Options,
-    ) -> _Heard: ...
+        voice: str | None = None,
+    ) -> dict[str, Any]: ...
 
 @final
 class Speaker:
@@ -280,6 +287,7 @@ def annotate_lines(
     model: Model, lines: list[str], options: Options, targets: str
 ) -> tuple[dict[str, Any], list[tuple[int, str]]]: ...
 def decide(scores: list[tuple[int, float]], min_lead: float) -> _Heard: ...
+def parse_words(text: str, keys: list[str]) -> tuple[str, bool, bool, list[str]]: ...
 def label_key(label: str) -> str: ...
 def normalise_text(text: str) -> str: ...
 def simd_path() -> str: ...

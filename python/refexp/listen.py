@@ -1,55 +1,56 @@
-"""The listener's side: which object does "the cup to the left of the book" mean?
+"""The listener's side: which object does "hand me the cup next to the laptop" mean?
 
-A robot needs both directions. It describes its own choice with `describe`. When a person says
-"the cup behind the book", it needs to know which cup. `resolve` answers that, in the manner of
-a person reading the scene (the soft listener), and `resolve_strict` by the paper's rules.
-Both understand every form the speaker says:
+A robot needs both directions. It describes its own choice with `describe`. When a person
+speaks, it needs to know which object they mean, or what to ask back. `resolve` answers in the
+manner of a person reading the scene (the soft listener), `resolve_strict` by the written
+rules, and `clarify` turns an unclear answer into a question.
 
-* ``the cup`` (the class alone);
-* ``the cup to the left of the book`` and KRREG's ``the cup behind and to the left of the book``;
-* ``the cup to the left of the book and behind the plate`` (two relations);
-* ``the cup on the left`` / ``on the right`` / ``at the top`` / ``at the bottom``, and
-  ``the second cup from the left`` (``third``, ... ; ``from the right``, ``from the top``,
-  ``from the bottom``); ``on your left`` and ``from your right`` mean the same sides.
+They understand what people say, not only refexp's own sentences (`docs/grammar.md` lists
+every wording and its rule): the referring phrase inside an utterance ("please give me the
+cup on the left"), plurals ("the cups"), positions ("the left cup", "the middle cup", "the
+second cup from the left", "the last cup on the right"), the six relations in their common
+wordings ("left of", "under", "at the back of"), "next to" / "near" / "beside", "nearest to",
+"far from", "between the book and the plate", "nearest to you" / "closest to me", and nested
+references ("the cup to the left of the book on the right"). Case, punctuation and extra
+spaces do not matter; unknown words (colours, materials) are ignored and listed.
 
-``frame="facing"`` hears the words of a person facing the camera: their left is the image's
-right, and their "in front of" is nearer to them, so farther from the camera. With ``depth``
-(metres per object) "in front of" and "behind" are judged by depth, as `refexp.describe`
-says them. When words are unclear, `clarify` asks back with a question that names the
-candidates.
+Text is data: no string raises. Empty, huge (cut at ``MAX_UTTERANCE_CHARS``), binary or of
+another language, every utterance gets an answer, unclear with a `Resolution.reason`:
 
-How they score every object o of the class said (the engine's ``listen`` module, shared with
-the checked speaker, so that what the speaker checks is what the listener does):
+* ``"ambiguous"``: several objects fit about equally (or a plural was said);
+* ``"nothing fits"``: no object fits the words (the best score is below the floor ``MIN_FIT``
+  of relation presence, or no object fits the rules);
+* ``"not seen"``: the words name a class the scene does not have (`Resolution.missing`, with
+  the nearest label as `Resolution.suggestion` when one is close);
+* ``"no object"``: no word for an object was heard at all.
 
-* soft: a relation clause scores ``max_v prod_REL P(REL | o, v) * exp(-d(o, v) / sigma)`` over
-  the objects v of the reference's class, P from a model's RPN and d between normalised box
-  centres; clauses multiply. A position scores 1 for the object at that rank and
-  ``exp(-gap / extent)`` for the others (the distance to it along the axis, in mean box sizes);
-* strict: 1 when every clause has a reference for which the paper's rule of every relation
-  holds; a position only when the ranked object's neighbours are at least
-  ``refexp.listen.POSITION_GAP`` box sizes away;
-* a relation fits a reference only with a presence of at least ``MIN_FIT`` (0.1); below it the
-  reference adds nothing, so words that no object fits score 0 everywhere and pick no object;
-* the best object is the referent, unless the runner-up scores at least ``(1 - min_lead)`` of
-  it (then the words are ambiguous), or nothing scores (then nothing fits the words).
-  ``lead`` is ``(best - second) / best``; ``reason`` says why an answer is unclear.
+Whose words: a person's by default; an `Expression` is the robot's own (``said_by="robot"``).
+With ``frame="facing"`` the person faces the camera: "the left cup" and "on my left" are the
+person's left, "your left" is the robot's, "nearest to me" is nearest to the person (across
+the table: farthest from the camera). ``view="table"`` reads the image's vertical axis as
+depth, as the speaker says it. With ``depth`` (metres per object) depth decides "in front of",
+"behind", "front", "back" and "nearest to you".
 
-Labels match by their class key (`refexp.label_key`): Unicode case, white space and
-underscores do not matter, so "Cup", "cup" and "CUP" are one class.
+How they score each object o of the class said: soft, a relation scores ``max_v prod_REL
+P(REL | o, v) * exp(-d(o, v) / sigma)`` over the objects v the reference means, P from a
+model's RPN; positions, proximity and "between" by their written rules, softened by
+distance; qualifiers multiply. Strict: 1 when every qualifier's rule holds, else 0. The best
+object is the referent unless the runner-up reaches ``(1 - min_lead)`` of it, or nothing
+scores. Labels match by their class key (`refexp.label_key`): "Cup", "cup" and "CUP" are one
+class.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import json
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 from . import _refexp
 from ._convert import scene_args, unpack
-from ._refexp import PHRASES, RELATIONS
-from .errors import InputError
 from .model import Model, compiled
 from .options import Options, split
+from .phrase import MAX_UTTERANCE_CHARS, Parsed, Phrase, Qualifier, parse
 
 if TYPE_CHECKING:
     from typing_extensions import Unpack
@@ -61,17 +62,19 @@ __all__ = [
     "DEFAULT_LISTEN_LEAD",
     "DEFAULT_MARGIN",
     "DEFAULT_SIGMA",
+    "MAX_UTTERANCE_CHARS",
     "MIN_FIT",
     "NOTHING_FITS",
     "NOT_SEEN",
+    "NO_OBJECT",
     "POSITION_GAP",
-    "SIDES",
     "Clarification",
     "Parsed",
+    "Phrase",
+    "Qualifier",
     "Resolution",
     "clarify",
     "decide",
-    "hear",
     "parse",
     "resolve",
     "resolve_strict",
@@ -87,48 +90,11 @@ DEFAULT_MARGIN = DEFAULT_LISTEN_LEAD
 MIN_FIT: float = _refexp.MIN_FIT
 #: Smallest gap (in mean box sizes) the strict listener takes as a clear ordering.
 POSITION_GAP: float = _refexp.POSITION_GAP
-#: Why an answer is unclear (`Resolution.reason`): several objects fit about equally; nothing
-#: fits the words well enough; the scene has no object of the class said.
+#: Why an answer is unclear (`Resolution.reason`).
 AMBIGUOUS = "ambiguous"
 NOTHING_FITS = "nothing fits"
 NOT_SEEN = "not seen"
-#: The sides a position is counted from, and their words.
-SIDES = {
-    "left": "on the left",
-    "right": "on the right",
-    "top": "at the top",
-    "bottom": "at the bottom",
-}
-ORDINALS = ("second", "third", "fourth", "fifth")
-
-
-@dataclass(frozen=True)
-class Parsed:
-    """An expression's parts: the target class, then either clauses (each: the relation keys
-    said and the reference class), a position (side, rank), or neither ("the cup")."""
-
-    target_label: str
-    clauses: tuple[tuple[tuple[str, ...], str], ...] = ()
-    position: tuple[str, int] | None = None
-
-    @property
-    def form(self) -> str:
-        """``type``, ``relation``, ``relations`` or ``position``, as `Expression.form`."""
-        if self.position is not None:
-            return "position"
-        if not self.clauses:
-            return "type"
-        return "relation" if len(self.relations) == 1 else "relations"
-
-    @property
-    def relations(self) -> tuple[str, ...]:
-        """Every relation said, in order."""
-        return tuple(r for rels, _ in self.clauses for r in rels)
-
-    @property
-    def reference_label(self) -> str | None:
-        """The first clause's reference class."""
-        return self.clauses[0][1] if self.clauses else None
+NO_OBJECT = "no object"
 
 
 @dataclass(frozen=True)
@@ -139,14 +105,20 @@ class Resolution:
         referent: index of the object meant, or None when unclear.
         score: the best score.
         unclear: True when the listener cannot tell.
-        scores: the score of every object of the target's class, by index.
+        scores: the score of every candidate (the objects of the class said), by index.
         lead: ``(best - second) / best``: how clearly the best one wins (0 when nothing
             scores).
-        reason: None when clear; else why not: ``"ambiguous"`` (several objects fit about
-            equally), ``"nothing fits"`` (no object fits the words: for no reference does
-            the relation have a presence of ``MIN_FIT`` or more, or no object fits the
-            rules) or
-            ``"not seen"`` (the scene has no object of the class said).
+        reason: None when clear; else ``"ambiguous"``, ``"nothing fits"``, ``"not seen"``
+            or ``"no object"`` (see the module docs).
+        understood: what the words say of the object (`Phrase`: class, form, relations,
+            references, qualifiers), for logging and explaining; None from `decide`.
+        said: the words as understood, said back plainly: "please hand me the red cup
+            behind the laptop" is "the cup behind the laptop".
+        ignored: words the listener did not know, in order ("red", "ceramic").
+        missing: the class said that the scene does not have (for ``"not seen"``).
+        suggestion: the scene's label nearest to ``missing``, when one is close ("cupz" ->
+            "cup").
+        truncated: the words were longer than ``MAX_UTTERANCE_CHARS`` and were cut.
     """
 
     referent: int | None
@@ -155,93 +127,28 @@ class Resolution:
     scores: dict[int, float] = field(default_factory=dict)
     lead: float = 0.0
     reason: str | None = None
+    understood: Phrase | None = None
+    said: str = ""
+    ignored: tuple[str, ...] = ()
+    missing: str | None = None
+    suggestion: str | None = None
+    truncated: bool = False
 
+    @property
+    def form(self) -> str | None:
+        """The form of the words understood (`Phrase.form`)."""
+        return None if self.understood is None else self.understood.form
 
-def _norm(text: str) -> str:
-    """Text as labels are compared: case-folded, white space and underscores folded."""
-    return _refexp.normalise_text(str(text))
-
-
-def _label_at(rest: str, names: list[str], follow: str, stops: Sequence[str]) -> str:
-    """The class name that ``rest`` starts with: the longest known name followed by the end or
-    ``follow``; else everything up to the first of ``stops`` (or the end)."""
-    for n in names:
-        if rest == n or rest.startswith(n + follow):
-            return n
-    cut = min((i for i in (rest.find(s) for s in stops) if i >= 0), default=-1)
-    return rest if cut < 0 else rest[:cut]
-
-
-def parse(expression: Any, labels: Sequence[str] | None = None) -> Parsed:
-    """The parts of an expression: an `Expression` (or anything with ``text``) or a string.
-
-    With ``labels``, class names are matched against them; the longest match wins, so
-    "the wine glass" is not read as "the wine".
-
-    Raises:
-        InputError: the words have none of the forms the listeners understand.
-    """
-    if not isinstance(expression, str):
-        text = getattr(expression, "text", None)
-        if not isinstance(text, str):
-            raise InputError("expression must be a refexp.Expression or a string")
-        if not text:
-            raise InputError("the expression is empty (the method said nothing)")
-        expression = text
-    text = _norm(expression).rstrip(".!?").strip()
-    # "on your left" names the same side as "on the left" (in the listener's frame).
-    text = text.replace(" your left", " the left").replace(" your right", " the right")
-    if not text.startswith("the ") or text.endswith(" and"):
-        raise InputError(f"expected 'the <object> ...', got {expression!r}")
-    rest = text[4:]
-    names = sorted({_norm(v) for v in labels}, key=len, reverse=True) if labels else []
-    phrases = sorted(zip(PHRASES, RELATIONS), key=lambda p: -len(p[0]))
-    # "the second cup from the left"
-    first = rest.split(" ", 1)
-    if first[0] in ORDINALS and len(first) == 2:
-        body = first[1]
-        for side in SIDES:
-            tail = f" from the {side}"
-            if body.endswith(tail) and body[: -len(tail)]:
-                return Parsed(body[: -len(tail)], (), (side, ORDINALS.index(first[0]) + 1))
-    # "the cup on the left"
-    for side, words in SIDES.items():
-        if rest.endswith(" " + words):
-            label = rest[: -len(words) - 1]
-            if label and (not names or label in names):
-                return Parsed(label, (), (side, 0))
-    target = _label_at(rest, names, " ", [" " + p + " " for p, _ in phrases])
-    rest = rest[len(target) :].strip()
-    if not target:
-        raise InputError(f"expected 'the <object> ...', got {expression!r}")
-    clauses: list[tuple[tuple[str, ...], str]] = []
-    while rest:
-        rels: list[str] = []
-        while not rest.startswith("the "):
-            phrase = next(((p, k) for p, k in phrases if rest.startswith(p + " ")), None)
-            if phrase is None:
-                raise InputError(
-                    f"no relation phrase in {expression!r} (known: {', '.join(PHRASES)})"
-                )
-            rels.append(phrase[1])
-            rest = rest[len(phrase[0]) :].strip()
-            if rest.startswith("and "):
-                rest = rest[4:]
-        if not rels:
-            raise InputError(f"expected a relation before 'the' in {expression!r}")
-        rest = rest[4:]
-        ref = _label_at(rest, names, " and ", [" and " + p + " " for p, _ in phrases])
-        if not ref:
-            raise InputError(f"expected 'the <object>' after the relation in {expression!r}")
-        clauses.append((tuple(rels), ref))
-        rest = rest[len(ref) :].strip()
-        if rest:
-            if not rest.startswith("and "):
-                raise InputError(f"unexpected words {rest!r} in {expression!r}")
-            rest = rest[4:]
-            if not rest:
-                raise InputError(f"expected a relation after 'and' in {expression!r}")
-    return Parsed(target, tuple(clauses), None)
+    @property
+    def candidates(self) -> tuple[int, ...]:
+        """The objects the words leave open, best first: the referent alone when clear; for
+        ambiguous words every object that fits at all; else every object of the class."""
+        if self.referent is not None:
+            return (self.referent,)
+        order = sorted(self.scores, key=lambda i: (-self.scores[i], i))
+        if self.reason == AMBIGUOUS:
+            return tuple(i for i in order if self.scores[i] > 0)
+        return tuple(order)
 
 
 def _scene(boxes: Any, labels: Any, scene: dict[str, Any]) -> _refexp.Scene:
@@ -251,38 +158,43 @@ def _scene(boxes: Any, labels: Any, scene: dict[str, Any]) -> _refexp.Scene:
 
 
 def hear(
-    expression: Any, scene: _refexp.Scene, model: Model | None, options: Options
-) -> tuple[Parsed, Resolution]:
-    """What a listener makes of ``expression`` in a prepared scene: the soft listener with
+    words: Any, scene: _refexp.Scene, model: Model | None, options: Options,
+    said_by: str | None = None,
+) -> Resolution:  # fmt: skip
+    """What a listener makes of ``words`` in a prepared scene: the soft listener with
     ``model``'s RPN, or the strict one when ``model`` is None."""
-    keys = scene.keys
-    said = parse(expression, keys)
-
-    def members(key: str) -> list[int]:
-        return [i for i, v in enumerate(keys) if v == key]
-
-    candidates = members(said.target_label)
-    clauses = [(list(rels), members(ref)) for rels, ref in said.clauses]
-    referent, score, lead, scores, fits = scene.listen(
-        None if model is None else model._core, candidates, clauses, said.position, options
+    if isinstance(words, bytearray):
+        words = bytes(words)
+    if not isinstance(words, (str, bytes, _refexp.Expression)):
+        text = getattr(words, "text", None)
+        words = text if isinstance(text, str) else str(words)
+    core = None if model is None else model._core
+    d = scene.resolve(core, words, options, said_by)
+    return Resolution(
+        d["referent"],
+        d["score"],
+        d["referent"] is None,
+        dict(d["scores"]),
+        d["lead"],
+        d["reason"],
+        Phrase._from_json(json.loads(d["phrase"])),
+        d["said"],
+        tuple(d["ignored"]),
+        d["missing"],
+        d["suggestion"],
+        d["truncated"],
     )
-    if not candidates:
-        reason: str | None = NOT_SEEN
-    elif referent is not None:
-        reason = None
-    else:
-        reason = AMBIGUOUS if fits else NOTHING_FITS
-    return said, Resolution(referent, score, referent is None, dict(scores), lead, reason)
 
 
 def resolve(
-    expression: Any, boxes: Any, labels: Any = None, *, model: Model | None = None,
-    options: Options | None = None, **kwargs: Unpack[Keywords],
+    words: Any, boxes: Any, labels: Any = None, *, model: Model | None = None,
+    options: Options | None = None, said_by: str | None = None, **kwargs: Unpack[Keywords],
 ) -> Resolution:  # fmt: skip
-    """Which object `expression` means (the soft listener; see the module docs).
+    """Which object ``words`` mean (the soft listener; see the module docs).
 
     Args:
-        expression: a `refexp.Expression` or a string such as "the cup behind the book".
+        words: what was said: a string ("hand me the cup next to the laptop"), bytes (read as
+            UTF-8) or a `refexp.Expression`. No text raises: unclear words get a reason.
         boxes, labels: the scene, and its keywords (``image_size``, ``box_format``,
             ``names``, ``depth``), as for `refexp.describe`; ``boxes`` may be a
             `refexp.Detections`.
@@ -290,27 +202,32 @@ def resolve(
             ``Model.default()``, which is also ``describe``'s default speaker: to judge a
             model's own words fairly, pass a model with other weights (``refexp eval``
             refuses a judge with the speaker's ``content_hash``).
+        said_by: ``"person"`` (the default for text) or ``"robot"`` (the default for an
+            `Expression`): who "me" and "you" are.
         options, and the settings as keywords (`refexp.Options`): ``sigma`` (distance scale;
             larger trusts far references more), ``min_lead`` (the lead the best object needs
             for a clear answer; default ``DEFAULT_LISTEN_LEAD``, 0.1), ``frame`` (whose left
             and front the words mean: ``"camera"`` or ``"facing"``, a person facing the
-            camera).
+            camera), ``view`` (``"image"`` or ``"table"``).
+
+    Raises:
+        InputError: an invalid scene or option (never for the words).
     """
     opts, scene = split(kwargs, options, "resolve")
     judge = model if model is not None else Model.default()
-    return hear(expression, _scene(boxes, labels, scene), judge, opts)[1]
+    return hear(words, _scene(boxes, labels, scene), judge, opts, said_by)
 
 
 def resolve_strict(
-    expression: Any, boxes: Any, labels: Any = None, *, options: Options | None = None,
-    **kwargs: Unpack[Keywords],
+    words: Any, boxes: Any, labels: Any = None, *, options: Options | None = None,
+    said_by: str | None = None, **kwargs: Unpack[Keywords],
 ) -> Resolution:  # fmt: skip
-    """Which object `expression` means by the paper's geometric rules: clear only when exactly
-    one object of the target's class has every relation said to some object of the reference's
-    class (for a position: when that rank's object stands clearly apart). With ``depth``, in
-    front of / behind follow the depth rule. Arguments as for `resolve`."""
+    """Which object ``words`` mean by the written rules alone: clear only when exactly one
+    object of the class said passes every qualifier's rule (a relation: the paper's rule to
+    some object the reference means; a position: that rank's object stands clearly apart;
+    ``docs/grammar.md`` has each rule). Arguments as for `resolve`."""
     opts, scene = split(kwargs, options, "resolve_strict")
-    return hear(expression, _scene(boxes, labels, scene), None, opts.replace(min_lead=0.0))[1]
+    return hear(words, _scene(boxes, labels, scene), None, opts, said_by)
 
 
 def decide(scores: dict[int, float], min_lead: float) -> Resolution:
@@ -341,65 +258,94 @@ class Clarification:
 
 
 def clarify(
-    expression: Any, boxes: Any, labels: Any = None, *, model: Model | None = None,
-    options: Options | None = None, **kwargs: Unpack[Keywords],
+    words: Any, boxes: Any, labels: Any = None, *, model: Model | None = None,
+    options: Options | None = None, said_by: str | None = None, **kwargs: Unpack[Keywords],
 ) -> Clarification:  # fmt: skip
-    """Ask back when `resolve` finds ``expression`` unclear: a question that names each
+    """Ask back when `resolve` finds ``words`` unclear: a question that names each
     candidate by the checked speaker's unambiguous words for it.
 
     * Several objects fit about equally: "Do you mean the cup on the left or the cup to the
       right of the laptop?", the candidates being those whose soft score reaches
-      ``(1 - min_lead)`` of the best.
+      ``(1 - min_lead)`` of the best (every object of the class for a plural).
     * Nothing fits the words: "I don't see a cup behind the laptop. Do you mean ...?",
       naming every object of the class.
-    * The scene has no object of the class: "I don't see an apple. Which object do you
-      mean?", with no candidates.
+    * The scene has no object of the class: "I don't see a mug. Which object do you mean?";
+      with a close label, "I don't see a cupz. Do you mean the cup on the left or ...?".
+      A reference the scene lacks ("the banana next to the mug") names the bananas.
+    * No object heard: "Which object do you mean? I see a cup, a book and a laptop."
 
     The same ``model`` listens and speaks (default: the bundled model); the settings (as for
-    `resolve`: ``frame``, ``personal``, ``sigma``, ...) and ``depth`` apply to both.
+    `resolve`: ``frame``, ``personal``, ``view``, ``sigma``, ...) and ``depth`` apply to both.
     """
     opts, scene = split(kwargs, options, "clarify")
     judge = model if model is not None else Model.default()
     prepared = _scene(boxes, labels, dict(scene))
-    said, heard = hear(expression, prepared, judge, opts)
+    heard = hear(words, prepared, judge, opts, said_by)
     if heard.referent is not None:
         return Clarification(None, (heard.referent,), (), heard)
+    keys = prepared.keys
+    if heard.reason == NO_OBJECT:
+        seen = _listed([_a(lab) for lab in dict.fromkeys(prepared.labels)], "and")
+        return Clarification(f"Which object do you mean? I see {seen}.", (), (), heard)
     if heard.reason == NOT_SEEN:
-        return Clarification(
-            f"I don't see {_article(said.target_label)} {said.target_label}. "
-            "Which object do you mean?",
-            (),
-            (),
-            heard,
-        )
+        said = heard.missing or ""
+        if heard.understood is not None and heard.understood.label == heard.missing:
+            # The object's own class is missing: name the close label's objects, if any.
+            near = heard.suggestion
+            open_ = tuple(i for i, k in enumerate(keys) if near is not None and k == near)
+        else:
+            open_ = tuple(sorted(heard.scores))
+        if not open_:
+            return Clarification(
+                f"I don't see {_a(said)}. Which object do you mean?", (), (), heard
+            )
+        exprs = _words_for(prepared, judge, opts, open_)
+        listed = _listed([e.text for e in exprs], "or")
+        return Clarification(f"I don't see {_a(said)}. Do you mean {listed}?", open_, exprs, heard)
     lead = opts.min_lead if opts.min_lead is not None else DEFAULT_LISTEN_LEAD
-    best = max(heard.scores.values())
-    if heard.reason == NOTHING_FITS:
-        open_ = sorted(heard.scores, key=lambda i: (-heard.scores[i], i))
+    order = sorted(heard.scores, key=lambda i: (-heard.scores[i], i))
+    if heard.reason == AMBIGUOUS and heard.score > 0:
+        close = [i for i in order if heard.scores[i] >= (1.0 - lead) * heard.score]
+        plural = heard.understood is not None and heard.understood.plural
+        open_ = tuple(order if plural or len(close) < 2 else close)
     else:
-        open_ = [i for i, v in heard.scores.items() if v >= (1.0 - lead) * best]
-        open_.sort(key=lambda i: (-heard.scores[i], i))
-    every = prepared.describe_all(compiled(judge), opts)
-    exprs = tuple(every[i] for i in open_)
-    words = [e.text for e in exprs]
-    listed = words[0] if len(words) == 1 else ", ".join(words[:-1]) + " or " + words[-1]
+        open_ = tuple(order)
+    exprs = _words_for(prepared, judge, opts, open_)
+    listed = _listed([e.text for e in exprs], "or")
     if heard.reason == NOTHING_FITS:
-        missing = _words_of(expression)
         return Clarification(
-            f"I don't see {_article(said.target_label)} {missing}. Do you mean {listed}?",
-            tuple(open_),
+            f"I don't see {_a(_unarticled(heard.said))}. Do you mean {listed}?",
+            open_,
             exprs,
             heard,
         )
-    return Clarification(f"Do you mean {listed}?", tuple(open_), exprs, heard)
+    return Clarification(f"Do you mean {listed}?", open_, exprs, heard)
 
 
-def _words_of(expression: Any) -> str:
-    """The words of an expression without their article: "cup behind the laptop"."""
-    text = expression if isinstance(expression, str) else str(getattr(expression, "text", ""))
-    text = " ".join(text.split()).rstrip(".!?")
-    return text[4:] if text.lower().startswith("the ") else text
+def _words_for(
+    scene: _refexp.Scene, model: Model, opts: Options, objects: tuple[int, ...]
+) -> tuple[Any, ...]:
+    """The checked speaker's words for each object (with the call's view)."""
+    speaking = opts.replace(method="checked")
+    return tuple(scene.describe(compiled(model), i, speaking) for i in objects)
 
 
-def _article(word: str) -> str:
-    return "an" if word[:1] in "aeiou" else "a"
+def _unarticled(words: str) -> str:
+    """Words without their leading "the": "cup behind the laptop"."""
+    return words[4:] if words.startswith("the ") else words
+
+
+def _a(word: str) -> str:
+    """``word`` with its indefinite article: "a cup", "an apple"."""
+    return f"{'an' if word[:1].lower() in 'aeiou' else 'a'} {word}"
+
+
+def _listed(items: list[str], last: str) -> str:
+    """"a, b or c"."""
+    if len(items) <= 1:
+        return "".join(items)
+    return ", ".join(items[:-1]) + f" {last} " + items[-1]
+
+
+# Re-exported for readers of the listener's answers.
+_ = (Parsed, Qualifier, parse)

@@ -1,7 +1,7 @@
 """`Options`: every setting of a call in one frozen, validated value.
 
 ``refexp.Options(method="checked", threshold=0.5, sigma=0.3, min_lead=None, frame="camera",
-personal=False)``; each setting is checked when the value is made, and an error names it
+personal=False, view="image")``; each setting is checked when the value is made, and an error names it
 (``InputError: sigma must be a number, got str 'a'``). Every function takes ``options=`` and
 the same settings as keyword shortcuts: ``describe(..., min_lead=0.3)`` is
 ``describe(..., options=Options(min_lead=0.3))``, and shortcuts given beside ``options``
@@ -18,7 +18,10 @@ The settings:
   ``DEFAULT_LISTEN_LEAD``, 0.1). None means each role's default. ``margin=`` is its old
   name, still accepted with a ``DeprecationWarning``;
 * ``frame``: ``"camera"`` or ``"facing"`` (a listener facing the camera);
-* ``personal``: positions name the listener's sides ("the cup on your left").
+* ``personal``: positions name the listener's sides ("the cup on your left");
+* ``view``: ``"image"`` (the paper's reading: up in the image is "on top of") or ``"table"``
+  (a camera looking down at a table: up in the image is farther away, said "behind", and
+  the image's top and bottom are the back and the front).
 """
 
 from __future__ import annotations
@@ -51,6 +54,7 @@ class Settings(TypedDict, total=False):
     min_lead: float | None
     frame: str
     personal: bool
+    view: str
 
 
 class Keywords(Settings, total=False):

@@ -79,10 +79,18 @@ class Scene:
         return self._core.describe_all(compiled(model), opts)
 
     def resolve(
-        self, expression: Any, *, model: Model | None = None, options: Options | None = None,
-        **settings: Any,
+        self, words: Any, *, model: Model | None = None, options: Options | None = None,
+        said_by: str | None = None, **settings: Any,
     ) -> Resolution:  # fmt: skip
-        """`refexp.resolve` of ``expression`` in this scene (settings as for `describe`)."""
+        """`refexp.resolve` of ``words`` in this scene (settings as for `describe`)."""
         opts, _ = split(settings, options, "Scene.resolve", scene=False)
         judge = model if model is not None else Model.default()
-        return hear(expression, self._core, judge, opts)[1]
+        return hear(words, self._core, judge, opts, said_by)
+
+    def resolve_strict(
+        self, words: Any, *, options: Options | None = None, said_by: str | None = None,
+        **settings: Any,
+    ) -> Resolution:  # fmt: skip
+        """`refexp.resolve_strict` of ``words`` in this scene."""
+        opts, _ = split(settings, options, "Scene.resolve_strict", scene=False)
+        return hear(words, self._core, None, opts, said_by)

@@ -9,6 +9,7 @@ from typing import Any
 
 import numpy as np
 
+from .._refexp import label_key
 from ..errors import InputError, MissingExtraError
 
 __all__ = [
@@ -66,7 +67,8 @@ def draw_expression(
         refs.add(expression.reference)
     peers: set[int] = set()
     if getattr(expression, "position", None) is not None:
-        peers = {i for i, v in enumerate(labels) if v == labels[target] and i != target}
+        key = label_key(labels[target])
+        peers = {i for i, v in enumerate(labels) if label_key(v) == key and i != target}
     colour_of = {i: PEER_COLOUR for i in peers} | {i: REFERENCE_COLOUR for i in refs}
     colour_of[target] = TARGET_COLOUR
     # The highlighted ones last, so they are drawn on top; the target at the very end.

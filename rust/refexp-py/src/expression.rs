@@ -3,28 +3,18 @@
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyString, PyTuple};
 use refexp::expression::{Continuity, Expression};
-use refexp::grammar::{Axis, Position};
+use refexp::grammar::render;
 use refexp::relation::Relation;
 use refexp::scene::Scene;
 use serde::{Deserialize, Serialize};
 
 use crate::errors::input;
 
-/// The side a position is counted from, as the API names it.
-pub fn position_side(p: Position) -> &'static str {
-    match (p.axis, p.from_end) {
-        (Axis::X, false) => "left",
-        (Axis::X, true) => "right",
-        (Axis::Y, false) => "top",
-        (Axis::Y, true) => "bottom",
-    }
-}
-
 /// A referring expression. Compare with `==`; `str()` gives the words.
 #[pyclass(frozen, eq, name = "Expression", module = "refexp")]
 #[derive(Clone, PartialEq, Serialize, Deserialize)]
 pub struct PyExpression {
-    inner: Expression,
+    pub inner: Expression,
     target_label: String,
     reference_label: Option<String>,
 }
@@ -135,7 +125,9 @@ impl PyExpression {
     /// rank (0 for "on the left", 1 for "the second ... from the left").
     #[getter]
     fn position(&self) -> Option<(&'static str, usize)> {
-        self.inner.position.map(|p| (position_side(p), p.rank))
+        self.inner
+            .position
+            .map(|p| (render::side(p, self.inner.view), p.rank))
     }
 
     /// What the method checked. checked: both listeners, using the speaking model, pick the
@@ -171,6 +163,12 @@ impl PyExpression {
     #[getter]
     fn personal(&self) -> bool {
         self.inner.view.personal
+    }
+
+    /// What the image's vertical axis meant to the words: "image" or "table".
+    #[getter]
+    fn view(&self) -> &'static str {
+        self.inner.view.layout.name()
     }
 
     /// From a `Speaker`: "new" (the object's first words), "kept" (the previous frame's
@@ -209,6 +207,7 @@ impl PyExpression {
         d.set_item("position", self.position())?;
         d.set_item("frame", self.frame())?;
         d.set_item("personal", self.personal())?;
+        d.set_item("view", self.view())?;
         d.set_item("continuity", self.continuity())?;
         Ok(d)
     }

@@ -59,6 +59,7 @@ fn refexp_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(scene::decide, m)?)?;
     m.add_function(wrap_pyfunction!(scene::label_key, m)?)?;
     m.add_function(wrap_pyfunction!(scene::normalise_text, m)?)?;
+    m.add_function(wrap_pyfunction!(scene::parse_words, m)?)?;
     m.add_function(wrap_pyfunction!(expression::_expression, m)?)?;
     m.add_function(wrap_pyfunction!(options::_options, m)?)?;
     m.add_function(wrap_pyfunction!(data::parse_scene, m)?)?;
@@ -93,5 +94,9 @@ fn refexp_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("POSITION_GAP", decimal(refexp::listen::POSITION_GAP))?;
     m.add("MIN_FIT", decimal(refexp::listen::MIN_FIT))?;
     m.add("DEPTH_GAP", decimal(refexp::relation::DEPTH_GAP))?;
+    m.add(
+        "MAX_UTTERANCE_CHARS",
+        refexp::grammar::lexicon::MAX_UTTERANCE_CHARS,
+    )?;
     Ok(())
 }

@@ -2,6 +2,7 @@
 
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
+use refexp::grammar::Layout;
 use refexp::options::{
     Method, Options, View, DEFAULT_LISTEN_LEAD, DEFAULT_MIN_LEAD, DEFAULT_SIGMA, DEFAULT_THRESHOLD,
 };
@@ -11,13 +12,14 @@ use crate::convert::{arg_bool, arg_f32, arg_str, decimal};
 use crate::errors::{input, to_py};
 
 /// The names of the settings, in order.
-pub const NAMES: [&str; 6] = [
+pub const NAMES: [&str; 7] = [
     "method",
     "threshold",
     "sigma",
     "min_lead",
     "frame",
     "personal",
+    "view",
 ];
 
 /// The settings of a call (see `refexp.Options`). `min_lead` None means the role's default:
@@ -31,6 +33,7 @@ pub struct PyOptions {
     min_lead: Option<f32>,
     frame: Frame,
     personal: bool,
+    layout: Layout,
 }
 
 impl Default for PyOptions {
@@ -42,6 +45,7 @@ impl Default for PyOptions {
             min_lead: None,
             frame: Frame::Camera,
             personal: false,
+            layout: Layout::Image,
         }
     }
 }
@@ -77,6 +81,11 @@ impl PyOptions {
                 })?;
             }
             "personal" => self.personal = arg_bool(v, "personal")?,
+            "view" => {
+                let s = arg_str(v, "view")?;
+                self.layout = Layout::parse(&s)
+                    .ok_or_else(|| input(format!("view must be 'image' or 'table', got {s:?}")))?;
+            }
             other => {
                 return Err(input(format!(
                     "unknown option {other:?}; the options are {}",
@@ -103,6 +112,7 @@ impl PyOptions {
             view: View {
                 frame: self.frame,
                 personal: self.personal,
+                layout: self.layout,
             },
         }
         .checked()
@@ -123,7 +133,8 @@ impl PyOptions {
 #[pymethods]
 impl PyOptions {
     #[new]
-    #[pyo3(signature = (*, method=None, threshold=None, sigma=None, min_lead=None, frame=None, personal=None))]
+    #[pyo3(signature = (*, method=None, threshold=None, sigma=None, min_lead=None, frame=None, personal=None, view=None))]
+    #[allow(clippy::too_many_arguments)]
     fn new(
         method: Option<&Bound<'_, PyAny>>,
         threshold: Option<&Bound<'_, PyAny>>,
@@ -131,9 +142,10 @@ impl PyOptions {
         min_lead: Option<&Bound<'_, PyAny>>,
         frame: Option<&Bound<'_, PyAny>>,
         personal: Option<&Bound<'_, PyAny>>,
+        view: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<PyOptions> {
         let mut o = PyOptions::default();
-        let given = [method, threshold, sigma, min_lead, frame, personal];
+        let given = [method, threshold, sigma, min_lead, frame, personal, view];
         for (name, v) in NAMES.iter().zip(given) {
             if let Some(v) = v {
                 o = o.set(name, v)?;
@@ -184,6 +196,13 @@ impl PyOptions {
         self.personal
     }
 
+    /// What the image's vertical axis means: "image" (up is "on top of") or "table" (up is
+    /// farther away: "behind").
+    #[getter]
+    fn view(&self) -> &'static str {
+        self.layout.name()
+    }
+
     /// The settings as a dict (`Options(**o.to_dict()) == o`).
     #[allow(clippy::wrong_self_convention)]
     fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
@@ -194,13 +213,14 @@ impl PyOptions {
         d.set_item("min_lead", self.min_lead())?;
         d.set_item("frame", self.frame())?;
         d.set_item("personal", self.personal)?;
+        d.set_item("view", self.view())?;
         Ok(d)
     }
 
     fn __hash__(&self) -> u64 {
         use std::hash::{Hash, Hasher};
         let mut h = std::collections::hash_map::DefaultHasher::new();
-        (self.method, self.frame, self.personal).hash(&mut h);
+        (self.method, self.frame, self.personal, self.layout).hash(&mut h);
         (
             self.threshold.to_bits(),
             self.sigma.to_bits(),
@@ -212,14 +232,15 @@ impl PyOptions {
 
     fn __repr__(&self) -> String {
         format!(
-            "Options(method='{}', threshold={}, sigma={}, min_lead={}, frame='{}', personal={})",
+            "Options(method='{}', threshold={}, sigma={}, min_lead={}, frame='{}', personal={}, view='{}')",
             self.method(),
             self.threshold(),
             self.sigma(),
             self.min_lead()
                 .map_or("None".to_string(), |v| v.to_string()),
             self.frame(),
-            if self.personal { "True" } else { "False" }
+            if self.personal { "True" } else { "False" },
+            self.view()
         )
     }
 

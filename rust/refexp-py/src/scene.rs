@@ -2,11 +2,10 @@
 //! scene enters the core), what is said of it and heard in it, and `describe_batch`.
 
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyString};
-use refexp::grammar::label;
-use refexp::grammar::{Axis, Position};
-use refexp::listen::{self, Clause, Heard};
-use refexp::relation::Relation;
+use pyo3::types::{PyBytes, PyDict, PyString};
+use refexp::grammar::parse::{closest_label, parse};
+use refexp::grammar::{label, render};
+use refexp::listen::{self, Ear, Hearing, Voice};
 use refexp::scene::Scene;
 
 use crate::convert::{build_scene, extract_index, SceneArgs};
@@ -70,8 +69,8 @@ pub fn describe_batch(
         .collect()
 }
 
-/// What `listen` returns to Python: (referent, best score, lead, scores per candidate, whether
-/// anything fits).
+/// What `decide` returns to Python: (referent, best score, lead, scores per candidate,
+/// whether anything fits).
 type ListenResult = (Option<usize>, f32, f32, Vec<(usize, f32)>, bool);
 
 /// A scene checked and prepared once, for many calls; see `refexp.Scene`.
@@ -158,87 +157,114 @@ impl PyScene {
             .collect())
     }
 
-    /// What a listener in `options.frame` makes of an expression's parts: `candidates` (the
-    /// objects of the class said), `clauses` (relation keys and the objects of the reference
-    /// class, per clause) or a `position` (side, rank); with the soft listener (`model`
-    /// given) or the strict one.
-    fn listen(
+    /// What a listener makes of `words`: a person's words (a string; bytes are decoded,
+    /// bad bytes replaced) or the robot's (an `Expression`, or `voice="robot"`); with the
+    /// soft listener (`model` given) or the strict one; see `refexp.resolve`.
+    #[pyo3(signature = (model, words, options, voice=None))]
+    fn resolve<'py>(
         &self,
-        py: Python<'_>,
+        py: Python<'py>,
         model: Option<&PyModel>,
-        candidates: Vec<usize>,
-        clauses: Vec<(Vec<String>, Vec<usize>)>,
-        position: Option<(String, usize)>,
+        words: &Bound<'py, PyAny>,
         options: &PyOptions,
-    ) -> PyResult<ListenResult> {
+        voice: Option<&str>,
+    ) -> PyResult<Bound<'py, PyDict>> {
         let opts = options.listening()?;
-        let scene = &self.inner;
-        // The words are the listener's; the scene is the camera's.
-        let frame = opts.view.frame;
-        let n = scene.len();
-        if let Some(&bad) = candidates
-            .iter()
-            .chain(clauses.iter().flat_map(|c| &c.1))
-            .find(|&&i| i >= n)
-        {
+        let (text, robot) = if let Ok(e) = words.cast::<PyExpression>() {
+            (e.get().inner.text.clone(), true)
+        } else if let Ok(b) = words.cast::<PyBytes>() {
+            (String::from_utf8_lossy(b.as_bytes()).into_owned(), false)
+        } else if words.is_instance_of::<PyString>() {
+            (words.extract::<String>()?, false)
+        } else {
             return Err(input(format!(
-                "object index {bad} is out of range for {n} objects"
+                "words must be a string or a refexp.Expression, got {}",
+                words
+                    .get_type()
+                    .name()
+                    .map_or("?".into(), |n| n.to_string())
             )));
-        }
-        let heard = match position {
-            Some((side, rank)) => {
-                let (axis, from_end) = match side.as_str() {
-                    "left" => (Axis::X, false),
-                    "right" => (Axis::X, true),
-                    "top" => (Axis::Y, false),
-                    "bottom" => (Axis::Y, true),
-                    other => {
-                        return Err(input(format!(
-                            "position side must be left, right, top or bottom, got {other:?}"
-                        )))
-                    }
-                };
-                Heard::Position(
-                    Position {
-                        axis,
-                        from_end,
-                        rank,
-                    }
-                    .in_frame(frame),
-                )
-            }
-            None if clauses.is_empty() => Heard::Type,
-            None => Heard::Clauses(
-                clauses
-                    .into_iter()
-                    .map(|(keys, references)| {
-                        let relations = keys
-                            .iter()
-                            .map(|k| {
-                                Relation::from_key(k)
-                                    .map(|r| r.in_frame(frame))
-                                    .ok_or_else(|| input(format!("unknown relation {k:?}")))
-                            })
-                            .collect::<PyResult<Vec<_>>>()?;
-                        Ok(Clause {
-                            relations,
-                            references,
-                        })
-                    })
-                    .collect::<PyResult<Vec<_>>>()?,
-            ),
         };
-        let r = py.detach(|| {
-            let scores = match model {
-                Some(m) => listen::soft_with(&m.inner, scene, &candidates, &heard, opts.sigma),
-                None => listen::scores(scene, &candidates, &heard, opts.sigma, true, |_, _| {
-                    [0.0; refexp::relation::COUNT]
-                }),
+        let voice = match voice {
+            None if robot => Voice::Robot,
+            None | Some("person") => Voice::Person,
+            Some("robot") => Voice::Robot,
+            Some(other) => {
+                return Err(input(format!(
+                    "said_by must be 'person' or 'robot', got {other:?}"
+                )))
+            }
+        };
+        let scene = &self.inner;
+        let hearing = Hearing {
+            sigma: opts.sigma,
+            min_lead: opts.min_lead,
+            frame: opts.view.frame,
+            layout: opts.view.layout,
+            voice,
+        };
+        let keys: Vec<&str> = (0..scene.names().len() as u32)
+            .map(|c| scene.class_key(c))
+            .collect();
+        let (parsed, answer, suggestion, said) = py.detach(|| {
+            let parsed = parse(&text, &keys);
+            let answer = match model {
+                Some(m) => Ear {
+                    nets: Some(&m.inner),
+                    scene,
+                    hearing,
+                }
+                .answer(&parsed, false),
+                None => Ear::<refexp::Model> {
+                    nets: None,
+                    scene,
+                    hearing,
+                }
+                .answer(&parsed, true),
             };
-            listen::decide(scores, opts.min_lead)
+            let suggestion = answer
+                .missing
+                .as_deref()
+                .and_then(|m| closest_label(m, &keys))
+                .map(str::to_owned);
+            let display = |k: Option<&str>| match k {
+                None => "one".to_string(),
+                Some(k) => scene
+                    .class_of_key(k)
+                    .map_or_else(|| k.to_string(), |c| scene.names()[c as usize].clone()),
+            };
+            let said = render::phrase(&parsed.phrase, &display, opts.view.layout);
+            (parsed, answer, suggestion, said)
         });
-        Ok((r.referent, r.score, r.lead, r.scores, r.fits))
+        let d = PyDict::new(py);
+        let r = &answer.resolution;
+        d.set_item("referent", r.referent)?;
+        d.set_item("score", r.score)?;
+        d.set_item("lead", r.lead)?;
+        d.set_item("scores", r.scores.clone())?;
+        d.set_item("reason", answer.reason.map(|x| x.name()))?;
+        d.set_item("missing", answer.missing.clone())?;
+        d.set_item("suggestion", suggestion)?;
+        d.set_item("ignored", parsed.ignored.clone())?;
+        d.set_item("truncated", parsed.truncated)?;
+        d.set_item("phrase", phrase_json(&parsed.phrase)?)?;
+        d.set_item("said", said)?;
+        Ok(d)
     }
+}
+
+/// A phrase as JSON text (for `refexp.listen.Parsed`).
+fn phrase_json(p: &refexp::grammar::Phrase) -> PyResult<String> {
+    serde_json::to_string(p).map_err(|e| input(format!("cannot describe the phrase: {e}")))
+}
+
+/// What a listener understands of `text` for a scene of classes `keys`, as JSON: the phrase
+/// (class, plural, qualifiers), whether the noun is known, the ignored words.
+#[pyfunction]
+pub fn parse_words(text: &str, keys: Vec<String>) -> PyResult<(String, bool, bool, Vec<String>)> {
+    let keys: Vec<&str> = keys.iter().map(String::as_str).collect();
+    let p = parse(text, &keys);
+    Ok((phrase_json(&p.phrase)?, p.known, p.heard_object, p.ignored))
 }
 
 /// A listener's verdict on scores: the best candidate unless the runner-up reaches

@@ -1,7 +1,8 @@
 //! The result of a description: the words ([`crate::grammar::render`]) and their parts.
 
-use crate::grammar::{render, Form, Position};
-use crate::options::{Method, View};
+use crate::grammar::render::{self, Parts};
+use crate::grammar::{Form, Landmark, Person, Phrase, Position, Qualifier, Style, View};
+use crate::options::Method;
 use crate::relation::Relation;
 use crate::scene::Scene;
 
@@ -52,6 +53,13 @@ pub struct Expression {
     pub references: Vec<usize>,
     /// The position said, for [`Form::Position`] (in the frame of [`Expression::view`]).
     pub position: Option<Position>,
+    /// How the position is said ("the left cup" or "the cup on the left").
+    pub style: Style,
+    /// For each reference, the position that makes it clear when its class has several
+    /// objects ("the left banana"), in the frame of [`Expression::view`].
+    pub qualifiers: Vec<Option<(Position, Style)>>,
+    /// For [`Form::ToYou`]: nearest to the listener (true) or farthest (false).
+    pub nearest: Option<bool>,
     /// The shape of the words.
     pub form: Form,
     /// The soft listener's lead, `(best - second) / best`, of the words (checked method).
@@ -83,6 +91,9 @@ impl Expression {
             reference: None,
             references: Vec::new(),
             position: None,
+            style: Style::Trailing,
+            qualifiers: Vec::new(),
+            nearest: None,
             form: Form::Type,
             lead: None,
             presence: None,
@@ -106,6 +117,9 @@ impl Expression {
             reference: None,
             references: Vec::new(),
             position: None,
+            style: Style::Trailing,
+            qualifiers: Vec::new(),
+            nearest: None,
             form: Form::Type,
             lead: None,
             presence: None,
@@ -195,19 +209,96 @@ impl Expression {
         self.relations.first().copied()
     }
 
-    /// The same expression said from `view` (the relations and position of an expression
-    /// are the camera's until then): relations and sides are turned, the words rebuilt.
+    /// What the words say, as a listener hears them (class keys from `scene`): the phrase the
+    /// listeners check, in the expression's own frame and layout.
+    pub fn phrase(&self, scene: &Scene) -> Phrase {
+        let key = |o: usize| scene.class_key(scene.class(o)).to_string();
+        let reference = |k: usize| {
+            let v = self.references[k];
+            let q = match self.qualifiers.get(k).copied().flatten() {
+                None => Vec::new(),
+                Some((p, Style::Middle)) => vec![Qualifier::Middle(p.axis)],
+                Some((p, _)) => vec![Qualifier::Position(p, None)],
+            };
+            Box::new(Phrase::of(&key(v), q))
+        };
+        let mut qualifiers = Vec::new();
+        match (self.form, self.position) {
+            (Form::Position, Some(p)) => qualifiers.push(match self.style {
+                Style::Middle => Qualifier::Middle(p.axis),
+                _ => {
+                    let personal = self.view.personal && p.axis == crate::grammar::Axis::X;
+                    Qualifier::Position(p, personal.then_some(Person::Addressee))
+                }
+            }),
+            (Form::NextTo, _) if !self.references.is_empty() => {
+                qualifiers.push(Qualifier::Nearest(Landmark::Object(reference(0))));
+            }
+            (Form::Between, _) if self.references.len() >= 2 => {
+                qualifiers.push(Qualifier::Between(reference(0), reference(1)));
+            }
+            (Form::ToYou, _) => {
+                let l = Landmark::Person(Person::Addressee);
+                qualifiers.push(match self.nearest {
+                    Some(false) => Qualifier::Farthest(l),
+                    _ => Qualifier::Nearest(l),
+                });
+            }
+            _ if self.references.len() == 1 && !self.relations.is_empty() => {
+                qualifiers.push(Qualifier::Relations {
+                    relations: self.relations.clone(),
+                    reference: reference(0),
+                });
+            }
+            _ => {
+                for (k, &r) in self
+                    .relations
+                    .iter()
+                    .enumerate()
+                    .take(self.references.len())
+                {
+                    qualifiers.push(Qualifier::Relations {
+                        relations: vec![r],
+                        reference: reference(k),
+                    });
+                }
+            }
+        }
+        Phrase::of(&key(self.target), qualifiers)
+    }
+
+    /// The words rebuilt from the parts.
+    pub fn rendered(mut self, scene: &Scene) -> Expression {
+        self.text = self.render(scene);
+        self
+    }
+
+    /// The same expression said from `view` (the relations and positions of an expression
+    /// are the camera's until then): relations and sides are turned, "on top of" said as
+    /// "behind" in the table layout, and the words rebuilt. The frame turns back and forth
+    /// (each turn is its own inverse); the layout's words, once said, stay.
     pub fn seen_from(mut self, scene: &Scene, view: View) -> Expression {
         if view == self.view || !self.found {
             self.view = view;
             return self;
         }
-        // Back to the camera's frame, then into the new one (each map is its own inverse).
-        let turn = |r: Relation| r.in_frame(self.view.frame).in_frame(view.frame);
+        let (old, layout) = (self.view, view.layout);
+        // Back to the camera's frame, then into the new one.
+        let turn = |r: Relation| layout.said(r.in_frame(old.frame)).in_frame(view.frame);
         self.relations = self.relations.iter().map(|&r| turn(r)).collect();
-        self.position = self
-            .position
-            .map(|p| p.in_frame(self.view.frame).in_frame(view.frame));
+        let place = |p: Position| {
+            p.in_frame(old.frame, old.layout)
+                .in_frame(view.frame, view.layout)
+        };
+        self.position = self.position.map(place);
+        for q in self.qualifiers.iter_mut().flatten() {
+            q.0 = place(q.0);
+        }
+        // "nearest to you": across the table, the nearest to the listener is the farthest from
+        // the camera.
+        if old.frame != view.frame {
+            self.nearest = self.nearest.map(|n| !n);
+        }
         self.view = view;
         self.text = self.render(scene);
         self
@@ -218,15 +309,17 @@ impl Expression {
         if !self.found {
             return String::new();
         }
-        render::words(
-            scene,
-            self.target,
-            self.form,
-            self.position,
-            &self.relations,
-            &self.references,
-            self.view.personal,
-        )
+        let parts = Parts {
+            target: self.target,
+            form: self.form,
+            position: self.position,
+            style: self.style,
+            relations: &self.relations,
+            references: &self.references,
+            qualifiers: &self.qualifiers,
+            nearest: self.nearest,
+        };
+        render::words(scene, &parts, self.view)
     }
 }
 
@@ -275,7 +368,7 @@ mod tests {
         // Facing the camera: left and right swap, and the words follow.
         let facing = View {
             frame: Frame::Facing,
-            personal: false,
+            ..View::default()
         };
         let f = e.clone().seen_from(&s, facing);
         assert_eq!(f.text, "the sports ball to the right of the cup");
@@ -294,6 +387,7 @@ mod tests {
         let mine = View {
             frame: Frame::Facing,
             personal: true,
+            ..View::default()
         };
         assert_eq!(
             p.seen_from(&s, mine).text,

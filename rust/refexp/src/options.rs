@@ -2,7 +2,7 @@
 //! once, with errors that name the setting.
 
 use crate::error::{input_err, Result};
-use crate::relation::Frame;
+pub use crate::grammar::View;
 
 /// Which algorithm produced an expression.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
@@ -34,17 +34,6 @@ impl Method {
             _ => None,
         }
     }
-}
-
-/// Whose point of view the words take.
-#[derive(
-    Clone, Copy, Debug, Default, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize,
-)]
-pub struct View {
-    /// The frame left / right and in front of / behind are said in.
-    pub frame: Frame,
-    /// Positions name the listener's sides: "the cup on your left".
-    pub personal: bool,
 }
 
 /// Distance scale of the soft listener, in normalised image units.

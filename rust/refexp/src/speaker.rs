@@ -40,13 +40,10 @@ use std::collections::HashMap;
 use crate::error::{input_err, Result};
 use crate::expression::{Continuity, Expression};
 use crate::geom::{BoxFormat, BoxXywh};
-use crate::grammar::Form;
-use crate::grammar::Position;
-use crate::listen::{self, Clause, Heard};
 use crate::nets::model::Model;
 use crate::options::Options;
-use crate::relation::Relation;
 use crate::scene::{Scene, MAX_OBJECTS};
+use crate::speak::held::{check, Words};
 
 /// The stateful speaker's settings.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -102,16 +99,6 @@ impl StreamOptions {
         }
         Ok(self)
     }
-}
-
-/// Words as a listener hears them, in the camera's frame, with classes by name (they outlive
-/// the scene they were said in).
-#[derive(Clone, Debug, PartialEq)]
-enum Words {
-    Type,
-    /// Per clause: the relations and the reference's class.
-    Clauses(Vec<(Vec<Relation>, String)>),
-    Position(Position),
 }
 
 /// Which object to describe.
@@ -234,7 +221,7 @@ impl Speaker {
         let id = ids[t];
         let key = work.class_key(work.class(t)).to_string();
         let fresh = crate::describe_in_camera_frame(model, work, t, opts)?;
-        let fresh_words = words_of(&fresh, work);
+        let fresh_words = Words::of(&fresh, work);
         let held = self.held.get(&id).filter(|h| h.key == key);
         let hold = Options {
             min_lead: self.opts.hold_lead,
@@ -244,7 +231,9 @@ impl Speaker {
         let (mut e, continuity) = match held {
             None => (fresh, Continuity::New),
             // The same words as before are kept words, whatever the method's check says.
-            Some(h) if fresh_words.as_ref() == Some(&h.words) => (fresh, Continuity::Kept),
+            Some(h) if fresh_words.as_ref().is_some_and(|w| w.same(&h.words)) => {
+                (fresh, Continuity::Kept)
+            }
             Some(h) => match check(model, work, t, &h.words, &hold) {
                 // The old words fail: new ones, unless the fresh ones fail as well (nothing
                 // is unambiguous now; changing words would not help the listener). Then the
@@ -255,13 +244,14 @@ impl Speaker {
                     let better = fresh_words.as_ref().filter(|_| fresh.unique).and_then(|w| {
                         let (f, passes) = check(model, work, t, w, opts)?;
                         let (lf, lk) = (f.lead.unwrap_or(0.0), kept.lead.unwrap_or(0.0));
-                        let much = rank(f.form) < rank(kept.form) || lf - lk >= self.opts.better_by;
+                        // Much better: fewer words, or a much wider lead.
+                        let much = w.len() < h.words.len() || lf - lk >= self.opts.better_by;
                         (passes && much).then_some(w)
                     });
                     match better {
                         Some(w) => {
                             let frames = match &h.challenger {
-                                Some((c, k)) if c == w => k + 1,
+                                Some((c, k)) if c.same(w) => k + 1,
                                 _ => 1,
                             };
                             if frames >= self.opts.switch_after {
@@ -276,7 +266,7 @@ impl Speaker {
                 }
             },
         };
-        match words_of(&e, work) {
+        match Words::of(&e, work) {
             Some(words) => {
                 self.held.insert(
                     id,
@@ -431,118 +421,6 @@ impl Speaker {
             })
             .collect()
     }
-}
-
-/// The checked speaker's order of forms: the lower, the more natural.
-fn rank(f: Form) -> u8 {
-    match f {
-        Form::Type => 0,
-        Form::Relation => 1,
-        Form::Position => 2,
-        Form::Relations => 3,
-    }
-}
-
-fn class_key(scene: &Scene, o: usize) -> String {
-    scene.class_key(scene.class(o)).to_string()
-}
-
-/// The words of a camera-frame expression, as a listener hears them.
-fn words_of(e: &Expression, scene: &Scene) -> Option<Words> {
-    if !e.found {
-        return None;
-    }
-    Some(match (e.form, e.position, e.references.as_slice()) {
-        (Form::Position, Some(p), _) => Words::Position(p),
-        (_, _, []) => Words::Type,
-        (_, _, [v]) => Words::Clauses(vec![(e.relations.clone(), class_key(scene, *v))]),
-        (_, _, refs) => Words::Clauses(
-            e.relations
-                .iter()
-                .zip(refs)
-                .map(|(&r, &v)| (vec![r], class_key(scene, v)))
-                .collect(),
-        ),
-    })
-}
-
-/// The listener check of `words` for target `t`: the soft listener picks `t` with a lead
-/// of at least `opts.min_lead`, and the strict listener
-/// picks `t` alone. Returns the expression of those words in `scene` (each clause grounded
-/// on the reference that fits `t` best, `unique` when the check passes) and whether it
-/// passes; None when a clause has no reference that fits at all.
-fn check(
-    model: &Model,
-    scene: &Scene,
-    t: usize,
-    words: &Words,
-    opts: &Options,
-) -> Option<(Expression, bool)> {
-    let method = opts.method;
-    let ct = scene.class(t);
-    let members: Vec<usize> = (0..scene.len()).filter(|&o| scene.class(o) == ct).collect();
-    let of_class = |key: &str| -> Vec<usize> {
-        let c = scene.class_of_key(key);
-        (0..scene.len())
-            .filter(|&o| Some(scene.class(o)) == c)
-            .collect()
-    };
-    let heard = match words {
-        Words::Type => Heard::Type,
-        Words::Position(p) => Heard::Position(*p),
-        Words::Clauses(c) => Heard::Clauses(
-            c.iter()
-                .map(|(relations, key)| Clause {
-                    relations: relations.clone(),
-                    references: of_class(key),
-                })
-                .collect(),
-        ),
-    };
-    let soft = listen::soft_with(model, scene, &members, &heard, opts.sigma);
-    let strict = listen::scores(scene, &members, &heard, opts.sigma, true, |_, _| {
-        [0.0; crate::relation::COUNT]
-    });
-    let verdict = listen::decide(soft, opts.min_lead);
-    let strict_ok = listen::decide(strict, 0.0).referent == Some(t);
-    let passes = verdict.referent == Some(t) && strict_ok;
-    let mut e = match (words, &heard) {
-        (Words::Position(p), _) => Expression::position(scene, t, *p, method),
-        (Words::Clauses(c), Heard::Clauses(clauses)) => {
-            let ground: Vec<(usize, f32)> = listen::ground(model, scene, t, clauses, opts.sigma)
-                .into_iter()
-                .collect::<Option<_>>()?;
-            let presence = ground.iter().map(|g| g.1).fold(1.0f32, f32::min);
-            match (c.as_slice(), ground.as_slice()) {
-                ([(relations, _)], [(v, _)]) if relations.len() > 1 => Expression::relational(
-                    scene,
-                    t,
-                    relations.clone(),
-                    *v,
-                    presence,
-                    None,
-                    true,
-                    method,
-                ),
-                _ => {
-                    let said: Vec<(Relation, usize)> = c
-                        .iter()
-                        .zip(&ground)
-                        .filter_map(|((rels, _), g)| rels.first().map(|&r| (r, g.0)))
-                        .collect();
-                    Expression::clauses(scene, t, &said, presence, None, method)
-                }
-            }
-        }
-        _ => Expression::bare(scene, t, true, method),
-    };
-    e.unique = passes;
-    e.lead = Some(if verdict.referent == Some(t) {
-        verdict.lead
-    } else {
-        0.0
-    });
-    Some((e, passes))
 }
 
 #[cfg(test)]

@@ -1,11 +1,19 @@
 //! The words of an expression's parts: the one place they are put together.
 //!
-//! * type: "the <label>";
-//! * one reference: "the <label> <phrase> [and <phrase>] the <reference>";
-//! * several: "the <label> <phrase1> the <ref1> and <phrase2> the <ref2>";
-//! * position: "the <label> on the left", "the second <label> from the top".
+//! | form | words |
+//! |---|---|
+//! | type | "the cup" |
+//! | position | "the left cup", "the middle cup", "the leftmost cup", "the cup on the left", "the second cup from the top" |
+//! | relation | "the cup to the left of the book", "the cup behind the left book" (a qualified reference) |
+//! | relations | "the cup to the left of the book and behind the plate"; KRREG's "the cup behind and to the left of the book" |
+//! | next to | "the cup next to the book" |
+//! | between | "the cup between the book and the plate" |
+//! | to you | "the cup nearest to you", "the cup farthest from you" |
+//!
+//! Sides are the view's: "left" and "right" (or "your left" when `personal`), "top" and
+//! "bottom" (in the table layout "back" and "front"), and "front" and "back" along depth.
 
-use super::{Form, Position};
+use super::{Axis, Form, Landmark, Layout, Person, Phrase, Position, Qualifier, Style, View};
 use crate::relation::Relation;
 
 /// Where the words find each object's label (the scene implements it).
@@ -14,42 +22,332 @@ pub trait Labels {
     fn label(&self, i: usize) -> &str;
 }
 
-/// The words for `target` with these parts; `personal` names the listener's sides.
-pub fn words(
-    labels: &impl Labels,
-    target: usize,
-    form: Form,
-    position: Option<Position>,
-    relations: &[Relation],
-    references: &[usize],
-    personal: bool,
-) -> String {
-    let label = labels.label(target);
-    if let (Form::Position, Some(p)) = (form, position) {
-        let side = p.words_for(personal);
-        return match p.ordinal() {
-            Some(nth) => format!("the {nth} {label} {side}"),
-            None => format!("the {label} {side}"),
-        };
+/// What an expression says, by part (in the frame of the view it is said from).
+#[derive(Clone, Copy, Debug)]
+pub struct Parts<'a> {
+    pub target: usize,
+    pub form: Form,
+    pub position: Option<Position>,
+    pub style: Style,
+    pub relations: &'a [Relation],
+    pub references: &'a [usize],
+    /// A qualifier for each reference that needs one to be clear ("the left banana").
+    pub qualifiers: &'a [Option<(Position, Style)>],
+    /// For "to you": nearest (true) or farthest (false).
+    pub nearest: Option<bool>,
+}
+
+/// The side word of a position: "left", "top", "back", ...
+pub fn side(p: Position, view: View) -> &'static str {
+    match (p.axis, p.from_end, view.layout) {
+        (Axis::X, false, _) => "left",
+        (Axis::X, true, _) => "right",
+        (Axis::Y, false, Layout::Image) => "top",
+        (Axis::Y, true, Layout::Image) => "bottom",
+        (Axis::Y, false, Layout::Table) | (Axis::Depth, true, _) => "back",
+        (Axis::Y, true, Layout::Table) | (Axis::Depth, false, _) => "front",
     }
-    match references {
-        [] => format!("the {label}"),
-        // KRREG's "behind and to the left of the book": several relations, one reference.
-        [v] => {
-            let phrase: Vec<&str> = relations.iter().map(|r| r.phrase()).collect();
-            format!(
-                "the {label} {} the {}",
-                phrase.join(" and "),
-                labels.label(*v)
-            )
+}
+
+/// The words of a position after the label: "on the left", "on your left", "at the top",
+/// "from the back" (with the ordinal before the label).
+fn trailing(p: Position, view: View) -> String {
+    let s = side(p, view);
+    let whose = if view.personal && p.axis == Axis::X {
+        "your"
+    } else {
+        "the"
+    };
+    match (p.rank, p.axis) {
+        (0, Axis::X) => format!("on {whose} {s}"),
+        (0, _) => format!("at the {s}"),
+        _ => format!("from {whose} {s}"),
+    }
+}
+
+/// The adjective of a position: "left", "leftmost", "middle".
+fn adjective(p: Position, style: Style, view: View) -> String {
+    match style {
+        Style::Middle => "middle".to_string(),
+        Style::Adjective => side(p, view).to_string(),
+        Style::Trailing | Style::Superlative => format!("{}most", side(p, view)),
+    }
+}
+
+/// A noun phrase for object `i` of `labels`, with a position: "the left cup", "the second cup
+/// from the left", "the cup on the left".
+fn placed(labels: &impl Labels, i: usize, p: Position, style: Style, view: View) -> String {
+    let label = labels.label(i);
+    let personal_x = view.personal && p.axis == Axis::X;
+    match (style, p.ordinal()) {
+        (Style::Middle, _) => format!("the middle {label}"),
+        (Style::Adjective | Style::Superlative, None) if !personal_x => {
+            format!("the {} {label}", adjective(p, style, view))
         }
-        refs => {
-            let said: Vec<String> = relations
+        (_, Some(nth)) => format!("the {nth} {label} {}", trailing(p, view)),
+        (_, None) => format!("the {label} {}", trailing(p, view)),
+    }
+}
+
+/// A reference noun phrase: "the book", or with its qualifier "the left book", "the leftmost
+/// book", "the middle book" (a reference's qualifier always goes before its label, so that it
+/// cannot be heard as the target's).
+fn reference(labels: &impl Labels, v: usize, q: Option<(Position, Style)>, view: View) -> String {
+    match q {
+        None => format!("the {}", labels.label(v)),
+        Some((p, style)) => format!("the {} {}", adjective(p, style, view), labels.label(v)),
+    }
+}
+
+/// The words for `parts`, said from `view`.
+pub fn words(labels: &impl Labels, parts: &Parts<'_>, view: View) -> String {
+    let label = labels.label(parts.target);
+    let refs = parts.references;
+    let q = |k: usize| parts.qualifiers.get(k).copied().flatten();
+    let r = |k: usize| reference(labels, refs[k], q(k), view);
+    match (parts.form, parts.position, refs) {
+        (Form::Position, Some(p), _) => placed(labels, parts.target, p, parts.style, view),
+        (Form::ToYou, ..) => match parts.nearest {
+            Some(false) => format!("the {label} farthest from you"),
+            _ => format!("the {label} nearest to you"),
+        },
+        (Form::NextTo, _, [_, ..]) => format!("the {label} next to {}", r(0)),
+        (Form::Between, _, [_, _, ..]) => format!("the {label} between {} and {}", r(0), r(1)),
+        (_, _, []) => format!("the {label}"),
+        // KRREG's "behind and to the left of the book": several relations, one reference.
+        (_, _, [_]) => {
+            let phrase: Vec<&str> = parts.relations.iter().map(|r| r.phrase()).collect();
+            format!("the {label} {} {}", phrase.join(" and "), r(0))
+        }
+        _ => {
+            let said: Vec<String> = parts
+                .relations
                 .iter()
-                .zip(refs)
-                .map(|(r, &v)| format!("{} the {}", r.phrase(), labels.label(v)))
+                .enumerate()
+                .map(|(k, rel)| format!("{} {}", rel.phrase(), r(k)))
                 .collect();
             format!("the {label} {}", said.join(" and "))
         }
+    }
+}
+
+/// The words of a heard phrase, as said back ("the cup behind the left book"): `label` gives
+/// a class key's label (None: "one"); sides are `layout`'s. Used to repeat what was understood.
+pub fn phrase(p: &Phrase, label: &dyn Fn(Option<&str>) -> String, layout: Layout) -> String {
+    let view = View {
+        layout,
+        ..View::default()
+    };
+    let mut noun = label(p.class.as_deref());
+    if p.plural {
+        noun = super::lexicon::plurals(&noun).swap_remove(0);
+    }
+    let mut before: Vec<String> = Vec::new();
+    let mut after: Vec<String> = Vec::new();
+    let whose = |who: Option<Person>| match who {
+        Some(Person::Speaker) => "my",
+        Some(Person::Addressee) => "your",
+        None => "the",
+    };
+    for q in &p.qualifiers {
+        match q {
+            Qualifier::Position(pos, who) => {
+                let s = side(*pos, view);
+                if let Some(nth) = pos.ordinal() {
+                    before.push(nth.to_string());
+                    after.push(format!("from {} {s}", whose(*who)));
+                } else if pos.axis == Axis::X || who.is_some() {
+                    after.push(format!("on {} {s}", whose(*who)));
+                } else {
+                    after.push(format!("at the {s}"));
+                }
+            }
+            Qualifier::Middle(_) => before.push("middle".to_string()),
+            Qualifier::Relations {
+                relations,
+                reference,
+            } => {
+                let said: Vec<&str> = relations.iter().map(|r| r.phrase()).collect();
+                after.push(format!(
+                    "{} {}",
+                    said.join(" and "),
+                    phrase(reference, label, layout)
+                ));
+            }
+            Qualifier::Nearest(l) | Qualifier::Farthest(l) => {
+                let near = matches!(q, Qualifier::Nearest(_));
+                after.push(match (l, near) {
+                    (Landmark::Object(o), true) => format!("next to {}", phrase(o, label, layout)),
+                    (Landmark::Object(o), false) => {
+                        format!("far from {}", phrase(o, label, layout))
+                    }
+                    (Landmark::Person(who), true) => {
+                        format!("nearest to {}", person_word(*who))
+                    }
+                    (Landmark::Person(who), false) => {
+                        format!("farthest from {}", person_word(*who))
+                    }
+                });
+            }
+            Qualifier::Between(a, b) => after.push(format!(
+                "between {} and {}",
+                phrase(a, label, layout),
+                phrase(b, label, layout)
+            )),
+        }
+    }
+    let mut words = vec!["the".to_string()];
+    words.extend(before);
+    words.push(noun);
+    words.extend(after);
+    words.join(" ")
+}
+
+fn person_word(who: Person) -> &'static str {
+    match who {
+        Person::Speaker => "me",
+        Person::Addressee => "you",
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    struct L;
+    impl Labels for L {
+        fn label(&self, i: usize) -> &str {
+            ["cup", "book", "plate", "banana"][i]
+        }
+    }
+
+    fn parts<'a>(form: Form, refs: &'a [usize], rels: &'a [Relation]) -> Parts<'a> {
+        Parts {
+            target: 0,
+            form,
+            position: None,
+            style: Style::Trailing,
+            relations: rels,
+            references: refs,
+            qualifiers: &[],
+            nearest: None,
+        }
+    }
+
+    #[test]
+    fn every_form_in_words() {
+        let v = View::default();
+        let pos = |axis, from_end, rank| Position {
+            axis,
+            from_end,
+            rank,
+        };
+        let p = |position, style| Parts {
+            position: Some(position),
+            style,
+            ..parts(Form::Position, &[], &[])
+        };
+        assert_eq!(
+            words(&L, &p(pos(Axis::X, false, 0), Style::Adjective), v),
+            "the left cup"
+        );
+        assert_eq!(
+            words(&L, &p(pos(Axis::X, false, 1), Style::Middle), v),
+            "the middle cup"
+        );
+        assert_eq!(
+            words(&L, &p(pos(Axis::Y, true, 1), Style::Trailing), v),
+            "the second cup from the bottom"
+        );
+        let table = View {
+            layout: Layout::Table,
+            ..v
+        };
+        assert_eq!(
+            words(&L, &p(pos(Axis::Y, false, 0), Style::Trailing), table),
+            "the cup at the back"
+        );
+        assert_eq!(
+            words(&L, &p(pos(Axis::Depth, false, 0), Style::Adjective), v),
+            "the front cup"
+        );
+        let mine = View {
+            personal: true,
+            ..v
+        };
+        assert_eq!(
+            words(&L, &p(pos(Axis::X, false, 0), Style::Adjective), mine),
+            "the cup on your left"
+        );
+        let q = [Some((pos(Axis::X, true, 0), Style::Adjective))];
+        let rel = Parts {
+            qualifiers: &q,
+            ..parts(Form::Relation, &[3], &[Relation::LeftOf])
+        };
+        assert_eq!(
+            words(&L, &rel, v),
+            "the cup to the left of the right banana"
+        );
+        assert_eq!(
+            words(&L, &parts(Form::NextTo, &[1], &[]), v),
+            "the cup next to the book"
+        );
+        assert_eq!(
+            words(&L, &parts(Form::Between, &[1, 2], &[]), v),
+            "the cup between the book and the plate"
+        );
+        let far = Parts {
+            nearest: Some(false),
+            ..parts(Form::ToYou, &[], &[])
+        };
+        assert_eq!(words(&L, &far, v), "the cup farthest from you");
+        assert_eq!(
+            words(
+                &L,
+                &parts(Form::Relations, &[1], &[Relation::Behind, Relation::LeftOf]),
+                v
+            ),
+            "the cup behind and to the left of the book"
+        );
+        assert_eq!(
+            words(
+                &L,
+                &parts(
+                    Form::Relations,
+                    &[1, 2],
+                    &[Relation::LeftOf, Relation::Behind]
+                ),
+                v
+            ),
+            "the cup to the left of the book and behind the plate"
+        );
+    }
+
+    #[test]
+    fn a_heard_phrase_is_said_back_plainly() {
+        use crate::grammar::parse::parse;
+        let keys = ["cup", "book", "laptop"];
+        let back = |t: &str| {
+            let p = parse(t, &keys).phrase;
+            phrase(&p, &|k| k.unwrap_or("one").to_string(), Layout::Image)
+        };
+        assert_eq!(
+            back("please hand me the red cup behind the laptop!"),
+            "the cup behind the laptop"
+        );
+        assert_eq!(
+            back("the 2nd cup from the left"),
+            "the second cup from the left"
+        );
+        assert_eq!(
+            back("the cups next to the book on my left"),
+            "the cups next to the book on my left"
+        );
+        assert_eq!(back("the middle one"), "the middle one");
+        assert_eq!(back("the cup closest to you"), "the cup nearest to you");
+        assert_eq!(
+            back("the cup between the laptop and the book"),
+            "the cup between the laptop and the book"
+        );
     }
 }

@@ -1,33 +1,51 @@
 //! The speaker that checks its words: every candidate expression is heard by both listeners
-//! of [`crate::listen`], with the speaking model's RPN, before it is said.
+//! of [`crate::listen`] ([`Ear`], the same code `refexp.resolve` runs), with the speaking
+//! model's RPN, before it is said.
 //!
-//! For a target t of class K:
-//! 1. **Type**: when no other object has class K, "the <label>".
-//! 2. **One relation** "the <label> <phrase> the <ref label>", for every relation r and
-//!    reference class c such that RPN gives p(r | t, v) > T for some v of class c. The words
-//!    name a class, not an object, so the listener grounds "the book" on whichever book fits
-//!    best; the reference reported is the one that grounds the target.
-//! 3. **Position** among class K along x or y: "on the left", "the second ... from the top", up
-//!    to the third.
-//! 4. **Two relations** "the <label> <phrase1> the <ref1> and <phrase2> the <ref2>", from the
-//!    [`PAIR_POOL`] one-relation candidates that fit the target best.
+//! For a target t of class K with other objects of class K (alone in its class: "the cup"):
+//! * **positions** among K: "the left cup" (two of K), "the middle cup" (three in a row),
+//!   "the leftmost cup" (the extreme one of more), "the second cup from the left" (up to the
+//!   third), along x and the image's vertical (in the table layout: front and back, by
+//!   measured depth or the bottom edges; with measured depth in the image layout too);
+//! * **one relation** "the cup to the left of the book", for every relation r and reference
+//!   class c such that RPN gives p(r | t, v) > T for some v of class c; the reference is the
+//!   v that grounds t best;
+//! * **next to** "the cup next to the book": the object of K nearest the book, for the
+//!   object of each other class nearest t;
+//! * **between** "the cup between the book and the plate", for pairs of the objects nearest
+//!   t (of other classes) that t lies between by the rule;
+//! * **to you** "the cup nearest to you" / "farthest from you" (with measured depth, or in
+//!   the table layout);
+//! * **two relations** "the cup to the left of the book and behind the plate", from the
+//!   [`PAIR_POOL`] one-relation candidates that fit t best, never two opposite relations to
+//!   one class, and only when nothing shorter passes.
 //!
-//! A candidate is **unambiguous** when the soft listener picks t with a lead above the
-//! margin and the strict listener picks t alone. Among the unambiguous ones the first form in
-//! the order above is said; within one relation the widest soft lead (then the higher RIN
-//! informativeness), which served an outside listener better than ranking by RIN first
-//! (README: "The checked speaker"); positions prefer the extreme one and then the wider lead;
-//! two relations the wider lead. When nothing is unambiguous, the candidate with the widest soft lead is said
-//! with `unique = false`: the method always speaks.
+//! **References are clear on their own**: a reference is the only object of its class, or it
+//! is said with a position that both listeners resolve to it alone ("the bottle to the right
+//! of the left banana"); a candidate whose reference is neither is not said.
+//!
+//! A candidate **passes** when the soft listener picks t with a lead of at least `min_lead`
+//! and the strict listener picks t alone. Among those that pass, the speaker says, in this
+//! order of preference (`docs/checked-speaker.md` has the measurements): the **shortest**
+//! (in words); then a reference of **another class** over one of K; then the **widest soft
+//! lead**; then the more natural form (position, next to, to you, relation, between, two
+//! relations) and, for relations, the higher RIN informativeness.
+//!
+//! When nothing passes, the words are marked `unique = false`: among the single forms whose
+//! rule holds for t (the strict listener finds t among those that fit), the widest soft lead;
+//! failing that, t's place counted from the left ("the second cup from the left"), which
+//! `refexp.clarify` can then ask about. It never says two relations then, so it never says
+//! words that contradict themselves.
 
 use crate::error::Result;
 use crate::expression::Expression;
-use crate::grammar::{Axis, Position};
-use crate::listen::{self, Heard};
+use crate::grammar::{Axis, Form, Layout, Phrase, Position, Qualifier, Style};
+use crate::listen::position::rank_of;
+use crate::listen::proximity::{between, distance};
+use crate::listen::{fitted, heard_presence, Ear, Hearing, Presences, Scores, Voice};
 use crate::nets::{Candidate, Networks};
-use crate::options::Method;
-use crate::options::Options;
-use crate::relation::{Relation, COUNT};
+use crate::options::{Method, Options};
+use crate::relation::{Frame, Relation, COUNT};
 use crate::scene::Scene;
 
 /// How many of the target's best-fitting one-relation candidates are paired into
@@ -37,52 +55,504 @@ pub const PAIR_POOL: usize = 6;
 /// Highest rank a position is said at (0: "on the left", 2: "the third ... from the left").
 pub const MAX_RANK: usize = 2;
 
-/// A listener's score of every member of the target's class, in member order.
-type Scores = Vec<(usize, f32)>;
+/// How many of the objects nearest the target are tried as the ends of "between".
+pub const BETWEEN_POOL: usize = 5;
 
-/// A candidate's verdicts: the soft lead (negative when another object wins) and whether both
-/// listeners pick the target.
-#[derive(Clone, Copy, Debug, PartialEq)]
-struct Verdict {
-    lead: f32,
+/// RPN on every (member of the class, other object) pair, computed once per class and served
+/// to the listeners; other pairs are asked of the networks.
+struct Cache<'a, N: Networks> {
+    nets: &'a N,
+    members: Vec<usize>,
+    n: usize,
+    p: Vec<[f32; COUNT]>,
+}
+
+impl<N: Networks> Cache<'_, N> {
+    fn row(&self, o: usize, v: usize) -> Option<usize> {
+        let m = self.members.iter().position(|&x| x == o)?;
+        (v != o).then(|| m * (self.n - 1) + if v > o { v - 1 } else { v })
+    }
+}
+
+impl<N: Networks> Presences for Cache<'_, N> {
+    fn presences(&self, scene: &Scene, pairs: &[(usize, usize)], out: &mut Vec<[f32; COUNT]>) {
+        let missing: Vec<(usize, usize)> = pairs
+            .iter()
+            .copied()
+            .filter(|&(o, v)| self.row(o, v).is_none())
+            .collect();
+        let mut extra = Vec::new();
+        if !missing.is_empty() {
+            self.nets.presences(scene, &missing, &mut extra);
+        }
+        let mut k = 0;
+        for &(o, v) in pairs {
+            match self.row(o, v) {
+                Some(r) => out.push(self.p[r]),
+                None => {
+                    out.push(extra[k]);
+                    k += 1;
+                }
+            }
+        }
+    }
+}
+
+/// One candidate expression and how the listeners took it.
+struct Said {
+    e: Expression,
+    words: usize,
+    same_class: bool,
     passes: bool,
+    /// The target is among the objects the strict rules fit.
+    fits: bool,
+    lead: f32,
 }
 
-/// One-relation candidate: relation, reference class and the reference that grounds the target.
-#[derive(Clone, Copy, Debug, PartialEq)]
-struct OneRelation {
-    relation: Relation,
-    class: u32,
-    reference: usize,
-    presence: f32,
-    verdict: Verdict,
+/// The order of forms when all else ties: the lower, the more natural.
+fn form_order(f: Form) -> u8 {
+    match f {
+        Form::Type => 0,
+        Form::Position => 1,
+        Form::NextTo => 2,
+        Form::ToYou => 3,
+        Form::Relation => 4,
+        Form::Between => 5,
+        Form::Relations => 6,
+    }
 }
 
-/// The signed lead of `t` in `scores`: its lead over the best other object, relative to the
-/// larger of the two; 0 when nothing scores.
-fn signed_lead(scores: &[(usize, f32)], t: usize) -> f32 {
-    let mine = scores.iter().find(|s| s.0 == t).map_or(0.0, |s| s.1);
-    let other = scores
+/// The speaker's work for one class: the members, the presences, the listeners.
+struct Speech<'a, N: Networks> {
+    nets: &'a N,
+    scene: &'a Scene,
+    opts: &'a Options,
+    ear: Ear<'a, Cache<'a, N>>,
+    members: Vec<usize>,
+}
+
+impl<'a, N: Networks> Speech<'a, N> {
+    fn key(&self, o: usize) -> String {
+        self.scene.class_key(self.scene.class(o)).to_string()
+    }
+
+    /// Presence as the listeners hear it, of "o r v".
+    fn heard(&self, o: usize, v: usize) -> [f32; COUNT] {
+        let cache = self.ear.nets.expect("the speaker's ear has the cache");
+        let p = cache.row(o, v).map_or([0.0; COUNT], |r| cache.p[r]);
+        heard_presence(p, self.opts.view.layout, self.scene.depth().is_some())
+    }
+
+    /// The axes positions are said along in this layout.
+    fn axes(&self) -> Vec<Axis> {
+        match (self.opts.view.layout, self.scene.depth().is_some()) {
+            (Layout::Table, _) => vec![Axis::X, Axis::Depth],
+            (Layout::Image, true) => vec![Axis::X, Axis::Y, Axis::Depth],
+            (Layout::Image, false) => vec![Axis::X, Axis::Y],
+        }
+    }
+
+    /// How `v` is said as a reference so that it is clear on its own: Some(None) when it is
+    /// the only object of its class, Some(qualifier) when a position among its class singles
+    /// it out for both listeners, None when nothing does.
+    fn clear_reference(&self, v: usize) -> Option<Option<(Position, Style)>> {
+        let class = self.ear.members(Some(&self.key(v)));
+        if class.len() == 1 {
+            return Some(None);
+        }
+        for axis in self.axes() {
+            for from_end in [false, true] {
+                let rank = rank_of(self.scene, &class, v, axis, from_end);
+                let (q, style) = if rank == 0 {
+                    // "the leftmost book" among more than two; "the front book", "the
+                    // bottom book" along the other axes.
+                    let style = if class.len() > 2 && axis == Axis::X {
+                        Style::Superlative
+                    } else {
+                        Style::Adjective
+                    };
+                    (
+                        Qualifier::Position(
+                            Position {
+                                axis,
+                                from_end,
+                                rank,
+                            },
+                            None,
+                        ),
+                        style,
+                    )
+                } else if class.len() == 3 && rank == 1 && axis == Axis::X && !from_end {
+                    (Qualifier::Middle(axis), Style::Middle)
+                } else {
+                    continue;
+                };
+                let s = self.ear.hear(&Phrase::of(&self.key(v), vec![q]));
+                if s.verdict(v, self.opts.min_lead).0 {
+                    return Some(Some((
+                        Position {
+                            axis,
+                            from_end,
+                            rank,
+                        },
+                        style,
+                    )));
+                }
+            }
+        }
+        None
+    }
+
+    /// The candidate `e` (parts set, words not yet), heard.
+    fn hear(&self, t: usize, mut e: Expression) -> Said {
+        e = e.rendered(self.scene);
+        let scores: Scores = self.ear.hear(&e.phrase(self.scene));
+        let (passes, lead) = scores.verdict(t, self.opts.min_lead);
+        let fits = scores.strict.iter().any(|&(o, s)| o == t && s > 0.0);
+        let same_class = e
+            .references
+            .iter()
+            .any(|&v| self.scene.class(v) == self.scene.class(t));
+        Said {
+            words: e.text.split(' ').count(),
+            e,
+            same_class,
+            passes,
+            fits,
+            lead,
+        }
+    }
+
+    fn base(&self, t: usize, form: Form) -> Expression {
+        Expression {
+            form,
+            ..Expression::bare(self.scene, t, false, Method::Checked)
+        }
+    }
+
+    fn positions(&self, t: usize, out: &mut Vec<Said>) {
+        let n = self.members.len();
+        for axis in self.axes() {
+            for from_end in [false, true] {
+                let rank = rank_of(self.scene, &self.members, t, axis, from_end);
+                let style = match rank {
+                    0 if n == 2 => Style::Adjective,
+                    // "the leftmost cup"; but "the cup at the bottom", not "bottommost".
+                    0 if axis == Axis::X => Style::Superlative,
+                    1 if n == 3 && axis == Axis::X && !from_end => Style::Middle,
+                    r if r <= MAX_RANK => Style::Trailing,
+                    _ => continue,
+                };
+                let mut e = self.base(t, Form::Position);
+                e.position = Some(Position {
+                    axis,
+                    from_end,
+                    rank,
+                });
+                e.style = style;
+                out.push(self.hear(t, e));
+            }
+        }
+    }
+
+    /// One-relation candidates, and for each the target's soft fit (for pairing).
+    fn relations(&self, t: usize, out: &mut Vec<Said>) -> Vec<(usize, f32)> {
+        let (scene, opts) = (self.scene, self.opts);
+        let table = opts.view.layout == Layout::Table;
+        let mut fits = Vec::new();
+        for c in 0..scene.names().len() as u32 {
+            let class: Vec<usize> = (0..scene.len())
+                .filter(|&v| v != t && scene.class(v) == c)
+                .collect();
+            for r in Relation::ALL {
+                if table && matches!(r, Relation::OnTopOf | Relation::AtBottomOf) {
+                    continue;
+                }
+                if !class
+                    .iter()
+                    .any(|&v| self.heard(t, v)[r.index()] > opts.threshold)
+                {
+                    continue;
+                }
+                // The reference that grounds the target best.
+                let Some((v, fit)) = class
+                    .iter()
+                    .map(|&v| {
+                        let f = fitted(self.heard(t, v)[r.index()]);
+                        (v, f * (-distance(scene, t, v) / opts.sigma).exp())
+                    })
+                    .filter(|x| x.1 > 0.0)
+                    .max_by(|a, b| a.1.total_cmp(&b.1).then(b.0.cmp(&a.0)))
+                else {
+                    continue;
+                };
+                let Some(q) = self.clear_reference(v) else {
+                    continue;
+                };
+                let mut e = self.base(t, Form::Relation);
+                e.relations = vec![r];
+                e.references = vec![v];
+                e.reference = Some(v);
+                e.qualifiers = vec![q];
+                e.presence = Some(self.heard(t, v)[r.index()]);
+                fits.push((out.len(), fit));
+                out.push(self.hear(t, e));
+            }
+        }
+        fits
+    }
+
+    fn next_to(&self, t: usize, out: &mut Vec<Said>) {
+        let scene = self.scene;
+        for c in 0..scene.names().len() as u32 {
+            if c == scene.class(t) {
+                continue;
+            }
+            let nearest = (0..scene.len())
+                .filter(|&v| scene.class(v) == c)
+                .min_by(|&a, &b| distance(scene, t, a).total_cmp(&distance(scene, t, b)));
+            let Some(v) = nearest else { continue };
+            let Some(q) = self.clear_reference(v) else {
+                continue;
+            };
+            let mut e = self.base(t, Form::NextTo);
+            e.references = vec![v];
+            e.reference = Some(v);
+            e.qualifiers = vec![q];
+            out.push(self.hear(t, e));
+        }
+    }
+
+    fn betweens(&self, t: usize, out: &mut Vec<Said>) {
+        let scene = self.scene;
+        let mut near: Vec<usize> = (0..scene.len())
+            .filter(|&v| scene.class(v) != scene.class(t))
+            .collect();
+        near.sort_by(|&a, &b| distance(scene, t, a).total_cmp(&distance(scene, t, b)));
+        near.truncate(BETWEEN_POOL);
+        for (i, &a) in near.iter().enumerate() {
+            for &b in &near[i + 1..] {
+                if between(scene, &[t], &[a], &[b]).1[0] == 0.0 {
+                    continue;
+                }
+                let (Some(qa), Some(qb)) = (self.clear_reference(a), self.clear_reference(b))
+                else {
+                    continue;
+                };
+                let mut e = self.base(t, Form::Between);
+                e.references = vec![a, b];
+                e.reference = Some(a);
+                e.qualifiers = vec![qa, qb];
+                out.push(self.hear(t, e));
+            }
+        }
+    }
+
+    fn to_you(&self, t: usize, out: &mut Vec<Said>) {
+        if self.opts.view.layout == Layout::Image && self.scene.depth().is_none() {
+            return;
+        }
+        for nearest in [true, false] {
+            let mut e = self.base(t, Form::ToYou);
+            e.nearest = Some(nearest);
+            out.push(self.hear(t, e));
+        }
+    }
+
+    /// Two-relation candidates from the one-relation ones (indices into `ones`, with their
+    /// fit) that fit the target best.
+    fn pairs(&self, t: usize, ones: &[Said], fits: &[(usize, f32)], out: &mut Vec<Said>) {
+        let mut pool = fits.to_vec();
+        pool.sort_by(|a, b| b.1.total_cmp(&a.1));
+        pool.truncate(PAIR_POOL);
+        for (i, &(a, _)) in pool.iter().enumerate() {
+            for &(b, _) in &pool[i + 1..] {
+                let (x, y) = (&ones[a].e, &ones[b].e);
+                let (rx, ry) = (x.relations[0], y.relations[0]);
+                let (cx, cy) = (
+                    self.scene.class(x.references[0]),
+                    self.scene.class(y.references[0]),
+                );
+                if cx == cy && opposite(rx, ry) {
+                    continue;
+                }
+                let mut e = self.base(t, Form::Relations);
+                e.relations = vec![rx, ry];
+                e.references = vec![x.references[0], y.references[0]];
+                e.reference = Some(x.references[0]);
+                e.qualifiers = vec![x.qualifiers[0], y.qualifiers[0]];
+                e.presence = Some(x.presence.unwrap_or(0.0).min(y.presence.unwrap_or(0.0)));
+                out.push(self.hear(t, e));
+            }
+        }
+    }
+
+    /// The words for `t` (see the module docs).
+    fn speak(&self, t: usize) -> Expression {
+        let mut said: Vec<Said> = Vec::new();
+        self.positions(t, &mut said);
+        let fits = self.relations(t, &mut said);
+        self.next_to(t, &mut said);
+        self.betweens(t, &mut said);
+        self.to_you(t, &mut said);
+        if !said.iter().any(|s| s.passes) {
+            let mut twos = Vec::new();
+            self.pairs(t, &said, &fits, &mut twos);
+            said.extend(twos.into_iter().filter(|s| s.passes));
+        }
+        self.choose(t, said)
+    }
+
+    fn choose(&self, t: usize, said: Vec<Said>) -> Expression {
+        // The order of preference: shortest, another class's reference, widest lead, form.
+        let order = |a: &Said, b: &Said| {
+            a.words
+                .cmp(&b.words)
+                .then(a.same_class.cmp(&b.same_class))
+                .then(b.lead.total_cmp(&a.lead))
+                .then(form_order(a.e.form).cmp(&form_order(b.e.form)))
+        };
+        let passing: Vec<&Said> = said.iter().filter(|s| s.passes).collect();
+        if let Some(&first) = passing.iter().min_by(|a, b| order(a, b)) {
+            let tied: Vec<&Said> = passing
+                .iter()
+                .copied()
+                .filter(|s| order(s, first).is_eq())
+                .collect();
+            let mut e = self.informative(t, &tied);
+            e.unique = true;
+            return e;
+        }
+        // Nothing passes: a single form whose rule holds for the target, widest lead first.
+        let fallback = said
+            .iter()
+            .filter(|s| s.fits && s.e.form != Form::Relations)
+            .max_by(|a, b| a.lead.total_cmp(&b.lead).then(b.words.cmp(&a.words)));
+        let mut e = match fallback {
+            Some(s) => {
+                let mut e = s.e.clone();
+                e.lead = Some(s.lead);
+                e
+            }
+            None => {
+                let rank = rank_of(self.scene, &self.members, t, Axis::X, false);
+                let mut e = self.base(t, Form::Position);
+                e.position = Some(Position {
+                    axis: Axis::X,
+                    from_end: false,
+                    rank,
+                });
+                let s = self.hear(t, e);
+                let mut e = s.e;
+                e.lead = Some(s.lead);
+                e
+            }
+        };
+        e.unique = false;
+        e
+    }
+
+    /// Of tied candidates, the one with the highest RIN informativeness (relations), else the
+    /// first; its lead set.
+    fn informative(&self, t: usize, tied: &[&Said]) -> Expression {
+        let mut best = tied[0];
+        if tied.len() > 1 && tied.iter().all(|s| s.e.form == Form::Relation) {
+            let mut cands: Vec<Candidate> = tied
+                .iter()
+                .map(|s| Candidate {
+                    relation: s.e.relations[0],
+                    reference: s.e.references[0],
+                    presence: s.e.presence.unwrap_or(0.0),
+                    informativeness: f32::NAN,
+                })
+                .collect();
+            self.nets.with_work(self.scene, |w| {
+                self.nets.score(w, self.scene, t, &mut cands)
+            });
+            let k = (0..cands.len())
+                .reduce(|a, b| {
+                    if cands[b].informativeness > cands[a].informativeness {
+                        b
+                    } else {
+                        a
+                    }
+                })
+                .unwrap_or(0);
+            best = tied[k];
+            let mut e = best.e.clone();
+            e.informativeness = Some(cands[k].informativeness);
+            e.lead = Some(best.lead);
+            return e;
+        }
+        let mut e = best.e.clone();
+        e.lead = Some(best.lead);
+        e
+    }
+}
+
+/// Whether two relations pull opposite ways (left and right, on top and at the bottom, in
+/// front and behind).
+fn opposite(a: Relation, b: Relation) -> bool {
+    use Relation::*;
+    matches!(
+        (a, b),
+        (LeftOf, RightOf)
+            | (RightOf, LeftOf)
+            | (OnTopOf, AtBottomOf)
+            | (AtBottomOf, OnTopOf)
+            | (InFrontOf, Behind)
+            | (Behind, InFrontOf)
+    )
+}
+
+/// The speech for the class of `members`: presences of every (member, other) pair.
+fn speech<'a, N: Networks>(
+    nets: &'a N,
+    scene: &'a Scene,
+    opts: &'a Options,
+    members: Vec<usize>,
+    cache: &'a Cache<'a, N>,
+) -> Speech<'a, N> {
+    Speech {
+        nets,
+        scene,
+        opts,
+        ear: Ear {
+            nets: Some(cache),
+            scene,
+            hearing: Hearing {
+                sigma: opts.sigma,
+                min_lead: opts.min_lead,
+                frame: Frame::Camera,
+                layout: opts.view.layout,
+                voice: Voice::Robot,
+            },
+        },
+        members,
+    }
+}
+
+fn cache<'a, N: Networks>(nets: &'a N, scene: &Scene, members: &[usize]) -> Cache<'a, N> {
+    let n = scene.len();
+    let pairs: Vec<(usize, usize)> = members
         .iter()
-        .filter(|s| s.0 != t)
-        .map(|s| s.1)
-        .fold(0.0f32, f32::max);
-    let top = mine.max(other);
-    if top > 0.0 {
-        (mine - other) / top
-    } else {
-        0.0
+        .flat_map(|&o| (0..n).filter(move |&v| v != o).map(move |v| (o, v)))
+        .collect();
+    let mut p = Vec::with_capacity(pairs.len());
+    nets.presences(scene, &pairs, &mut p);
+    Cache {
+        nets,
+        members: members.to_vec(),
+        n,
+        p,
     }
 }
 
-/// Both listeners' verdicts.
-fn verdict(soft: &[(usize, f32)], strict: Vec<(usize, f32)>, t: usize, margin: f32) -> Verdict {
-    let lead = signed_lead(soft, t);
-    let strict_ok = listen::decide(strict, 0.0).referent == Some(t);
-    Verdict {
-        lead,
-        passes: strict_ok && listen::decide(soft.to_vec(), margin).referent == Some(t),
-    }
+/// The bare class name for a target alone in its class.
+fn alone(scene: &Scene, t: usize) -> Expression {
+    let mut e = Expression::bare(scene, t, true, Method::Checked);
+    e.lead = Some(1.0);
+    e
 }
 
 /// Describes target `t` with the checked speaker.
@@ -96,353 +566,28 @@ pub fn describe<N: Networks>(
     let ct = scene.class(t);
     let members: Vec<usize> = (0..scene.len()).filter(|&o| scene.class(o) == ct).collect();
     if members.len() == 1 {
-        let mut e = Expression::bare(scene, t, true, Method::Checked);
-        e.lead = Some(1.0);
-        return Ok(e);
+        return Ok(alone(scene, t));
     }
-    Ok(nets.with_work(scene, |w| {
-        let tables = Tables::new(nets, w, scene, &members, opts);
-        speak(nets, w, scene, t, &tables, opts)
-    }))
+    let c = cache(nets, scene, &members);
+    Ok(speech(nets, scene, opts, members, &c).speak(t))
 }
 
-/// What the listeners need about one class: RPN on every (member, other object) pair, the
-/// soft clause scores per (member, class, relation) (max over the references of the class
-/// of `p * exp(-d / sigma)`) with the reference that gives it, and the strict rule per
-/// (member, class, relation). The same for every target of the class, so `describe_all`
-/// computes it once per class.
-struct Tables {
-    members: Vec<usize>,
-    classes: usize,
-    n: usize,
-    p: Vec<[f32; COUNT]>,
-    soft: Vec<f32>,
-    best_ref: Vec<usize>,
-    rule: Vec<bool>,
-}
-
-impl Tables {
-    fn new<N: Networks>(
-        nets: &N,
-        w: &mut N::Work,
-        scene: &Scene,
-        members: &[usize],
-        opts: &Options,
-    ) -> Tables {
-        let n = scene.len();
-        let classes = scene.names().len();
-        let pairs: Vec<(usize, usize)> = members
-            .iter()
-            .flat_map(|&o| (0..n).filter(move |&v| v != o).map(move |v| (o, v)))
-            .collect();
-        let mut p = Vec::with_capacity(pairs.len());
-        nets.presence(w, scene, &pairs, &mut p);
-        let size = members.len() * classes * COUNT;
-        let mut t = Tables {
-            members: members.to_vec(),
-            classes,
-            n,
-            p,
-            soft: vec![0.0f32; size],
-            best_ref: vec![usize::MAX; size],
-            rule: vec![false; size],
-        };
-        for (m, &o) in members.iter().enumerate() {
-            for v in (0..n).filter(|&v| v != o) {
-                let c = scene.class(v) as usize;
-                let near =
-                    (-nalgebra::distance(&scene.centre(o), &scene.centre(v)) / opts.sigma).exp();
-                let pv = t.p[t.row(m, v)];
-                for r in Relation::ALL {
-                    let k = (m * classes + c) * COUNT + r.index();
-                    let s = listen::fitted(pv[r.index()]) * near;
-                    if s > t.soft[k] {
-                        t.soft[k] = s;
-                        t.best_ref[k] = v;
-                    }
-                    t.rule[k] |= scene.rule_holds(r, o, v);
-                }
-            }
-        }
-        t
-    }
-
-    /// Row of the pair (member `m`, object `v`) in `p`.
-    fn row(&self, m: usize, v: usize) -> usize {
-        m * (self.n - 1) + if v > self.members[m] { v - 1 } else { v }
-    }
-}
-
-fn speak<N: Networks>(
-    nets: &N,
-    w: &mut N::Work,
-    scene: &Scene,
-    t: usize,
-    tables: &Tables,
-    opts: &Options,
-) -> Expression {
-    let n = scene.len();
-    let Tables {
-        members,
-        classes,
-        p,
-        soft,
-        best_ref,
-        rule,
-        ..
-    } = tables;
-    let (members, classes) = (members.as_slice(), *classes);
-    let row = |m: usize, v: usize| tables.row(m, v);
-    let tm = members.iter().position(|&o| o == t).unwrap_or(0);
-    let best_ref = |c: usize, r: usize| best_ref[(tm * classes + c) * COUNT + r];
-    let column = |c: usize, r: Relation, strict: bool| -> Vec<(usize, f32)> {
-        members
-            .iter()
-            .enumerate()
-            .map(|(m, &o)| {
-                let k = (m * classes + c) * COUNT + r.index();
-                let s = if strict {
-                    f32::from(u8::from(rule[k]))
-                } else {
-                    soft[k]
-                };
-                (o, s)
-            })
-            .collect()
-    };
-    // One-relation candidates: what the speaker believes present (p > T for some reference).
-    let mut ones: Vec<OneRelation> = Vec::new();
-    // Each candidate's scores under the soft and the strict listener, per member.
-    let mut heard: Vec<(Scores, Scores)> = Vec::new();
-    for c in 0..classes {
-        for r in Relation::ALL {
-            let present = (0..n)
-                .filter(|&v| v != t && scene.class(v) as usize == c)
-                .find(|&v| p[row(tm, v)][r.index()] > opts.threshold);
-            let (Some(_), reference) = (present, best_ref(c, r.index())) else {
-                continue;
-            };
-            if reference == usize::MAX {
-                continue;
-            }
-            let (s, st) = (column(c, r, false), column(c, r, true));
-            let v = verdict(&s, st.clone(), t, opts.min_lead);
-            heard.push((s, st));
-            ones.push(OneRelation {
-                relation: r,
-                class: c as u32,
-                reference,
-                presence: p[row(tm, reference)][r.index()],
-                verdict: v,
-            });
-        }
-    }
-    // RIN on the candidates that pass, to rank them.
-    let pass: Vec<&OneRelation> = ones.iter().filter(|o| o.verdict.passes).collect();
-    let mut scored: Vec<Candidate> = pass
-        .iter()
-        .map(|o| Candidate {
-            relation: o.relation,
-            reference: o.reference,
-            presence: o.presence,
-            informativeness: f32::NAN,
-        })
-        .collect();
-    if !scored.is_empty() {
-        nets.score(w, scene, t, &mut scored);
-        // The widest lead first (measured: words that win by more travel better to another
-        // listener), then the higher informativeness, then the earlier candidate.
-        let mut best = 0;
-        for k in 1..scored.len() {
-            let (a, b) = (pass[k].verdict.lead, pass[best].verdict.lead);
-            if a > b || (a == b && scored[k].informativeness > scored[best].informativeness) {
-                best = k;
-            }
-        }
-        let c = scored[best];
-        let mut e = Expression::clauses(
-            scene,
-            t,
-            &[(c.relation, c.reference)],
-            c.presence,
-            Some(c.informativeness),
-            Method::Checked,
-        );
-        e.unique = true;
-        e.lead = Some(pass[best].verdict.lead);
-        return e;
-    }
-    // Positions.
-    let positions = position_candidates(scene, t, members, opts);
-    if let Some(&(pos, v)) = positions
-        .iter()
-        .filter(|p| p.1.passes)
-        .min_by(|a, b| a.0.rank.cmp(&b.0.rank).then(b.1.lead.total_cmp(&a.1.lead)))
-    {
-        let mut e = Expression::position(scene, t, pos, Method::Checked);
-        e.unique = true;
-        e.lead = Some(v.lead);
-        return e;
-    }
-    // Two relations, from the candidates that fit the target best: both clauses must hold,
-    // so the listeners' scores multiply.
-    let mut pool: Vec<usize> = (0..ones.len()).collect();
-    let fit = |k: usize| heard[k].0[tm].1;
-    pool.sort_by(|&a, &b| fit(b).total_cmp(&fit(a)));
-    pool.truncate(PAIR_POOL);
-    let times = |a: &[(usize, f32)], b: &[(usize, f32)]| -> Scores {
-        a.iter().zip(b).map(|(x, y)| (x.0, x.1 * y.1)).collect()
-    };
-    let mut twos: Vec<([&OneRelation; 2], Verdict)> = Vec::new();
-    for (i, &a) in pool.iter().enumerate() {
-        for &c in &pool[i + 1..] {
-            let s = times(&heard[a].0, &heard[c].0);
-            let st = times(&heard[a].1, &heard[c].1);
-            twos.push(([&ones[a], &ones[c]], verdict(&s, st, t, opts.min_lead)));
-        }
-    }
-    let two_words = |pair: [&OneRelation; 2], v: Verdict, unique: bool| {
-        let mut e = Expression::clauses(
-            scene,
-            t,
-            &[
-                (pair[0].relation, pair[0].reference),
-                (pair[1].relation, pair[1].reference),
-            ],
-            pair[0].presence.min(pair[1].presence),
-            None,
-            Method::Checked,
-        );
-        e.unique = unique;
-        e.lead = Some(v.lead);
-        e
-    };
-    if let Some(&(pair, v)) = twos
-        .iter()
-        .filter(|x| x.1.passes)
-        .max_by(|a, b| a.1.lead.total_cmp(&b.1.lead))
-    {
-        return two_words(pair, v, true);
-    }
-    // Nothing is unambiguous: the widest soft lead, whatever its form.
-    let mut fallback: Option<(f32, Expression)> = None;
-    let mut offer = |lead: f32, make: &dyn Fn() -> Expression| {
-        if fallback.as_ref().is_none_or(|f| lead > f.0) {
-            let mut e = make();
-            e.unique = false;
-            e.lead = Some(lead);
-            fallback = Some((lead, e));
-        }
-    };
-    for o in &ones {
-        offer(o.verdict.lead, &|| {
-            Expression::clauses(
-                scene,
-                t,
-                &[(o.relation, o.reference)],
-                o.presence,
-                None,
-                Method::Checked,
-            )
-        });
-    }
-    for &(pos, v) in &positions {
-        offer(v.lead, &|| {
-            Expression::position(scene, t, pos, Method::Checked)
-        });
-    }
-    for &(pair, v) in &twos {
-        offer(v.lead, &|| two_words(pair, v, false));
-    }
-    match fallback {
-        Some((_, e)) => e,
-        None => {
-            let mut e = Expression::bare(scene, t, false, Method::Checked);
-            e.lead = Some(0.0);
-            e
-        }
-    }
-}
-
-/// Every position of `t` among its class up to [`MAX_RANK`], from each side, with verdicts.
-fn position_candidates(
-    scene: &Scene,
-    t: usize,
-    members: &[usize],
-    opts: &Options,
-) -> Vec<(Position, Verdict)> {
-    let mut out = Vec::new();
-    for axis in [Axis::X, Axis::Y] {
-        for from_end in [false, true] {
-            let probe = Position {
-                axis,
-                from_end,
-                rank: 0,
-            };
-            let rank = rank_of(scene, members, t, probe);
-            if rank > MAX_RANK {
-                continue;
-            }
-            let heard = Heard::Position(Position { rank, ..probe });
-            let hear = |strict| {
-                listen::scores(scene, members, &heard, opts.sigma, strict, |_, _| {
-                    [0.0; COUNT]
-                })
-            };
-            out.push((
-                Position { rank, ..probe },
-                verdict(&hear(false), hear(true), t, opts.min_lead),
-            ));
-        }
-    }
-    out
-}
-
-/// The rank of `t` among `members` along the position's axis (0: the first from that end).
-fn rank_of(scene: &Scene, members: &[usize], t: usize, p: Position) -> usize {
-    let key = |o: usize| {
-        let c = scene.centre(o);
-        if p.axis == Axis::X {
-            c.x
-        } else {
-            c.y
-        }
-    };
-    let kt = key(t);
-    members
-        .iter()
-        .filter(|&&o| o != t)
-        .filter(|&&o| {
-            let ko = key(o);
-            let before = ko < kt || (ko == kt && o < t);
-            if p.from_end {
-                !before
-            } else {
-                before
-            }
-        })
-        .count()
-}
-
-/// Every object described by the checked speaker: the listeners' tables are computed once
-/// per class and the working memory prepared once; `result[t] == describe(t)`.
+/// Every object described by the checked speaker: the presences are computed once per class;
+/// `result[t] == describe(t)`.
 pub fn describe_all<N: Networks>(nets: &N, scene: &Scene, opts: &Options) -> Vec<Expression> {
     let mut out: Vec<Option<Expression>> = vec![None; scene.len()];
-    nets.with_work(scene, |w| {
-        for c in 0..scene.names().len() as u32 {
-            let members: Vec<usize> = (0..scene.len()).filter(|&o| scene.class(o) == c).collect();
-            if let [only] = members.as_slice() {
-                let mut e = Expression::bare(scene, *only, true, Method::Checked);
-                e.lead = Some(1.0);
-                out[*only] = Some(e);
-                continue;
-            }
-            let tables = Tables::new(nets, w, scene, &members, opts);
-            for &t in &members {
-                out[t] = Some(speak(nets, w, scene, t, &tables, opts));
-            }
+    for c in 0..scene.names().len() as u32 {
+        let members: Vec<usize> = (0..scene.len()).filter(|&o| scene.class(o) == c).collect();
+        if let [only] = members.as_slice() {
+            out[*only] = Some(alone(scene, *only));
+            continue;
         }
-    });
+        let cached = cache(nets, scene, &members);
+        let s = speech(nets, scene, opts, members.clone(), &cached);
+        for &t in &members {
+            out[t] = Some(s.speak(t));
+        }
+    }
     out.into_iter()
         .enumerate()
         .map(|(t, e)| e.unwrap_or_else(|| Expression::none(t, Method::Checked)))
@@ -452,27 +597,22 @@ pub fn describe_all<N: Networks>(nets: &N, scene: &Scene, opts: &Options) -> Vec
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::grammar::Form;
-    use crate::listen::Clause;
+    use crate::listen::decide;
     use crate::nets::testnet::{scene, RuleNet};
 
-    fn heard(e: &Expression, scene: &Scene) -> Heard {
-        match e.form {
-            Form::Type => Heard::Type,
-            Form::Position => Heard::Position(e.position.unwrap()),
-            _ => Heard::Clauses(
-                e.relations
-                    .iter()
-                    .zip(&e.references)
-                    .map(|(&r, &v)| Clause {
-                        relations: vec![r],
-                        references: (0..scene.len())
-                            .filter(|&u| scene.class(u) == scene.class(v))
-                            .collect(),
-                    })
-                    .collect(),
-            ),
-        }
+    fn heard(e: &Expression, s: &Scene) -> Scores {
+        let ear = Ear {
+            nets: Some(&RuleNet),
+            scene: s,
+            hearing: Hearing {
+                sigma: 0.3,
+                min_lead: 0.2,
+                frame: e.view.frame,
+                layout: e.view.layout,
+                voice: Voice::Robot,
+            },
+        };
+        ear.hear(&e.phrase(s))
     }
 
     #[test]
@@ -489,7 +629,7 @@ mod tests {
     }
 
     #[test]
-    fn relation_then_position_and_every_unique_answer_resolves() {
+    fn the_shortest_words_that_pass_and_every_unique_answer_resolves() {
         // Two cups: one left of the book, one right of it; a plate far below.
         let s = scene(
             &[
@@ -501,23 +641,22 @@ mod tests {
             &["cup", "cup", "book", "plate"],
         );
         let opts = Options::default();
+        let texts: Vec<String> = (0..2)
+            .map(|t| describe(&RuleNet, &s, t, &opts).unwrap().text)
+            .collect();
+        assert_eq!(texts, vec!["the left cup", "the right cup"]);
         for t in 0..2 {
             let e = describe(&RuleNet, &s, t, &opts).unwrap();
-            assert!(e.unique, "{}", e.text);
-            assert_eq!(e.form, Form::Relation, "{}", e.text);
-            let members = [0, 1];
             let h = heard(&e, &s);
-            let soft = listen::soft_with(&RuleNet, &s, &members, &h, opts.sigma);
             assert_eq!(
-                listen::decide(soft, opts.min_lead).referent,
+                decide(h.soft, opts.min_lead).referent,
                 Some(t),
                 "{}",
                 e.text
             );
-            let strict = listen::scores(&s, &members, &h, opts.sigma, true, |_, _| [0.0; 6]);
-            assert_eq!(listen::decide(strict, 0.0).referent, Some(t), "{}", e.text);
+            assert_eq!(decide(h.strict, 0.0).referent, Some(t), "{}", e.text);
         }
-        // Three cups in a row and nothing else to relate them to: positions.
+        // Three cups in a row and nothing else: positions, the middle one by name.
         let row = scene(
             &[
                 [0.1, 0.4, 0.1, 0.1],
@@ -529,17 +668,37 @@ mod tests {
         let texts: Vec<String> = (0..3)
             .map(|t| describe(&RuleNet, &row, t, &opts).unwrap().text)
             .collect();
-        assert_eq!(texts[0], "the cup on the left");
-        assert_eq!(texts[2], "the cup on the right");
-        assert!(
-            texts[1].starts_with("the second cup from the"),
-            "{}",
-            texts[1]
+        assert_eq!(
+            texts,
+            vec!["the leftmost cup", "the middle cup", "the rightmost cup"]
         );
     }
 
     #[test]
-    fn it_always_speaks() {
+    fn references_are_clear_on_their_own() {
+        // Two cups stacked vertically at the same x, two bananas left and right: "the cup
+        // ... the left banana", never a bare "the banana".
+        let s = scene(
+            &[
+                [0.40, 0.10, 0.08, 0.08],
+                [0.40, 0.60, 0.08, 0.08],
+                [0.05, 0.10, 0.10, 0.10],
+                [0.85, 0.62, 0.10, 0.10],
+            ],
+            &["cup", "cup", "banana", "banana"],
+        );
+        for t in 0..2 {
+            let e = describe(&RuleNet, &s, t, &Options::default()).unwrap();
+            for (k, &v) in e.references.iter().enumerate() {
+                if s.label(v) == "banana" {
+                    assert!(e.qualifiers[k].is_some(), "{}", e.text);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn it_always_speaks_and_never_contradicts_itself() {
         // Two identical cups: nothing can tell them apart; still words, marked not unique.
         let s = scene(
             &[[0.2, 0.2, 0.1, 0.1], [0.2, 0.2, 0.1, 0.1]],
@@ -547,5 +706,6 @@ mod tests {
         );
         let e = describe(&RuleNet, &s, 1, &Options::default()).unwrap();
         assert!(e.found && !e.unique && !e.text.is_empty());
+        assert_ne!(e.form, Form::Relations);
     }
 }

@@ -1,0 +1,645 @@
+//! What a person says, as a [`Phrase`]: the referring phrase found inside an utterance
+//! ("please give me the red cup next to the laptop?"), its class looked up among the scene's
+//! own class keys (singular or plural), and every qualifier the [`super::lexicon`] knows. It
+//! never fails: text is data. What it does not know is listed in [`Parsed::ignored`].
+//!
+//! The phrase: optional words before the object's noun (positions, ordinals, "nearest"; and
+//! unknown words, such as colours, which are ignored), the noun (a class, or "one" for any
+//! class), then qualifiers: positions ("on the left", "from the top" after an ordinal),
+//! relations to a reference phrase, proximity ("next to", "nearest to", "far from"),
+//! "between the A and the B", joined by "and". A reference phrase takes the positions and
+//! qualifiers right after it ("the cup to the left of the book on the right": the book on the
+//! right), up to "and", which returns to the object's own qualifiers.
+
+use std::sync::OnceLock;
+
+use super::label::normalise_text;
+use super::lexicon::{
+    self, Meaning, ANY, ANY_PLURAL, FAR_WORDS, FILLERS, LAST, MAX_DEPTH, MAX_UTTERANCE_CHARS,
+    NEAR_WORDS, PEOPLE, PLACE_WORDS, RANK_WORDS, WORDINGS,
+};
+use super::{Axis, Landmark, Person, Phrase, Position, Qualifier};
+use crate::relation::Relation;
+
+/// What a listener made of an utterance's words.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Parsed {
+    /// The object meant: its class (a key of the scene's, or the noun heard when it names no
+    /// class of the scene) and its qualifiers.
+    pub phrase: Phrase,
+    /// Whether the object's noun is one of the scene's classes (or "one").
+    pub known: bool,
+    /// Whether any noun for an object was heard at all.
+    pub heard_object: bool,
+    /// Words the listener does not know (colours, materials, ...), in order.
+    pub ignored: Vec<String>,
+    /// The utterance was longer than [`MAX_UTTERANCE_CHARS`] and was cut.
+    pub truncated: bool,
+}
+
+/// A class of the scene as word sequences: its key's words, and each plural spelling.
+struct ClassWords {
+    key: String,
+    words: Vec<Vec<String>>,
+    plural: Vec<bool>,
+}
+
+fn split(text: &str) -> Vec<String> {
+    text.split(|c: char| !c.is_alphanumeric())
+        .filter(|w| !w.is_empty())
+        .map(str::to_owned)
+        .collect()
+}
+
+fn classes_of(keys: &[&str]) -> Vec<ClassWords> {
+    keys.iter()
+        .map(|k| {
+            let words = split(k);
+            let mut all = vec![words.clone()];
+            let mut plural = vec![false];
+            if let Some((last, head)) = words.split_last() {
+                for p in lexicon::plurals(last) {
+                    let mut w = head.to_vec();
+                    w.push(p);
+                    all.push(w);
+                    plural.push(true);
+                }
+            }
+            ClassWords {
+                key: k.to_string(),
+                words: all,
+                plural,
+            }
+        })
+        .collect()
+}
+
+/// The wordings as word sequences, longest first.
+fn wordings() -> &'static [(Vec<&'static str>, Meaning)] {
+    static W: OnceLock<Vec<(Vec<&'static str>, Meaning)>> = OnceLock::new();
+    W.get_or_init(|| {
+        let mut v: Vec<(Vec<&str>, Meaning)> = WORDINGS
+            .iter()
+            .map(|(w, m)| (w.split(' ').collect(), *m))
+            .collect();
+        v.sort_by_key(|(w, _)| std::cmp::Reverse(w.len()));
+        v
+    })
+}
+
+struct Parser<'a> {
+    tokens: &'a [String],
+    classes: &'a [ClassWords],
+    ignored: Vec<String>,
+}
+
+/// A noun found at a token: (class key or None for "one", plural, tokens used).
+type Noun = (Option<String>, bool, usize);
+
+impl Parser<'_> {
+    fn word(&self, i: usize) -> Option<&str> {
+        self.tokens.get(i).map(String::as_str)
+    }
+
+    /// The longest class (or "one") whose words start at `i`.
+    fn noun_at(&self, i: usize) -> Option<Noun> {
+        let mut best: Option<Noun> = None;
+        for c in self.classes {
+            for (words, &plural) in c.words.iter().zip(&c.plural) {
+                let n = words.len();
+                let fits = n > 0
+                    && self.tokens.len() >= i + n
+                    && self.tokens[i..i + n].iter().zip(words).all(|(a, b)| a == b);
+                if fits && best.as_ref().is_none_or(|b| n > b.2) {
+                    best = Some((Some(c.key.clone()), plural, n));
+                }
+            }
+        }
+        best.or_else(|| {
+            let w = self.word(i)?;
+            ANY.contains(&w).then(|| (None, ANY_PLURAL.contains(&w), 1))
+        })
+    }
+
+    /// The longest wording that starts at `i`, and its length in words.
+    fn wording_at(&self, i: usize) -> Option<(Meaning, usize)> {
+        wordings().iter().find_map(|(w, m)| {
+            let n = w.len();
+            (self.tokens.len() >= i + n
+                && self.tokens[i..i + n]
+                    .iter()
+                    .zip(w)
+                    .all(|(a, b)| a.as_str() == *b))
+            .then_some((*m, n))
+        })
+    }
+
+    fn is_person(&self, i: usize) -> Option<Person> {
+        let w = self.word(i)?;
+        PEOPLE.iter().find(|(p, _)| *p == w).map(|(_, who)| *who)
+    }
+
+    /// A phrase starting at or after `i`: optional words before the noun, the noun, and (up to
+    /// `depth`) its qualifiers. Returns the phrase and the index after it; None when no noun
+    /// comes before a wording or the end.
+    fn phrase(&mut self, mut i: usize, depth: usize) -> Option<(Phrase, usize)> {
+        let mut pre: Vec<&str> = Vec::new();
+        let start = i;
+        let noun = loop {
+            if i >= self.tokens.len() {
+                return None;
+            }
+            if let Some(n) = self.noun_at(i) {
+                break n;
+            }
+            if depth > 0 && self.wording_at(i).is_some() && i > start {
+                return None;
+            }
+            pre.push(self.tokens[i].as_str());
+            i += 1;
+        };
+        let (class, plural, len) = noun;
+        i += len;
+        let mut phrase = Phrase {
+            class,
+            plural,
+            qualifiers: Vec::new(),
+        };
+        let pre: Vec<String> = pre.iter().map(|w| w.to_string()).collect();
+        let ordinal = self.before_noun(&pre, &mut phrase);
+        i = self.qualifiers(i, depth, &mut phrase, ordinal);
+        Some((phrase, i))
+    }
+
+    /// The words before the noun: places, ordinals and "nearest"; the rest is ignored (a
+    /// filler silently). Returns a rank said by an ordinal, for a "from the left" after it.
+    fn before_noun(&mut self, pre: &[String], phrase: &mut Phrase) -> Option<(usize, bool)> {
+        let mut ordinal: Option<(usize, bool)> = None;
+        for w in pre {
+            let w = w.as_str();
+            if let Some(&(_, axis, from_end, rank)) = PLACE_WORDS.iter().find(|p| p.0 == w) {
+                phrase.qualifiers.push(match rank {
+                    Some(rank) => Qualifier::Position(
+                        Position {
+                            axis,
+                            from_end,
+                            rank,
+                        },
+                        None,
+                    ),
+                    None => Qualifier::Middle(axis),
+                });
+            } else if let Some(&(_, rank)) = RANK_WORDS.iter().find(|p| p.0 == w) {
+                ordinal = Some((rank, false));
+            } else if LAST.contains(&w) {
+                ordinal = Some((0, true));
+            } else if NEAR_WORDS.contains(&w) {
+                phrase
+                    .qualifiers
+                    .push(Qualifier::Nearest(Landmark::Person(Person::Speaker)));
+            } else if FAR_WORDS.contains(&w) {
+                phrase
+                    .qualifiers
+                    .push(Qualifier::Farthest(Landmark::Person(Person::Speaker)));
+            } else if w.parse::<f64>().is_ok() || !FILLERS.contains(&w) {
+                self.ignored.push(w.to_string());
+            }
+        }
+        ordinal
+    }
+
+    /// Qualifiers after a noun, from `i`, until the end or (in a reference phrase) an "and".
+    fn qualifiers(
+        &mut self,
+        mut i: usize,
+        depth: usize,
+        phrase: &mut Phrase,
+        mut ordinal: Option<(usize, bool)>,
+    ) -> usize {
+        while i < self.tokens.len() {
+            if self.word(i) == Some("and") {
+                if depth > 0 {
+                    return i;
+                }
+                i += 1;
+                continue;
+            }
+            match self.wording_at(i) {
+                Some((Meaning::Place(axis, from_end, rank, who), n)) => {
+                    let q = match (rank, ordinal.take()) {
+                        // "the last cup on the right": rank 0 from that end.
+                        (Some(_), Some((r, true))) => Position {
+                            axis,
+                            from_end,
+                            rank: r,
+                        },
+                        (Some(_), Some((r, false))) => Position {
+                            axis,
+                            from_end,
+                            rank: r,
+                        },
+                        (Some(rank), None) => Position {
+                            axis,
+                            from_end,
+                            rank,
+                        },
+                        (None, _) => {
+                            phrase.qualifiers.push(Qualifier::Middle(axis));
+                            i += n;
+                            continue;
+                        }
+                    };
+                    phrase.qualifiers.push(Qualifier::Position(q, who));
+                    i += n;
+                }
+                Some((Meaning::From(axis, from_end, who), n)) => {
+                    let rank = ordinal.take().map_or(0, |(r, _)| r);
+                    let q = Position {
+                        axis,
+                        from_end,
+                        rank,
+                    };
+                    phrase.qualifiers.push(Qualifier::Position(q, who));
+                    i += n;
+                }
+                Some((m, n)) if depth < MAX_DEPTH => {
+                    i = self.relational(i + n, m, depth, phrase);
+                }
+                _ => {
+                    let w = self.tokens[i].as_str();
+                    if !FILLERS.contains(&w) {
+                        self.ignored.push(w.to_string());
+                    }
+                    i += 1;
+                }
+            }
+        }
+        if let Some((rank, last)) = ordinal {
+            // "the third cup", "the last cup": counted along the row, from the left.
+            let q = Position {
+                axis: Axis::X,
+                from_end: last,
+                rank,
+            };
+            phrase.qualifiers.push(Qualifier::Position(q, None));
+        }
+        i
+    }
+
+    /// What follows a relation, proximity or "between" wording at `i` (after the wording).
+    fn relational(&mut self, mut i: usize, m: Meaning, depth: usize, phrase: &mut Phrase) -> usize {
+        // Several relations to one reference: "behind and to the left of the book".
+        let mut relations: Vec<Relation> = Vec::new();
+        if let Meaning::Relation(r) = m {
+            relations.push(r);
+            while self.word(i) == Some("and") {
+                match self.wording_at(i + 1) {
+                    Some((Meaning::Relation(r2), n)) => {
+                        relations.push(r2);
+                        i += 1 + n;
+                    }
+                    _ => break,
+                }
+            }
+        }
+        // "nearest to me", "closest to you".
+        let person = (i..i + 2).find_map(|k| self.is_person(k).map(|p| (p, k)));
+        if let (Meaning::Nearest | Meaning::Farthest, Some((who, k))) = (m, person) {
+            if (i..k).all(|j| FILLERS.contains(&self.tokens[j].as_str())) {
+                let l = Landmark::Person(who);
+                phrase.qualifiers.push(if m == Meaning::Nearest {
+                    Qualifier::Nearest(l)
+                } else {
+                    Qualifier::Farthest(l)
+                });
+                return k + 1;
+            }
+        }
+        let Some((first, mut j)) = self.phrase(i, depth + 1) else {
+            // No noun of the scene after the wording: the next word that is not a filler is
+            // the noun heard ("next to the mug"), a class the scene does not have.
+            let Some(k) =
+                (i..self.tokens.len()).find(|&k| !FILLERS.contains(&self.tokens[k].as_str()))
+            else {
+                // Nothing after a relation ("the cup on the left of"): its side, as a
+                // position among the class.
+                if let [r] = relations[..] {
+                    phrase
+                        .qualifiers
+                        .push(Qualifier::Position(side_of(r), None));
+                }
+                return i;
+            };
+            let noun = Phrase {
+                class: Some(self.tokens[k].clone()),
+                plural: false,
+                qualifiers: Vec::new(),
+            };
+            phrase.qualifiers.push(match m {
+                Meaning::Relation(_) => Qualifier::Relations {
+                    relations,
+                    reference: Box::new(noun),
+                },
+                Meaning::Farthest => Qualifier::Farthest(Landmark::Object(Box::new(noun))),
+                Meaning::Between => Qualifier::Between(Box::new(noun.clone()), Box::new(noun)),
+                _ => Qualifier::Nearest(Landmark::Object(Box::new(noun))),
+            });
+            return k + 1;
+        };
+        let q = match m {
+            Meaning::Relation(_) => Qualifier::Relations {
+                relations,
+                reference: Box::new(first),
+            },
+            Meaning::Nearest => Qualifier::Nearest(Landmark::Object(Box::new(first))),
+            Meaning::Farthest => Qualifier::Farthest(Landmark::Object(Box::new(first))),
+            Meaning::Between => {
+                if self.word(j) == Some("and") {
+                    if let Some((second, k)) = self.phrase(j + 1, depth + 1) {
+                        j = k;
+                        phrase
+                            .qualifiers
+                            .push(Qualifier::Between(Box::new(first), Box::new(second)));
+                        return j;
+                    }
+                }
+                // "between the cups": one phrase for both ends.
+                Qualifier::Between(Box::new(first.clone()), Box::new(first))
+            }
+            _ => return j,
+        };
+        phrase.qualifiers.push(q);
+        j
+    }
+}
+
+/// The extreme position on the side a relation points to (its reference left unsaid).
+fn side_of(r: Relation) -> Position {
+    let (axis, from_end) = match r {
+        Relation::LeftOf => (Axis::X, false),
+        Relation::RightOf => (Axis::X, true),
+        Relation::OnTopOf => (Axis::Y, false),
+        Relation::AtBottomOf => (Axis::Y, true),
+        Relation::InFrontOf => (Axis::Depth, false),
+        Relation::Behind => (Axis::Depth, true),
+    };
+    Position {
+        axis,
+        from_end,
+        rank: 0,
+    }
+}
+
+/// Parses `text` for a scene whose classes have the keys `keys` (see the module docs).
+pub fn parse(text: &str, keys: &[&str]) -> Parsed {
+    let truncated = text.chars().count() > MAX_UTTERANCE_CHARS;
+    let cut: String = text.chars().take(MAX_UTTERANCE_CHARS).collect();
+    let normal = normalise_text(&cut).replace("'s", "").replace('\'', "");
+    let tokens = split(&normal);
+    let classes = classes_of(keys);
+    let mut p = Parser {
+        tokens: &tokens,
+        classes: &classes,
+        ignored: Vec::new(),
+    };
+    match p.phrase(0, 0) {
+        Some((phrase, _)) => Parsed {
+            phrase,
+            known: true,
+            heard_object: true,
+            ignored: p.ignored,
+            truncated,
+        },
+        None => {
+            // No noun of the scene: the noun heard is the last word that is neither a filler
+            // nor part of a wording (for "I don't see a mug").
+            let noun = guess_noun(&tokens);
+            let mut ignored: Vec<String> = tokens
+                .iter()
+                .filter(|w| !FILLERS.contains(&w.as_str()) && Some(*w) != noun.as_ref())
+                .cloned()
+                .collect();
+            ignored.dedup();
+            Parsed {
+                phrase: Phrase {
+                    class: noun.clone(),
+                    plural: false,
+                    qualifiers: Vec::new(),
+                },
+                known: false,
+                heard_object: noun.is_some(),
+                ignored,
+                truncated,
+            }
+        }
+    }
+}
+
+/// The noun of an utterance that names no class of the scene: the last word before the first
+/// wording (or of all) that is not a filler, a place word or a number.
+fn guess_noun(tokens: &[String]) -> Option<String> {
+    let parser = Parser {
+        tokens,
+        classes: &[],
+        ignored: Vec::new(),
+    };
+    let end = (0..tokens.len())
+        .find(|&i| parser.wording_at(i).is_some())
+        .unwrap_or(tokens.len());
+    tokens[..end]
+        .iter()
+        .rev()
+        .find(|w| {
+            let w = w.as_str();
+            !FILLERS.contains(&w)
+                && !PLACE_WORDS.iter().any(|p| p.0 == w)
+                && !RANK_WORDS.iter().any(|p| p.0 == w)
+                && !LAST.contains(&w)
+                && w.chars().any(char::is_alphabetic)
+        })
+        .cloned()
+}
+
+/// The label among `keys` nearest to `word` by edit distance, when it is close (at most a
+/// third of the word's letters differ, and at most two).
+pub fn closest_label<'a>(word: &str, keys: &[&'a str]) -> Option<&'a str> {
+    let limit = (word.chars().count() / 3).min(2);
+    keys.iter()
+        .map(|k| (edit_distance(word, k), *k))
+        .filter(|(d, _)| *d <= limit)
+        .min_by_key(|(d, k)| (*d, k.len()))
+        .map(|(_, k)| k)
+}
+
+fn edit_distance(a: &str, b: &str) -> usize {
+    let (a, b): (Vec<char>, Vec<char>) = (a.chars().collect(), b.chars().collect());
+    let mut prev: Vec<usize> = (0..=b.len()).collect();
+    for (i, ca) in a.iter().enumerate() {
+        let mut cur = vec![i + 1; b.len() + 1];
+        for (j, cb) in b.iter().enumerate() {
+            cur[j + 1] = (prev[j] + usize::from(ca != cb))
+                .min(prev[j + 1] + 1)
+                .min(cur[j] + 1);
+        }
+        prev = cur;
+    }
+    prev[b.len()]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const KEYS: &[&str] = &["cup", "book", "laptop", "wine glass", "banana"];
+
+    fn p(text: &str) -> Parsed {
+        parse(text, KEYS)
+    }
+
+    fn pos(axis: Axis, from_end: bool, rank: usize) -> Qualifier {
+        let p = Position {
+            axis,
+            from_end,
+            rank,
+        };
+        Qualifier::Position(p, None)
+    }
+
+    #[test]
+    fn the_phrase_inside_an_utterance() {
+        let r = p("Please give me the RED cup next to the laptop?");
+        assert_eq!(r.phrase.class.as_deref(), Some("cup"));
+        assert_eq!(r.ignored, vec!["red"]);
+        assert_eq!(
+            r.phrase.qualifiers,
+            vec![Qualifier::Nearest(Landmark::Object(Box::new(Phrase::of(
+                "laptop",
+                vec![]
+            ))))]
+        );
+        assert!(p("cup").known && p("cup").phrase.qualifiers.is_empty());
+        assert!(p("the cups").phrase.plural);
+        assert_eq!(
+            p("that wine glass").phrase.class.as_deref(),
+            Some("wine glass")
+        );
+        assert_eq!(p("this one on the left").phrase.class, None);
+    }
+
+    #[test]
+    fn positions_in_every_wording() {
+        let left = vec![pos(Axis::X, false, 0)];
+        for t in [
+            "the left cup",
+            "the cup on the left",
+            "the leftmost cup",
+            "the cup on the far left",
+            "left cup",
+            "the first cup",
+        ] {
+            assert_eq!(p(t).phrase.qualifiers, left, "{t}");
+        }
+        assert_eq!(
+            p("the second cup from the left").phrase.qualifiers,
+            vec![pos(Axis::X, false, 1)]
+        );
+        assert_eq!(
+            p("the 2nd cup from the right").phrase.qualifiers,
+            vec![pos(Axis::X, true, 1)]
+        );
+        assert_eq!(
+            p("the last cup on the right").phrase.qualifiers,
+            vec![pos(Axis::X, true, 0)]
+        );
+        assert_eq!(
+            p("the third cup").phrase.qualifiers,
+            vec![pos(Axis::X, false, 2)]
+        );
+        assert_eq!(
+            p("the back cup").phrase.qualifiers,
+            vec![pos(Axis::Depth, true, 0)]
+        );
+        assert_eq!(
+            p("the cup at the top").phrase.qualifiers,
+            vec![pos(Axis::Y, false, 0)]
+        );
+        for t in ["the middle cup", "the one in the middle", "the centre cup"] {
+            assert_eq!(
+                p(t).phrase.qualifiers,
+                vec![Qualifier::Middle(Axis::X)],
+                "{t}"
+            );
+        }
+        let mine = p("the cup on my left");
+        assert!(matches!(
+            mine.phrase.qualifiers[0],
+            Qualifier::Position(_, Some(Person::Speaker))
+        ));
+    }
+
+    #[test]
+    fn relations_and_nested_references() {
+        let r = p("the cup left of the book on the right");
+        let Qualifier::Relations {
+            relations,
+            reference,
+        } = &r.phrase.qualifiers[0]
+        else {
+            panic!("{r:?}")
+        };
+        assert_eq!(relations, &vec![Relation::LeftOf]);
+        assert_eq!(reference.qualifiers, vec![pos(Axis::X, true, 0)]);
+        let k = p("the cup behind and to the left of the book");
+        assert!(
+            matches!(&k.phrase.qualifiers[0], Qualifier::Relations { relations, .. }
+            if relations == &vec![Relation::Behind, Relation::LeftOf])
+        );
+        let two = p("the cup to the left of the book and behind the laptop");
+        assert_eq!(two.phrase.qualifiers.len(), 2);
+        for (text, r) in [
+            ("the cup above the book", Relation::OnTopOf),
+            ("the cup under the book", Relation::AtBottomOf),
+            ("the cup before the book", Relation::InFrontOf),
+            ("the cup at the back of the book", Relation::Behind),
+            ("the cup left to the book", Relation::LeftOf),
+            ("the cup on the book", Relation::OnTopOf),
+        ] {
+            assert!(
+                matches!(&p(text).phrase.qualifiers[0], Qualifier::Relations { relations, .. } if relations == &vec![r]),
+                "{text}"
+            );
+        }
+        let b = p("the cup between the book and the laptop");
+        assert!(matches!(&b.phrase.qualifiers[0], Qualifier::Between(a, c)
+            if a.class.as_deref() == Some("book") && c.class.as_deref() == Some("laptop")));
+        assert_eq!(
+            p("the cup nearest to you").phrase.qualifiers,
+            vec![Qualifier::Nearest(Landmark::Person(Person::Addressee))]
+        );
+        assert!(matches!(
+            &p("the cup far from the book").phrase.qualifiers[0],
+            Qualifier::Farthest(_)
+        ));
+    }
+
+    #[test]
+    fn any_text_gives_an_answer() {
+        let none = p("mug");
+        assert!(!none.known && none.phrase.class.as_deref() == Some("mug"));
+        assert_eq!(closest_label("cups", KEYS), Some("cup"));
+        assert_eq!(closest_label("mug", KEYS), None);
+        for t in [
+            "",
+            "   ",
+            "\u{0}\u{1}",
+            "日本語のテキスト",
+            "the the the of of",
+            "left of",
+        ] {
+            let r = p(t);
+            assert!(r.phrase.qualifiers.len() <= 1, "{t}: {r:?}");
+        }
+        let long = "cup ".repeat(1000);
+        assert!(p(&long).truncated);
+    }
+}

@@ -1,0 +1,413 @@
+//! Hearing a phrase in a scene: both listeners' scores of every candidate ([`Ear::hear`]),
+//! and the answer to an utterance ([`Ear::answer`]): a referent, or why there is none.
+
+use super::position::{middle, position};
+use super::proximity::{between, distance, to_objects, to_person};
+use super::{decide, fitted, heard_presence, heard_rule, Resolution, Scores};
+use crate::grammar::parse::Parsed;
+use crate::grammar::{Landmark, Layout, Person, Phrase, Qualifier};
+use crate::nets::Networks;
+use crate::relation::{Frame, Relation, COUNT};
+use crate::scene::Scene;
+
+/// Where the soft listener's presences come from: the networks (any [`Networks`]), or a
+/// speaker's table of the presences it has already computed.
+pub trait Presences {
+    /// p(r) for every relation, for each pair `(a, b)` of `scene`, appended to `out`.
+    fn presences(&self, scene: &Scene, pairs: &[(usize, usize)], out: &mut Vec<[f32; COUNT]>);
+}
+
+impl<N: Networks> Presences for N {
+    fn presences(&self, scene: &Scene, pairs: &[(usize, usize)], out: &mut Vec<[f32; COUNT]>) {
+        self.with_work(scene, |w| self.presence(w, scene, pairs, out));
+    }
+}
+
+/// Who said the words: "you" and "me" point at different people for each.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum Voice {
+    /// A person said them to the robot: "me" is the person, "you" the robot (the camera).
+    #[default]
+    Person,
+    /// The robot said them to a person (its own words, heard to check them).
+    Robot,
+}
+
+/// How a listener hears: the soft listener's distance scale and the lead it needs, where
+/// the person is (`frame`), what the image's vertical axis means, and who spoke.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Hearing {
+    pub sigma: f32,
+    pub min_lead: f32,
+    pub frame: Frame,
+    pub layout: Layout,
+    pub voice: Voice,
+}
+
+/// Why an answer names no object.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Reason {
+    /// Several objects fit about equally (or a plural was said).
+    Ambiguous,
+    /// No object fits the words.
+    NothingFits,
+    /// The words name a class the scene does not have.
+    NotSeen,
+    /// No word for an object was heard at all.
+    NoObject,
+}
+
+impl Reason {
+    /// The name used in the API.
+    pub fn name(self) -> &'static str {
+        match self {
+            Reason::Ambiguous => "ambiguous",
+            Reason::NothingFits => "nothing fits",
+            Reason::NotSeen => "not seen",
+            Reason::NoObject => "no object",
+        }
+    }
+}
+
+/// The answer to an utterance.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Answer {
+    /// The listener's verdict over the candidates.
+    pub resolution: Resolution,
+    /// Why there is no referent (None when there is one).
+    pub reason: Option<Reason>,
+    /// A class the words name that the scene does not have (the object's or a reference's).
+    pub missing: Option<String>,
+}
+
+/// A listener of one scene: soft (with the networks' RPN) and strict at once.
+pub struct Ear<'a, N: Presences> {
+    /// The networks of the soft listener; None for the strict listener alone.
+    pub nets: Option<&'a N>,
+    pub scene: &'a Scene,
+    pub hearing: Hearing,
+}
+
+type Pair = (Vec<f32>, Vec<f32>);
+
+impl<N: Presences> Ear<'_, N> {
+    /// The objects of class `key`; every object for None ("the one ..."); none for a class
+    /// the scene does not have.
+    pub fn members(&self, key: Option<&str>) -> Vec<usize> {
+        let n = self.scene.len();
+        match key {
+            None => (0..n).collect(),
+            Some(k) => match self.scene.class_of_key(k) {
+                Some(c) => (0..n).filter(|&o| self.scene.class(o) == c).collect(),
+                None => Vec::new(),
+            },
+        }
+    }
+
+    /// Both listeners' scores of every candidate of `phrase` (the objects of its class).
+    pub fn hear(&self, phrase: &Phrase) -> Scores {
+        let candidates = self.members(phrase.class.as_deref());
+        let mut soft = vec![1.0f32; candidates.len()];
+        let mut strict = vec![1.0f32; candidates.len()];
+        for q in &phrase.qualifiers {
+            let (s, t) = self.qualifier(q, &candidates);
+            for (k, (a, b)) in s.iter().zip(&t).enumerate() {
+                soft[k] *= a;
+                strict[k] *= b;
+            }
+        }
+        Scores {
+            soft: candidates.iter().copied().zip(soft).collect(),
+            strict: candidates.iter().copied().zip(strict).collect(),
+        }
+    }
+
+    /// The objects a reference phrase means, for the soft and the strict listener: the one
+    /// it singles out when it does, else every candidate that fits it at all.
+    pub fn references(&self, phrase: &Phrase) -> (Vec<usize>, Vec<usize>) {
+        let s = self.hear(phrase);
+        if phrase.qualifiers.is_empty() {
+            let all: Vec<usize> = s.soft.iter().map(|e| e.0).collect();
+            return (all.clone(), all);
+        }
+        let pick = |scores: &[(usize, f32)], lead: f32| match decide(scores.to_vec(), lead).referent
+        {
+            Some(r) => vec![r],
+            None => scores.iter().filter(|e| e.1 > 0.0).map(|e| e.0).collect(),
+        };
+        (pick(&s.soft, self.hearing.min_lead), pick(&s.strict, 0.0))
+    }
+
+    /// The frame a side is in: the person's when it is theirs (or nobody's), the camera's
+    /// when it is the robot's.
+    fn side_frame(&self, who: Option<Person>) -> Frame {
+        if self.is_robot(who) {
+            Frame::Camera
+        } else {
+            self.hearing.frame
+        }
+    }
+
+    /// Whether `who` (a person word, as said) is the robot.
+    fn is_robot(&self, who: Option<Person>) -> bool {
+        matches!(
+            (who, self.hearing.voice),
+            (Some(Person::Addressee), Voice::Person) | (Some(Person::Speaker), Voice::Robot)
+        )
+    }
+
+    fn qualifier(&self, q: &Qualifier, candidates: &[usize]) -> Pair {
+        let (scene, layout) = (self.scene, self.hearing.layout);
+        match q {
+            Qualifier::Position(p, who) => {
+                position(scene, candidates, p.in_frame(self.side_frame(*who), layout))
+            }
+            Qualifier::Middle(axis) => middle(scene, candidates, *axis),
+            Qualifier::Relations {
+                relations,
+                reference,
+            } => {
+                let (soft_refs, strict_refs) = self.references(reference);
+                let camera: Vec<Relation> = relations
+                    .iter()
+                    .map(|r| r.in_frame(self.hearing.frame))
+                    .collect();
+                (
+                    self.soft_relations(candidates, &camera, &soft_refs),
+                    self.strict_relations(candidates, &camera, &strict_refs),
+                )
+            }
+            Qualifier::Nearest(l) | Qualifier::Farthest(l) => {
+                let far = matches!(q, Qualifier::Farthest(_));
+                match l {
+                    Landmark::Object(ph) => {
+                        let (s, t) = self.references(ph);
+                        (
+                            to_objects(scene, candidates, &s, far).0,
+                            to_objects(scene, candidates, &t, far).1,
+                        )
+                    }
+                    Landmark::Person(p) => {
+                        let facing =
+                            !self.is_robot(Some(*p)) && self.hearing.frame == Frame::Facing;
+                        to_person(scene, candidates, facing, far)
+                    }
+                }
+            }
+            Qualifier::Between(a, b) => {
+                let ((sa, ta), (sb, tb)) = (self.references(a), self.references(b));
+                (
+                    between(scene, candidates, &sa, &sb).0,
+                    between(scene, candidates, &ta, &tb).1,
+                )
+            }
+        }
+    }
+
+    /// The soft listener's relation scores (0 without networks).
+    fn soft_relations(&self, candidates: &[usize], rels: &[Relation], refs: &[usize]) -> Vec<f32> {
+        let Some(nets) = self.nets else {
+            return vec![0.0; candidates.len()];
+        };
+        let scene = self.scene;
+        let pairs: Vec<(usize, usize)> = candidates
+            .iter()
+            .flat_map(|&o| refs.iter().filter(move |&&v| v != o).map(move |&v| (o, v)))
+            .collect();
+        let mut p: Vec<[f32; COUNT]> = Vec::with_capacity(pairs.len());
+        if !pairs.is_empty() {
+            nets.presences(scene, &pairs, &mut p);
+        }
+        let depth = scene.depth().is_some();
+        let mut out = vec![0.0f32; candidates.len()];
+        let mut k = 0;
+        for (slot, &o) in out.iter_mut().zip(candidates) {
+            for &v in refs.iter().filter(|&&v| v != o) {
+                let heard = heard_presence(p[k], self.hearing.layout, depth);
+                let fit: f32 = rels.iter().map(|r| fitted(heard[r.index()])).product();
+                *slot = slot.max(fit * (-distance(scene, o, v) / self.hearing.sigma).exp());
+                k += 1;
+            }
+        }
+        out
+    }
+
+    fn strict_relations(
+        &self,
+        candidates: &[usize],
+        rels: &[Relation],
+        refs: &[usize],
+    ) -> Vec<f32> {
+        let (scene, layout) = (self.scene, self.hearing.layout);
+        candidates
+            .iter()
+            .map(|&o| {
+                let holds = refs
+                    .iter()
+                    .any(|&v| v != o && rels.iter().all(|&r| heard_rule(scene, layout, r, o, v)));
+                f32::from(u8::from(holds))
+            })
+            .collect()
+    }
+
+    /// The answer to what a person said (`strict`: by the rules alone).
+    pub fn answer(&self, parsed: &Parsed, strict: bool) -> Answer {
+        let phrase = &parsed.phrase;
+        let nothing = |reason, missing| Answer {
+            resolution: decide(Vec::new(), 0.0),
+            reason: Some(reason),
+            missing,
+        };
+        if !parsed.heard_object {
+            return nothing(Reason::NoObject, None);
+        }
+        if let Some(m) = missing_class(self.scene, phrase) {
+            // No object of that class: every candidate (none, when it is the object's own
+            // class) scores 0.
+            let scores = self.hear(phrase);
+            let scores = if strict { scores.strict } else { scores.soft };
+            return Answer {
+                resolution: Resolution {
+                    referent: None,
+                    score: 0.0,
+                    lead: 0.0,
+                    scores: scores.into_iter().map(|(o, _)| (o, 0.0)).collect(),
+                    fits: false,
+                },
+                reason: Some(Reason::NotSeen),
+                missing: Some(m),
+            };
+        }
+        let scores = self.hear(phrase);
+        let (scores, lead) = if strict {
+            (scores.strict, 0.0)
+        } else {
+            (scores.soft, self.hearing.min_lead)
+        };
+        let several = phrase.plural && scores.iter().filter(|e| e.1 > 0.0).count() > 1;
+        let mut resolution = decide(scores, lead);
+        if several {
+            resolution.referent = None;
+        }
+        let reason = match (resolution.referent, resolution.fits) {
+            (Some(_), _) => None,
+            (None, true) => Some(Reason::Ambiguous),
+            (None, false) => Some(Reason::NothingFits),
+        };
+        Answer {
+            resolution,
+            reason,
+            missing: None,
+        }
+    }
+}
+
+/// The first class `phrase` (or a reference in it) names that the scene does not have.
+pub fn missing_class(scene: &Scene, phrase: &Phrase) -> Option<String> {
+    if let Some(k) = &phrase.class {
+        if scene.class_of_key(k).is_none() {
+            return Some(k.clone());
+        }
+    }
+    phrase.qualifiers.iter().find_map(|q| match q {
+        Qualifier::Relations { reference, .. } => missing_class(scene, reference),
+        Qualifier::Nearest(Landmark::Object(p)) | Qualifier::Farthest(Landmark::Object(p)) => {
+            missing_class(scene, p)
+        }
+        Qualifier::Between(a, b) => missing_class(scene, a).or_else(|| missing_class(scene, b)),
+        _ => None,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::grammar::parse::parse;
+    use crate::nets::testnet::{scene, RuleNet};
+
+    fn ear<'a>(s: &'a Scene, frame: Frame) -> Ear<'a, RuleNet> {
+        Ear {
+            nets: Some(&RuleNet),
+            scene: s,
+            hearing: Hearing {
+                sigma: 0.3,
+                min_lead: 0.1,
+                frame,
+                layout: Layout::Image,
+                voice: Voice::Person,
+            },
+        }
+    }
+
+    fn table() -> Scene {
+        // Two bananas (left, right), a cup left of the right banana, a book.
+        scene(
+            &[
+                [0.05, 0.40, 0.10, 0.10],
+                [0.80, 0.40, 0.10, 0.10],
+                [0.62, 0.42, 0.08, 0.08],
+                [0.35, 0.70, 0.20, 0.15],
+            ],
+            &["banana", "banana", "cup", "book"],
+        )
+    }
+
+    fn heard(s: &Scene, text: &str, frame: Frame) -> Answer {
+        let keys: Vec<&str> = s.names().iter().map(String::as_str).collect();
+        let e = ear(s, frame);
+        e.answer(&parse(text, &keys), false)
+    }
+
+    #[test]
+    fn what_people_say_is_resolved_or_explained() {
+        let s = table();
+        let at = |t: &str| heard(&s, t, Frame::Camera);
+        assert_eq!(at("the left banana").resolution.referent, Some(0));
+        assert_eq!(
+            at("hand me the banana on the right please")
+                .resolution
+                .referent,
+            Some(1)
+        );
+        assert_eq!(
+            at("the banana next to the cup").resolution.referent,
+            Some(1)
+        );
+        assert_eq!(at("the banana").reason, Some(Reason::Ambiguous));
+        assert_eq!(at("the bananas").reason, Some(Reason::Ambiguous));
+        assert_eq!(at("the cup").resolution.referent, Some(2));
+        let mug = at("the mug");
+        assert_eq!(
+            (mug.reason, mug.missing.as_deref()),
+            (Some(Reason::NotSeen), Some("mug"))
+        );
+        assert_eq!(at("hello").reason, Some(Reason::NoObject));
+        let beside = at("the banana next to the mug");
+        assert_eq!(
+            (beside.reason, beside.missing.as_deref()),
+            (Some(Reason::NotSeen), Some("mug"))
+        );
+        assert_eq!(at("").reason, Some(Reason::NoObject));
+        // The reference's own qualifier first: the cup is left of the right banana.
+        assert_eq!(
+            at("the cup to the left of the banana on the right")
+                .resolution
+                .referent,
+            Some(2)
+        );
+        // Facing the camera, the person's left is the image's right.
+        assert_eq!(
+            heard(&s, "the left banana", Frame::Facing)
+                .resolution
+                .referent,
+            Some(1)
+        );
+        // "your left", said by that person, is the robot's: the camera's left.
+        assert_eq!(
+            heard(&s, "the banana on your left", Frame::Facing)
+                .resolution
+                .referent,
+            Some(0)
+        );
+    }
+}

@@ -1,0 +1,144 @@
+//! Nearest, farthest and between.
+//!
+//! * **Nearest to an object**: each candidate's distance to the nearest object the landmark
+//!   phrase means (between box centres, normalised units), ranked like a position from the
+//!   smallest, with the candidate's size (the square root of its box area) as its extent:
+//!   the nearest scores 1, the others `exp(-gap)`; strict when the runner-up is at least
+//!   [`super::POSITION_GAP`] sizes farther. "next to", "beside", "near", "by", "close to",
+//!   "nearest to" and "closest to" all mean this.
+//! * **Farthest**: the same from the largest distance ("far from", "farthest from").
+//! * **Nearest to a person**: nearness to the camera (measured depth, else the bottom edge:
+//!   lower in the image is nearer), reversed for a person facing the camera.
+//! * **Between A and B**: a candidate's centre projected on the segment from an A's centre
+//!   to a B's lies a share t along it and at a distance p from it: the strict rule holds for
+//!   0.1 <= t <= 0.9 and p <= half the segment's length; the soft score is `exp(-(p + o) /
+//!   (0.5 L))`, `o` how far the projection falls outside the segment, L its length. The best
+//!   pair of A and B counts.
+
+use super::position::{along, ranked, Entry};
+use crate::scene::Scene;
+
+/// The distance between two objects' box centres.
+pub fn distance(scene: &Scene, a: usize, b: usize) -> f32 {
+    nalgebra::distance(&scene.centre(a), &scene.centre(b))
+}
+
+fn size(scene: &Scene, o: usize) -> f32 {
+    scene.area(o).sqrt()
+}
+
+/// Soft and strict scores of "the candidate nearest (`farthest`: farthest from) an object of
+/// `landmarks`". A candidate with no landmark but itself scores 0.
+pub fn to_objects(
+    scene: &Scene,
+    candidates: &[usize],
+    landmarks: &[usize],
+    farthest: bool,
+) -> (Vec<f32>, Vec<f32>) {
+    let mut order: Vec<Entry> = candidates
+        .iter()
+        .filter_map(|&o| {
+            let d = landmarks
+                .iter()
+                .filter(|&&v| v != o)
+                .map(|&v| distance(scene, o, v))
+                .reduce(f32::min)?;
+            Some((o, if farthest { -d } else { d }, size(scene, o)))
+        })
+        .collect();
+    order.sort_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)));
+    ranked(candidates, &order, 0)
+}
+
+/// Soft and strict scores of "the candidate nearest (`farthest`) to a person": `facing` for
+/// a person across from the camera.
+pub fn to_person(
+    scene: &Scene,
+    candidates: &[usize],
+    facing: bool,
+    farthest: bool,
+) -> (Vec<f32>, Vec<f32>) {
+    let mut order = along(scene, candidates, crate::grammar::Axis::Depth);
+    if facing != farthest {
+        order.reverse();
+    }
+    ranked(candidates, &order, 0)
+}
+
+/// Soft and strict scores of "the candidate between an object of `a` and one of `b`".
+pub fn between(
+    scene: &Scene,
+    candidates: &[usize],
+    a: &[usize],
+    b: &[usize],
+) -> (Vec<f32>, Vec<f32>) {
+    let mut soft = Vec::with_capacity(candidates.len());
+    let mut strict = Vec::with_capacity(candidates.len());
+    for &o in candidates {
+        let c = scene.centre(o);
+        let (mut best, mut holds) = (0.0f32, false);
+        for &u in a.iter().filter(|&&u| u != o) {
+            for &v in b.iter().filter(|&&v| v != o && v != u) {
+                let (pu, pv) = (scene.centre(u), scene.centre(v));
+                let seg = pv - pu;
+                let len = seg.norm();
+                if len <= 1e-6 {
+                    continue;
+                }
+                let t = (c - pu).dot(&seg) / (len * len);
+                // Off the line by p; off the segment by `to_segment` (p inside it).
+                let p = (c - (pu + seg * t)).norm();
+                let to_segment = (c - (pu + seg * t.clamp(0.0, 1.0))).norm();
+                best = best.max((-to_segment / (0.5 * len)).exp());
+                holds |= (0.1..=0.9).contains(&t) && p <= 0.5 * len;
+            }
+        }
+        soft.push(best);
+        strict.push(f32::from(u8::from(holds)));
+    }
+    (soft, strict)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::nets::testnet::scene;
+
+    fn row() -> Scene {
+        // A book, two cups (one beside it, one far), a plate far right.
+        scene(
+            &[
+                [0.30, 0.40, 0.10, 0.10],
+                [0.45, 0.40, 0.08, 0.08],
+                [0.85, 0.40, 0.08, 0.08],
+                [0.10, 0.40, 0.10, 0.10],
+            ],
+            &["book", "cup", "cup", "plate"],
+        )
+    }
+
+    #[test]
+    fn nearest_and_farthest_need_a_clear_margin() {
+        let s = row();
+        assert_eq!(to_objects(&s, &[1, 2], &[0], false).1, vec![1.0, 0.0]);
+        assert_eq!(to_objects(&s, &[1, 2], &[0], true).1, vec![0.0, 1.0]);
+        // No landmark but itself: nothing.
+        assert_eq!(to_objects(&s, &[0], &[0], false).0, vec![0.0]);
+        // Nearest to a person beside the camera: the lowest bottom edge.
+        let t = scene(
+            &[[0.1, 0.1, 0.1, 0.1], [0.5, 0.6, 0.1, 0.1]],
+            &["cup", "cup"],
+        );
+        assert_eq!(to_person(&t, &[0, 1], false, false).1, vec![0.0, 1.0]);
+        assert_eq!(to_person(&t, &[0, 1], true, false).1, vec![1.0, 0.0]);
+    }
+
+    #[test]
+    fn between_two_objects() {
+        let s = row();
+        // The book lies between the plate and the first cup; the far cup does not.
+        let (soft, strict) = between(&s, &[0, 2], &[3], &[1]);
+        assert_eq!(strict, vec![1.0, 0.0]);
+        assert!(soft[0] > 0.9 && soft[1] < soft[0]);
+    }
+}
