@@ -22,7 +22,14 @@ SWAP = {
     "in_front_of": "behind",
     "behind": "in_front_of",
 }
-SIDE = {"left": "right", "right": "left", "top": "top", "bottom": "bottom"}
+SIDE = {
+    "left": "right",
+    "right": "left",
+    "top": "top",
+    "bottom": "bottom",
+    "small": "small",
+    "big": "big",
+}
 
 
 def random_scene(seed: int) -> tuple[np.ndarray, list[str]]:
@@ -192,7 +199,12 @@ def test_a_much_better_expression_wins_after_switch_after_frames() -> None:
     # Four cups in a row: the second from the left. Then it is lifted above the others:
     # "the cup at the top" is shorter; it takes over after switch_after frames.
     cups = np.array(
-        [[0.1, 0.4, 0.18, 0.5], [0.3, 0.4, 0.38, 0.5], [0.5, 0.4, 0.58, 0.5], [0.7, 0.4, 0.78, 0.5]],
+        [
+            [0.1, 0.4, 0.18, 0.5],
+            [0.3, 0.4, 0.38, 0.5],
+            [0.5, 0.4, 0.58, 0.5],
+            [0.7, 0.4, 0.78, 0.5],
+        ],
         dtype=np.float32,
     )
     labels, ids = ["cup"] * 4, [0, 1, 2, 3]

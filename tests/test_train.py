@@ -325,3 +325,24 @@ def test_default_model_is_bundled_and_trained_on_vrd_and_25vrd() -> None:
     # Written with sorted keys: the bytes round-trip exactly.
     path = Path(refexp.__file__).parent / "weights" / "default.safetensors"
     assert m.to_bytes() == path.read_bytes()
+
+
+def test_the_learned_method_on_the_bundled_model_warns_once(
+    monkeypatch: pytest.MonkeyPatch, toy_model: refexp.Model
+) -> None:
+    import warnings
+
+    import refexp.model
+
+    monkeypatch.setattr(refexp.model, "_warned_learned", False)
+    scene = [[0.05, 0.4, 0.1, 0.1], [0.5, 0.4, 0.1, 0.1], [0.8, 0.4, 0.1, 0.1]]
+    labels = ["cup", "book", "cup"]
+    with pytest.warns(refexp.LearnedMethodWarning, match="method='checked'"):
+        refexp.describe(scene, labels, 0, box_format="xywh", method="learned")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        # Once per process; never for the checked speaker or for other networks.
+        refexp.describe(scene, labels, 0, box_format="xywh", method="learned")
+        monkeypatch.setattr(refexp.model, "_warned_learned", False)
+        refexp.describe(scene, labels, 0, box_format="xywh")
+        refexp.describe(scene, labels, 0, box_format="xywh", method="learned", model=toy_model)

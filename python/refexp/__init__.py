@@ -42,6 +42,7 @@ from .describe import FRAMES, METHODS, describe, describe_all, describe_batch
 from .errors import (
     DetectorError,
     InputError,
+    LearnedMethodWarning,
     MissingExtraError,
     ModelError,
     ModelNotFoundError,
@@ -49,9 +50,9 @@ from .errors import (
     SceneFileError,
 )
 from .listen import Clarification, Resolution, clarify, resolve, resolve_strict
-from .phrase import MAX_UTTERANCE_CHARS, Phrase, parse
 from .model import Model, rule_relations
 from .options import Options
+from .phrase import MAX_UTTERANCE_CHARS, Phrase, parse
 from .scene import Scene
 from .speaker import Speaker
 
@@ -81,17 +82,18 @@ __all__ = [
     "MIRRORED",
     "PHRASES",
     "RELATIONS",
-    "Phrase",
     "Clarification",
     "Detections",
     "DetectorError",
     "Expression",
     "InputError",
+    "LearnedMethodWarning",
     "MissingExtraError",
     "Model",
     "ModelError",
     "ModelNotFoundError",
     "Options",
+    "Phrase",
     "RefexpError",
     "Resolution",
     "Scene",

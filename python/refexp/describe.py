@@ -82,7 +82,7 @@ def describe(
     if target is None:
         raise InputError("describe needs the target index: describe(boxes, labels, target)")
     prepared = _refexp.Scene(*scene_args(boxes, labels, scene))
-    return prepared.describe(compiled(model), target, opts)
+    return prepared.describe(compiled(model, opts), target, opts)
 
 
 def describe_all(
@@ -98,7 +98,7 @@ def describe_all(
     opts, scene = split(kwargs, options, "describe_all")
     boxes, labels, _ = unpack(boxes, labels, None, scene)
     prepared = _refexp.Scene(*scene_args(boxes, labels, scene))
-    return prepared.describe_all(compiled(model), opts)
+    return prepared.describe_all(compiled(model, opts), opts)
 
 
 def describe_batch(
@@ -124,7 +124,7 @@ def describe_batch(
     if "depth" in scene:
         raise InputError("describe_batch takes depth per scene: (boxes, labels, target, depth)")
     return _refexp.describe_batch(
-        compiled(model),
+        compiled(model, opts),
         [
             tuple(as_array(v) if k != 2 else v for k, v in enumerate(item))
             for item in _items(scenes)

@@ -9,6 +9,7 @@ from __future__ import annotations
 __all__ = [
     "DetectorError",
     "InputError",
+    "LearnedMethodWarning",
     "MissingExtraError",
     "ModelError",
     "ModelNotFoundError",
@@ -50,3 +51,9 @@ class MissingExtraError(RefexpError, ImportError):
     def __init__(self, what: str, extra: str) -> None:
         self.extra = extra
         super().__init__(f"{what} needs the '{extra}' extra: pip install 'refexp[{extra}]'")
+
+
+class LearnedMethodWarning(UserWarning):
+    """``method="learned"`` (the paper's method) with the bundled model: its words are found
+    by an outside listener far less often than the checked speaker's, and less often than
+    naming the nearest object (docs/evaluation.md). Said once per process."""

@@ -42,6 +42,7 @@ class.
 
 from __future__ import annotations
 
+import functools
 import json
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
@@ -127,12 +128,18 @@ class Resolution:
     scores: dict[int, float] = field(default_factory=dict)
     lead: float = 0.0
     reason: str | None = None
-    understood: Phrase | None = None
     said: str = ""
     ignored: tuple[str, ...] = ()
     missing: str | None = None
     suggestion: str | None = None
     truncated: bool = False
+    #: The understood phrase as the engine's JSON, decoded on first use of ``understood``.
+    phrase_json: str | None = field(default=None, repr=False)
+
+    @property
+    def understood(self) -> Phrase | None:
+        """What the words say of the object (see the class docs)."""
+        return None if self.phrase_json is None else _phrase_of(self.phrase_json)
 
     @property
     def form(self) -> str | None:
@@ -177,13 +184,19 @@ def hear(
         dict(d["scores"]),
         d["lead"],
         d["reason"],
-        Phrase._from_json(json.loads(d["phrase"])),
         d["said"],
         tuple(d["ignored"]),
         d["missing"],
         d["suggestion"],
         d["truncated"],
+        d["phrase"],
     )
+
+
+@functools.lru_cache(maxsize=4096)
+def _phrase_of(text: str) -> Phrase:
+    """A `Phrase` from the engine's JSON (phrases are immutable, so they are shared)."""
+    return Phrase._from_json(json.loads(text))
 
 
 def resolve(
@@ -341,7 +354,7 @@ def _a(word: str) -> str:
 
 
 def _listed(items: list[str], last: str) -> str:
-    """"a, b or c"."""
+    """ "a, b or c"."""
     if len(items) <= 1:
         return "".join(items)
     return ", ".join(items[:-1]) + f" {last} " + items[-1]

@@ -5,6 +5,7 @@ from __future__ import annotations
 import hashlib
 import os
 import threading
+import warnings
 from collections.abc import Sequence
 from importlib import resources
 from pathlib import Path
@@ -14,7 +15,7 @@ import numpy as np
 
 from . import _refexp
 from ._convert import as_array
-from .errors import InputError, ModelError, ModelNotFoundError
+from .errors import InputError, LearnedMethodWarning, ModelError, ModelNotFoundError
 
 __all__ = ["DEFAULT_MODEL_FILE", "Model", "compiled", "pairs", "rule_relations"]
 
@@ -224,9 +225,33 @@ def _relation_index(r: Any) -> int:
         raise InputError(f"relations must be indices or relation keys, got {r!r}") from None
 
 
-def compiled(model: Model | None) -> _refexp.Model:
-    """The compiled networks of ``model`` (default: the bundled model)."""
-    return (model if model is not None else Model.default())._core
+_warned_learned = False
+
+
+def compiled(model: Model | None, options: Any = None) -> _refexp.Model:
+    """The compiled networks of ``model`` (default: the bundled model). Speaking with
+    ``options`` whose method is ``"learned"`` on the bundled model warns once
+    (`refexp.LearnedMethodWarning`)."""
+    m = model if model is not None else Model.default()
+    if options is not None and options.method == "learned":
+        _warn_learned(m)
+    return m._core
+
+
+def _warn_learned(m: Model) -> None:
+    global _warned_learned
+    if _warned_learned or m.content_hash != Model.default().content_hash:
+        return
+    _warned_learned = True
+    warnings.warn(
+        "method='learned' with the bundled model: the paper's method needs single-label "
+        "relation networks like the paper's, and with the bundled multi-label ones an outside "
+        "listener finds its words less often than the nearest object's (docs/evaluation.md). "
+        "Use method='checked' (the default), or the paper's own networks "
+        "(refexp convert-keras) for the paper's method.",
+        LearnedMethodWarning,
+        stacklevel=4,
+    )
 
 
 def pairs(

@@ -1,9 +1,9 @@
 """`Options`: every setting of a call in one frozen, validated value.
 
 ``refexp.Options(method="checked", threshold=0.5, sigma=0.3, min_lead=None, frame="camera",
-personal=False, view="image")``; each setting is checked when the value is made, and an error names it
-(``InputError: sigma must be a number, got str 'a'``). Every function takes ``options=`` and
-the same settings as keyword shortcuts: ``describe(..., min_lead=0.3)`` is
+personal=False, view="image")``; each setting is checked when the value is made, and an
+error names it (``InputError: sigma must be a number, got str 'a'``). Every function takes
+``options=`` and the same settings as keyword shortcuts: ``describe(..., min_lead=0.3)`` is
 ``describe(..., options=Options(min_lead=0.3))``, and shortcuts given beside ``options``
 override it.
 

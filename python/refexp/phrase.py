@@ -22,7 +22,7 @@ from ._refexp import MAX_UTTERANCE_CHARS
 __all__ = ["MAX_UTTERANCE_CHARS", "SIDES", "Parsed", "Phrase", "Qualifier", "parse"]
 
 #: The side each (axis, counted from the far end) names: x from the left or the right, y from
-#: the top or the bottom, depth from the front or the back.
+#: the top or the bottom, depth from the front or the back, size from the small or the big end.
 SIDES = {
     ("x", False): "left",
     ("x", True): "right",
@@ -30,6 +30,8 @@ SIDES = {
     ("y", True): "bottom",
     ("depth", False): "front",
     ("depth", True): "back",
+    ("size", False): "small",
+    ("size", True): "big",
 }
 _PEOPLE = {"Speaker": "speaker", "Addressee": "addressee"}
 
@@ -49,10 +51,10 @@ class Qualifier:
             of its class nearest to / farthest from ``references[0]``, or from ``person``),
             ``"between"`` (between an object of ``references[0]`` and one of
             ``references[1]``).
-        side: for a position: ``"left"``, ``"right"``, ``"top"``, ``"bottom"``, ``"front"``
-            or ``"back"``, the end counted from.
+        side: for a position: ``"left"``, ``"right"``, ``"top"``, ``"bottom"``, ``"front"``,
+            ``"back"``, ``"small"`` or ``"big"``, the end counted from.
         rank: for a position: 0 for the extreme one, 1 for the second from that side, ...
-        axis: ``"x"``, ``"y"`` or ``"depth"`` for a position or the middle.
+        axis: ``"x"``, ``"y"``, ``"depth"`` or ``"size"`` for a position or the middle.
         person: whose side or distance the words name: ``"speaker"`` ("my left", "nearest
             to me") or ``"addressee"`` ("your left", "nearest to you"); None when nobody's.
         relations: the relation keys said (``"left_of"``, ...), in the frame they were said in.
@@ -79,7 +81,9 @@ class Qualifier:
             return cls("middle", axis=str(body).lower())
         if kind == "Relations":
             rels = tuple(_snake(r) for r in body["relations"])
-            return cls("relations", relations=rels, references=(Phrase._from_json(body["reference"]),))
+            return cls(
+                "relations", relations=rels, references=(Phrase._from_json(body["reference"]),)
+            )
         if kind in ("Nearest", "Farthest"):
             ((what, landmark),) = body.items()
             if what == "Person":

@@ -69,14 +69,14 @@ class Scene:
     ) -> Expression:
         """`refexp.describe` of object ``target``."""
         opts, _ = split(settings, options, "Scene.describe", scene=False)
-        return self._core.describe(compiled(model), target, opts)
+        return self._core.describe(compiled(model, opts), target, opts)
 
     def describe_all(
         self, *, model: Model | None = None, options: Options | None = None, **settings: Any
     ) -> list[Expression]:
         """`refexp.describe_all` of the scene (settings as for `describe`)."""
         opts, _ = split(settings, options, "Scene.describe_all", scene=False)
-        return self._core.describe_all(compiled(model), opts)
+        return self._core.describe_all(compiled(model, opts), opts)
 
     def resolve(
         self, words: Any, *, model: Model | None = None, options: Options | None = None,

@@ -119,7 +119,7 @@ class Speaker:
         opts, scene = split(kwargs, options or self._options, "Speaker.describe")
         boxes, labels, target = unpack(boxes, labels, target, scene)
         return self._core.describe(
-            compiled(self._model),
+            compiled(self._model, opts),
             _refexp.Scene(*scene_args(boxes, labels, scene)),
             target,
             opts,

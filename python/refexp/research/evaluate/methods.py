@@ -5,13 +5,14 @@ object, a random candidate)."""
 from __future__ import annotations
 
 import random
+import warnings
 from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
 
 from ..._refexp import PHRASES, RELATIONS
-from ...errors import InputError
+from ...errors import InputError, LearnedMethodWarning
 from ...model import Model
 from .scenes import METHODS, BenchScene, Said
 
@@ -53,15 +54,18 @@ def described(
     from ...describe import describe_all
 
     def run(scene: BenchScene, targets: Sequence[int]) -> dict[int, Said | None]:
-        all_ = describe_all(
-            scene.boxes,
-            scene.labels,
-            box_format="xywh",
-            model=model,
-            threshold=threshold,
-            method=method,
-            min_lead=min_lead,
-        )
+        with warnings.catch_warnings():
+            # The benchmark measures the learned method on the bundled model on purpose.
+            warnings.simplefilter("ignore", LearnedMethodWarning)
+            all_ = describe_all(
+                scene.boxes,
+                scene.labels,
+                box_format="xywh",
+                model=model,
+                threshold=threshold,
+                method=method,
+                min_lead=min_lead,
+            )
         return {t: _from_expression(all_[t]) for t in targets}
 
     return run

@@ -38,6 +38,7 @@ def format_report(report: dict[str, Any]) -> str:
         f"{'method':10}{'listener':9}"
         + "".join(f"{o:>9}" for o in OUTCOMES)
         + f"{'  correct 95% CI':>18}{'natural':>9}{'by class':>9}{'mirror':>8}"
+        + f"{'words':>7}{'same cls':>9}{'amb ref':>8}"
     )
     for name, table in report["tables"].items():
         lines += ["", table_title(name, table), head]
@@ -49,9 +50,11 @@ def format_report(report: dict[str, Any]) -> str:
                 cells = (
                     "".join(f"{pct[o]:>8.1f}%" for o in OUTCOMES) + f"{f'[{lo:.1f}, {hi:.1f}]':>18}"
                 )
+                sp = r["speech"]
                 extra = (
                     f"{nat['exact_match']:>8.1f}%{nat['class_match']:>8.1f}%"
-                    f"{r['mirror_changed']:>7.1f}%"
+                    f"{r['mirror_changed']:>7.1f}%{sp['words_per_expression']:>7.1f}"
+                    f"{sp['same_class_references']:>8.1f}%{sp['ambiguous_references']:>8}"
                     if listener == "soft"
                     else ""
                 )
@@ -61,7 +64,9 @@ def format_report(report: dict[str, Any]) -> str:
         "soft: P(REL | o, v) x proximity from the judge model; strict: the paper's rules. "
         "natural: the (relation, reference) said matches a person's annotation of the "
         "target; by class: up to the reference's class; mirror: answers that changed "
-        "beyond left/right in the mirrored scene.",
+        "beyond left/right in the mirrored scene; words: mean words per expression; same "
+        "cls: expressions with a reference of the target's class; amb ref: expressions "
+        "with an ambiguous reference.",
     ]
     return "\n".join(lines)
 
@@ -106,19 +111,35 @@ def markdown_report(report: dict[str, Any]) -> str:
             )
         out.append("")
     out += [
-        "Forms said, and the expressions marked unique (% of targets; of those, % soft correct):",
+        "Forms said (% of targets):",
         "",
-        "| table | method | type | relation | relations | position | unique "
-        "| unique: soft correct |",
+        "| table | method | " + " | ".join(f.replace("_", " ") for f in FORMS) + " |",
+        "|---|---|" + "---|" * len(FORMS),
+    ]
+    for name, table in report["tables"].items():
+        for method, r in table["methods"].items():
+            f = r["forms"]
+            out.append(f"| {name} | {method} | " + " | ".join(f"{f[k]:.1f}" for k in FORMS) + " |")
+    out += [
+        "",
+        "How each method talks: the expressions marked unique (% of targets, and of those % "
+        "soft correct), the others (% soft wrong), the mean words per expression, the "
+        "expressions with a reference of the target's own class (%), and those with an "
+        "ambiguous reference (a count: said with no qualifier while its class has several "
+        "objects besides the target):",
+        "",
+        "<!-- talk-table -->",
+        "| table | method | unique | unique: soft correct | not unique: soft wrong | words "
+        "| same-class references | ambiguous references |",
         "|---|---|---|---|---|---|---|---|",
     ]
     for name, table in report["tables"].items():
         for method, r in table["methods"].items():
-            f, u = r["forms"], r["unique"]
+            u, nu, sp = r["unique"], r["not_unique"], r["speech"]
             out.append(
-                f"| {name} | {method} | "
-                + " | ".join(f"{f[k]:.1f}" for k in FORMS)
-                + f" | {u['share']:.1f} | {u['soft_correct']:.1f} |"
+                f"| {name} | {method} | {u['share']:.1f} | {u['soft_correct']:.1f} "
+                f"| {nu['soft_wrong']:.1f} | {sp['words_per_expression']:.1f} "
+                f"| {sp['same_class_references']:.1f} | {sp['ambiguous_references']} |"
             )
     out += [
         "",

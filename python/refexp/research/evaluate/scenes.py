@@ -27,7 +27,7 @@ __all__ = [
 
 METHODS = ("checked", "learned", "krreg", "nearest", "random")
 OUTCOMES = ("correct", "unclear", "wrong", "none")
-FORMS = ("type", "relation", "relations", "position")
+FORMS = ("type", "relation", "relations", "position", "next_to", "between", "to_you")
 #: What each relation becomes in a mirrored scene, where it changes (the engine's table).
 MIRROR = {k: m for k, m in zip(RELATIONS, MIRRORED) if k != m}
 SIGMAS = (0.1, 0.3, 1.0)

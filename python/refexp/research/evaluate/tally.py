@@ -10,10 +10,11 @@ from typing import Any
 
 import numpy as np
 
-from ..._refexp import RELATIONS
+from ..._refexp import RELATIONS, label_key
 from ...errors import InputError
 from ...listen import decide, resolve, resolve_strict
 from ...model import Model
+from ...phrase import Phrase, parse
 from .methods import Method
 from .scenes import FORMS, MARGINS, OUTCOMES, SIGMAS, BenchScene, Said
 
@@ -85,8 +86,11 @@ class MethodTally:
     said_match: Counter[str] = field(default_factory=Counter)
     mirror: Counter[str] = field(default_factory=Counter)
     forms: Counter[str] = field(default_factory=Counter)
-    # Soft outcomes of the expressions the method marked unique.
+    # Soft outcomes of the expressions the method marked unique, and of the others.
     unique: Counter[str] = field(default_factory=Counter)
+    not_unique: Counter[str] = field(default_factory=Counter)
+    # How it talks: expressions said, words, same-class and ambiguous references.
+    speech: Counter[str] = field(default_factory=Counter)
     # Per scene: targets, soft-correct, strict-correct (for the bootstrap).
     per_scene: list[tuple[int, int, int]] = field(default_factory=list)
 
@@ -125,7 +129,50 @@ class MethodTally:
                 "share": 100.0 * sum(self.unique.values()) / total,
                 "soft_correct": 100.0 * self.unique["correct"] / (sum(self.unique.values()) or 1),
             },
+            "not_unique": {
+                "share": 100.0 * sum(self.not_unique.values()) / total,
+                "soft_wrong": 100.0
+                * self.not_unique["wrong"]
+                / (sum(self.not_unique.values()) or 1),
+                "soft_correct": 100.0
+                * self.not_unique["correct"]
+                / (sum(self.not_unique.values()) or 1),
+            },
+            "speech": {
+                "said": self.speech["said"],
+                "words_per_expression": self.speech["words"] / (self.speech["said"] or 1),
+                "same_class_references": 100.0
+                * self.speech["same_class"]
+                / (self.speech["said"] or 1),
+                "ambiguous_references": self.speech["ambiguous"],
+            },
         }
+
+
+def _references(p: Phrase) -> list[Phrase]:
+    """Every reference phrase of a phrase, nested ones included."""
+    out: list[Phrase] = []
+    for q in p.qualifiers:
+        for r in q.references:
+            out += [r, *_references(r)]
+    return out
+
+
+def count_speech(tally: MethodTally, scene: BenchScene, said: Said) -> None:
+    """Counts how an expression talks: its words, whether a reference is of the target's own
+    class, and whether a reference is ambiguous: said with no qualifier of its own while its
+    class has several objects besides the target."""
+    keys = [label_key(v) for v in scene.labels]
+    phrase = parse(said.text, scene.labels).phrase
+    refs = _references(phrase)
+    tally.speech["said"] += 1
+    tally.speech["words"] += len(said.text.split())
+    tally.speech["same_class"] += any(r.label == keys[said.target] for r in refs)
+
+    def others(label: str | None) -> int:
+        return keys.count(label or "") - (label == keys[said.target])
+
+    tally.speech["ambiguous"] += any(others(r.label) > 1 and not r.qualifiers for r in refs)
 
 
 def judge_one(
@@ -177,6 +224,9 @@ def judge_one(
     tally.forms[said.form] += 1
     if said.unique:
         tally.unique[row["soft"]] += 1
+    else:
+        tally.not_unique[row["soft"]] += 1
+    count_speech(tally, scene, said)
     ok = flipped is not None and flipped.parts() == said.parts(mirrored=True)
     tally.mirror["same" if ok else "changed"] += 1
     return row

@@ -132,13 +132,17 @@ pub enum Axis {
     /// Near to far from the camera: measured depth, else the boxes' bottom edges (lower in the
     /// image is nearer). Counted from the front.
     Depth,
+    /// Small to big, by box area ("the big cup", "the smallest cup"). Counted from the small
+    /// end.
+    Size,
 }
 
 /// "the k-th from the left / right / top / bottom / front / back".
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
 pub struct Position {
     pub axis: Axis,
-    /// Counting from the right (X), from the bottom (Y) or from the back (Depth).
+    /// Counting from the right (X), from the bottom (Y), from the back (Depth) or from the big
+    /// end (Size).
     pub from_end: bool,
     /// 0 for the extreme one ("on the left"), 1 for "the second ... from the left", ...
     pub rank: usize,
@@ -157,6 +161,7 @@ impl Position {
         let turns = match self.axis {
             Axis::X | Axis::Depth => frame == Frame::Facing,
             Axis::Y => frame == Frame::Facing && layout == Layout::Table,
+            Axis::Size => false,
         };
         Position {
             from_end: self.from_end != turns,
@@ -177,7 +182,7 @@ pub enum Style {
     Adjective,
     /// "the middle cup" (three of the class in a row).
     Middle,
-    /// "the leftmost cup" (the extreme one of more than two).
+    /// "the leftmost cup", "the biggest cup" (the extreme one of more than two).
     Superlative,
 }
 

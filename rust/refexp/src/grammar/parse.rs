@@ -11,6 +11,7 @@
 //! qualifiers right after it ("the cup to the left of the book on the right": the book on the
 //! right), up to "and", which returns to the object's own qualifiers.
 
+use std::collections::{HashMap, HashSet};
 use std::sync::OnceLock;
 
 use super::label::normalise_text;
@@ -74,17 +75,29 @@ fn classes_of(keys: &[&str]) -> Vec<ClassWords> {
         .collect()
 }
 
-/// The wordings as word sequences, longest first.
-fn wordings() -> &'static [(Vec<&'static str>, Meaning)] {
-    static W: OnceLock<Vec<(Vec<&'static str>, Meaning)>> = OnceLock::new();
+/// The wordings as word sequences, by first word, longest first.
+type Wordings = HashMap<&'static str, Vec<(Vec<&'static str>, Meaning)>>;
+
+fn wordings() -> &'static Wordings {
+    static W: OnceLock<Wordings> = OnceLock::new();
     W.get_or_init(|| {
-        let mut v: Vec<(Vec<&str>, Meaning)> = WORDINGS
-            .iter()
-            .map(|(w, m)| (w.split(' ').collect(), *m))
-            .collect();
-        v.sort_by_key(|(w, _)| std::cmp::Reverse(w.len()));
-        v
+        let mut by: HashMap<&str, Vec<(Vec<&str>, Meaning)>> = HashMap::new();
+        for (w, m) in WORDINGS {
+            let words: Vec<&str> = w.split(' ').collect();
+            by.entry(words[0]).or_default().push((words, *m));
+        }
+        for v in by.values_mut() {
+            v.sort_by_key(|(w, _)| std::cmp::Reverse(w.len()));
+        }
+        by
     })
+}
+
+/// Whether `w` is a filler word ([`FILLERS`]).
+fn filler(w: &str) -> bool {
+    static F: OnceLock<HashSet<&'static str>> = OnceLock::new();
+    F.get_or_init(|| FILLERS.iter().copied().collect())
+        .contains(w)
 }
 
 struct Parser<'a> {
@@ -110,7 +123,12 @@ impl Parser<'_> {
                 let fits = n > 0
                     && self.tokens.len() >= i + n
                     && self.tokens[i..i + n].iter().zip(words).all(|(a, b)| a == b);
-                if fits && best.as_ref().is_none_or(|b| n > b.2) {
+                // The longest wins; of two as long, the class's own name over a plural form
+                // ("trees" is the class "trees" when the scene has one, not "tree"s).
+                let better = best
+                    .as_ref()
+                    .is_none_or(|b| n > b.2 || (n == b.2 && b.1 && !plural));
+                if fits && better {
                     best = Some((Some(c.key.clone()), plural, n));
                 }
             }
@@ -121,9 +139,17 @@ impl Parser<'_> {
         })
     }
 
+    /// Whether a noun starts at or after `i`, before the next wording.
+    fn noun_follows(&self, i: usize) -> bool {
+        (i..self.tokens.len())
+            .take_while(|&k| self.wording_at(k).is_none())
+            .any(|k| self.noun_at(k).is_some())
+    }
+
     /// The longest wording that starts at `i`, and its length in words.
     fn wording_at(&self, i: usize) -> Option<(Meaning, usize)> {
-        wordings().iter().find_map(|(w, m)| {
+        let first = self.tokens.get(i)?;
+        wordings().get(first.as_str())?.iter().find_map(|(w, m)| {
             let n = w.len();
             (self.tokens.len() >= i + n
                 && self.tokens[i..i + n]
@@ -150,7 +176,12 @@ impl Parser<'_> {
                 return None;
             }
             if let Some(n) = self.noun_at(i) {
-                break n;
+                // A request word that is also a class ("hand me the cup", "can you ..."): the
+                // noun only when no other noun follows.
+                let request = filler(self.tokens[i].as_str());
+                if !(request && self.noun_follows(i + n.2)) {
+                    break n;
+                }
             }
             if depth > 0 && self.wording_at(i).is_some() && i > start {
                 return None;
@@ -178,6 +209,14 @@ impl Parser<'_> {
         for w in pre {
             let w = w.as_str();
             if let Some(&(_, axis, from_end, rank)) = PLACE_WORDS.iter().find(|p| p.0 == w) {
+                // "the second biggest cup", "the third leftmost cup": the ordinal's rank.
+                let rank = match (rank, ordinal) {
+                    (Some(_), Some((r, false))) => {
+                        ordinal = None;
+                        Some(r)
+                    }
+                    _ => rank,
+                };
                 phrase.qualifiers.push(match rank {
                     Some(rank) => Qualifier::Position(
                         Position {
@@ -201,7 +240,7 @@ impl Parser<'_> {
                 phrase
                     .qualifiers
                     .push(Qualifier::Farthest(Landmark::Person(Person::Speaker)));
-            } else if w.parse::<f64>().is_ok() || !FILLERS.contains(&w) {
+            } else if w.parse::<f64>().is_ok() || !filler(w) {
                 self.ignored.push(w.to_string());
             }
         }
@@ -267,7 +306,7 @@ impl Parser<'_> {
                 }
                 _ => {
                     let w = self.tokens[i].as_str();
-                    if !FILLERS.contains(&w) {
+                    if !filler(w) {
                         self.ignored.push(w.to_string());
                     }
                     i += 1;
@@ -305,7 +344,7 @@ impl Parser<'_> {
         // "nearest to me", "closest to you".
         let person = (i..i + 2).find_map(|k| self.is_person(k).map(|p| (p, k)));
         if let (Meaning::Nearest | Meaning::Farthest, Some((who, k))) = (m, person) {
-            if (i..k).all(|j| FILLERS.contains(&self.tokens[j].as_str())) {
+            if (i..k).all(|j| filler(self.tokens[j].as_str())) {
                 let l = Landmark::Person(who);
                 phrase.qualifiers.push(if m == Meaning::Nearest {
                     Qualifier::Nearest(l)
@@ -318,9 +357,7 @@ impl Parser<'_> {
         let Some((first, mut j)) = self.phrase(i, depth + 1) else {
             // No noun of the scene after the wording: the next word that is not a filler is
             // the noun heard ("next to the mug"), a class the scene does not have.
-            let Some(k) =
-                (i..self.tokens.len()).find(|&k| !FILLERS.contains(&self.tokens[k].as_str()))
-            else {
+            let Some(k) = (i..self.tokens.len()).find(|&k| !filler(self.tokens[k].as_str())) else {
                 // Nothing after a relation ("the cup on the left of"): its side, as a
                 // position among the class.
                 if let [r] = relations[..] {
@@ -416,7 +453,7 @@ pub fn parse(text: &str, keys: &[&str]) -> Parsed {
             let noun = guess_noun(&tokens);
             let mut ignored: Vec<String> = tokens
                 .iter()
-                .filter(|w| !FILLERS.contains(&w.as_str()) && Some(*w) != noun.as_ref())
+                .filter(|w| !filler(w.as_str()) && Some(*w) != noun.as_ref())
                 .cloned()
                 .collect();
             ignored.dedup();
@@ -451,7 +488,7 @@ fn guess_noun(tokens: &[String]) -> Option<String> {
         .rev()
         .find(|w| {
             let w = w.as_str();
-            !FILLERS.contains(&w)
+            !filler(w)
                 && !PLACE_WORDS.iter().any(|p| p.0 == w)
                 && !RANK_WORDS.iter().any(|p| p.0 == w)
                 && !LAST.contains(&w)
@@ -524,6 +561,15 @@ mod tests {
             Some("wine glass")
         );
         assert_eq!(p("this one on the left").phrase.class, None);
+        // Labels that are request words, or another label's plural.
+        let keys = ["hand", "cup", "tree", "trees", "can"];
+        let of = |t: &str| parse(t, &keys).phrase.class;
+        assert_eq!(of("hand me the cup").as_deref(), Some("cup"));
+        assert_eq!(of("hand me the hand").as_deref(), Some("hand"));
+        assert_eq!(of("can you pass the can").as_deref(), Some("can"));
+        assert_eq!(of("the cup next to the hand").as_deref(), Some("cup"));
+        assert_eq!(of("the trees").as_deref(), Some("trees"));
+        assert!(parse("the trees", &["tree"]).phrase.plural);
     }
 
     #[test]
@@ -569,6 +615,14 @@ mod tests {
                 vec![Qualifier::Middle(Axis::X)],
                 "{t}"
             );
+        }
+        for (t, want) in [
+            ("the big cup", pos(Axis::Size, true, 0)),
+            ("the largest cup", pos(Axis::Size, true, 0)),
+            ("the little cup", pos(Axis::Size, false, 0)),
+            ("the second biggest cup", pos(Axis::Size, true, 1)),
+        ] {
+            assert_eq!(p(t).phrase.qualifiers, vec![want], "{t}");
         }
         let mine = p("the cup on my left");
         assert!(matches!(

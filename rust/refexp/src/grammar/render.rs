@@ -3,7 +3,7 @@
 //! | form | words |
 //! |---|---|
 //! | type | "the cup" |
-//! | position | "the left cup", "the middle cup", "the leftmost cup", "the cup on the left", "the second cup from the top" |
+//! | position | "the left cup", "the middle cup", "the leftmost cup", "the cup on the left", "the second cup from the top"; sizes: "the big cup", "the smallest cup" |
 //! | relation | "the cup to the left of the book", "the cup behind the left book" (a qualified reference) |
 //! | relations | "the cup to the left of the book and behind the plate"; KRREG's "the cup behind and to the left of the book" |
 //! | next to | "the cup next to the book" |
@@ -46,6 +46,17 @@ pub fn side(p: Position, view: View) -> &'static str {
         (Axis::Y, true, Layout::Image) => "bottom",
         (Axis::Y, false, Layout::Table) | (Axis::Depth, true, _) => "back",
         (Axis::Y, true, Layout::Table) | (Axis::Depth, false, _) => "front",
+        (Axis::Size, false, _) => "small",
+        (Axis::Size, true, _) => "big",
+    }
+}
+
+/// "biggest", "smallest", "leftmost", "frontmost": the extreme one of more than two.
+fn superlative(p: Position, view: View) -> String {
+    match (p.axis, p.from_end) {
+        (Axis::Size, true) => "biggest".to_string(),
+        (Axis::Size, false) => "smallest".to_string(),
+        _ => format!("{}most", side(p, view)),
     }
 }
 
@@ -70,7 +81,7 @@ fn adjective(p: Position, style: Style, view: View) -> String {
     match style {
         Style::Middle => "middle".to_string(),
         Style::Adjective => side(p, view).to_string(),
-        Style::Trailing | Style::Superlative => format!("{}most", side(p, view)),
+        Style::Trailing | Style::Superlative => superlative(p, view),
     }
 }
 
@@ -81,6 +92,13 @@ fn placed(labels: &impl Labels, i: usize, p: Position, style: Style, view: View)
     let personal_x = view.personal && p.axis == Axis::X;
     match (style, p.ordinal()) {
         (Style::Middle, _) => format!("the middle {label}"),
+        // Sizes go before the label: "the big cup", "the second biggest cup".
+        (_, Some(nth)) if p.axis == Axis::Size => {
+            format!("the {nth} {} {label}", superlative(p, view))
+        }
+        (Style::Trailing, None) if p.axis == Axis::Size => {
+            format!("the {} {label}", superlative(p, view))
+        }
         (Style::Adjective | Style::Superlative, None) if !personal_x => {
             format!("the {} {label}", adjective(p, style, view))
         }
@@ -153,7 +171,12 @@ pub fn phrase(p: &Phrase, label: &dyn Fn(Option<&str>) -> String, layout: Layout
         match q {
             Qualifier::Position(pos, who) => {
                 let s = side(*pos, view);
-                if let Some(nth) = pos.ordinal() {
+                if pos.axis == Axis::Size {
+                    if let Some(nth) = pos.ordinal() {
+                        before.push(nth.to_string());
+                    }
+                    before.push(superlative(*pos, view));
+                } else if let Some(nth) = pos.ordinal() {
                     before.push(nth.to_string());
                     after.push(format!("from {} {s}", whose(*who)));
                 } else if pos.axis == Axis::X || who.is_some() {

@@ -5,12 +5,18 @@
 //! (X), the centre's y and the height (Y), and for depth the measured depth with an extent of
 //! twice [`crate::relation::DEPTH_GAP`] (so that [`super::POSITION_GAP`] extents are one
 //! depth gap), or without depth the bottom edge (lower in the image is nearer) and the
-//! height. Ranked from one end, the object at the rank scores 1 for the soft listener and
+//! height; for size the logarithm of the box area, with an extent that makes
+//! [`POSITION_GAP`] extents an area ratio of [`SIZE_RATIO`]. Ranked from one end, the object at the rank scores 1 for the soft listener and
 //! every other `exp(-gap)`, `gap` its distance to it in mean extents of the two; the strict
 //! listener takes the ranked object when its neighbours are at least
 //! [`super::POSITION_GAP`] extents away.
 
 use super::POSITION_GAP;
+
+/// The area ratio at which the strict listener takes one object as clearly bigger than
+/// another ("the big cup"): sizes are compared by the logarithm of the box area, with an
+/// extent such that [`POSITION_GAP`] extents are this ratio.
+pub const SIZE_RATIO: f32 = 2.0;
 use crate::grammar::{Axis, Position};
 use crate::relation::DEPTH_GAP;
 use crate::scene::Scene;
@@ -33,6 +39,11 @@ pub fn along(scene: &Scene, candidates: &[usize], axis: Axis) -> Vec<Entry> {
                     Some(d) => (o, d[o], 2.0 * DEPTH_GAP),
                     None => (o, -(b[o][1] + b[o][3]), b[o][3]),
                 },
+                Axis::Size => (
+                    o,
+                    (b[o][2] * b[o][3]).max(1e-12).ln(),
+                    SIZE_RATIO.ln() / POSITION_GAP,
+                ),
             }
         })
         .collect();

@@ -52,8 +52,8 @@ use crate::scene::Scene;
 /// two-relation candidates.
 pub const PAIR_POOL: usize = 6;
 
-/// Highest rank a position is said at (0: "on the left", 2: "the third ... from the left").
-pub const MAX_RANK: usize = 2;
+/// Highest rank a position is said at (0: "on the left", 4: "the fifth ... from the left").
+pub const MAX_RANK: usize = 4;
 
 /// How many of the objects nearest the target are tried as the ends of "between".
 pub const BETWEEN_POOL: usize = 5;
@@ -146,9 +146,9 @@ impl<'a, N: Networks> Speech<'a, N> {
     /// The axes positions are said along in this layout.
     fn axes(&self) -> Vec<Axis> {
         match (self.opts.view.layout, self.scene.depth().is_some()) {
-            (Layout::Table, _) => vec![Axis::X, Axis::Depth],
-            (Layout::Image, true) => vec![Axis::X, Axis::Y, Axis::Depth],
-            (Layout::Image, false) => vec![Axis::X, Axis::Y],
+            (Layout::Table, _) => vec![Axis::X, Axis::Depth, Axis::Size],
+            (Layout::Image, true) => vec![Axis::X, Axis::Y, Axis::Depth, Axis::Size],
+            (Layout::Image, false) => vec![Axis::X, Axis::Y, Axis::Size],
         }
     }
 
@@ -166,7 +166,7 @@ impl<'a, N: Networks> Speech<'a, N> {
                 let (q, style) = if rank == 0 {
                     // "the leftmost book" among more than two; "the front book", "the
                     // bottom book" along the other axes.
-                    let style = if class.len() > 2 && axis == Axis::X {
+                    let style = if class.len() > 2 && matches!(axis, Axis::X | Axis::Size) {
                         Style::Superlative
                     } else {
                         Style::Adjective
@@ -237,8 +237,10 @@ impl<'a, N: Networks> Speech<'a, N> {
                 let rank = rank_of(self.scene, &self.members, t, axis, from_end);
                 let style = match rank {
                     0 if n == 2 => Style::Adjective,
-                    // "the leftmost cup"; but "the cup at the bottom", not "bottommost".
-                    0 if axis == Axis::X => Style::Superlative,
+                    // "the leftmost cup", "the biggest cup"; but "the cup at the bottom", not
+                    // "bottommost".
+                    0 if matches!(axis, Axis::X | Axis::Size) => Style::Superlative,
+                    _ if axis == Axis::Size => continue,
                     1 if n == 3 && axis == Axis::X && !from_end => Style::Middle,
                     r if r <= MAX_RANK => Style::Trailing,
                     _ => continue,
