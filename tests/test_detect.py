@@ -345,3 +345,17 @@ def test_draw_marks_every_object_a_position_mentions(tmp_path: Path) -> None:
         x0, y0, _, y1 = boxes[idx]
         edge = im[y0 + 1 : y1 - 1, x0 + 1]
         assert np.mean(np.all(np.abs(edge - colour) < 40, axis=1)) > 0.8, idx
+
+
+def test_the_readme_lists_the_words_said_on_the_photos() -> None:
+    need_module("onnxruntime")
+    sys.path.insert(0, str(ROOT / "benches"))
+    try:
+        import photos
+    finally:
+        sys.path.pop(0)
+    rows = photos.rows(photo().parent, onnx_model())
+    assert len(rows) >= 4
+    readme = (ROOT / "README.md").read_text().splitlines()
+    for row in rows:
+        assert row in readme, row

@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
-# Coverage-guided fuzzing of the engine's weights and scene parsers with AFL++ (cargo-afl).
+# Coverage-guided fuzzing of the engine's weights, scene and utterance parsers with AFL++
+# (cargo-afl).
 #   bash fuzz/rust/run.sh -E 1000000     # one million executions per target
 #   bash fuzz/rust/run.sh -V 20          # 20 seconds per target (CI)
+#   TARGETS=text bash fuzz/rust/run.sh -E 1000000   # one target
 # Fails when a target crashes or hangs; the findings stay in $OUT (default target/afl).
 set -euo pipefail
 cd "$(dirname "$0")"
@@ -11,7 +13,7 @@ cargo afl build --release --quiet
 export AFL_SKIP_CPUFREQ=1 AFL_I_DONT_CARE_ABOUT_MISSING_CRASHES=1 AFL_NO_UI=1 AFL_NO_AFFINITY=1
 status=0
 mkdir -p "$OUT"
-for target in weights scene; do
+for target in ${TARGETS:-weights scene text}; do
   rm -rf "$OUT/$target"
   cargo afl fuzz -i "seeds/$target" -o "$OUT/$target" "$@" "target/release/$target" \
     > "$OUT.$target.log" 2>&1 || true

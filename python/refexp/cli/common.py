@@ -46,7 +46,7 @@ def command(sub: Any, name: str, summary: str, epilog: str, run: Any) -> argpars
 
 
 def add_speaking(p: argparse.ArgumentParser, threshold: bool = True) -> None:
-    """--method, --model (and --threshold), then the view (--frame, --personal)."""
+    """--method, --model (and --threshold), then the view (--frame, --personal, --view)."""
     p.add_argument("--method", choices=list(METHODS), default=METHODS[0])
     p.add_argument("--model", help="weights file (default: the bundled model)")
     if threshold:
@@ -64,6 +64,13 @@ def add_view(p: argparse.ArgumentParser) -> None:
         help="camera (image-left is left) or facing (a listener facing the camera)",
     )
     p.add_argument("--personal", action="store_true", help='positions say "on your left"')
+    p.add_argument(
+        "--view",
+        choices=["image", "table"],
+        default="image",
+        help='image (up is "on top of") or table (a camera looking down at a table: up is '
+        '"behind", and the top of the image is the back)',
+    )
 
 
 def add_input(p: argparse.ArgumentParser) -> None:
@@ -127,7 +134,7 @@ def options_of(args: argparse.Namespace) -> Options:
     """The speaking settings the command line gave."""
     given = {
         k: getattr(args, k)
-        for k in ("method", "threshold", "frame", "personal")
+        for k in ("method", "threshold", "frame", "personal", "view")
         if getattr(args, k, None) is not None
     }
     return Options(**given)

@@ -38,18 +38,20 @@ Points and boxes are in the scene's own coordinates (pixels for images). A detec
 reports one object under two classes (boxes overlapping by IoU above 0.7) keeps the higher
 score; --keep-overlaps keeps both.
 
---method: checked (the default: words checked by both listeners; forms "the cup", "the cup
-to the left of the book", "the cup on the left", "the second cup from the top", "... the book
-and behind the plate"), learned (the paper) or krreg (the baseline).
+--method: checked (the default: words checked by both listeners; forms "the cup", "the left
+cup", "the middle cup", "the big cup", "the second cup from the top", "the cup next to the
+book", "the cup between the book and the plate", "the cup to the left of the book"),
+learned (the paper) or krreg (the baseline).
 
 --frame facing speaks for a listener facing the camera (left and right, in front of and
-behind swap); --personal says positions as "on your left". A scene file's per-object
-"depth" (metres) decides in front of / behind.
+behind swap); --personal says positions as "on your left"; --view table reads the image's
+vertical axis as depth (a camera looking down at a table: "behind", "the back cup"). A
+scene file's per-object "depth" (metres) decides in front of / behind.
 
 JSON output (--json): one object per expression with the keys text, target, target_label,
 form, relation, relations, reference, references, reference_label, position, presence,
-informativeness, lead, unique, found, method, frame, personal, continuity; with --all a
-list.
+informativeness, lead, unique, found, method, frame, personal, view, continuity; with --all
+a list.
 """
 
 DRAW = """\
@@ -57,8 +59,9 @@ examples:
   refexp draw photo.jpg --detector centernet.onnx --label banana --point 540,350 --out out.png
   refexp draw examples/ambiguous_scene.json --target 2 --out out.png
 
-Draws every box with its index and label, the target (green) and the reference (orange),
-and the expression as a caption. A scene file without a photo is drawn on a white canvas.
+Draws every box with its index and label, the target (green), the references (orange) and,
+for a position, the other objects of the target's class (blue), and the expression as a
+caption. A scene file without a photo is drawn on a white canvas.
 Prints the expression; the picture goes to --out.
 """
 
@@ -74,12 +77,16 @@ box and _score), which `refexp describe` reads.
 CLARIFY = """\
 examples:
   refexp clarify examples/ambiguous_scene.json "the banana"
-  refexp clarify scene.json "the cup to the left of the book" --frame facing --json
+  refexp clarify examples/ambiguous_scene.json "could you hand me the banana on the left?"
+  refexp clarify scene.json "the cup next to the book" --frame facing --json
 
-Prints what the listener understood: the object's index when the words are clear, else a
-question that names each candidate by unambiguous words ("Do you mean the banana to the
-left of the apple or the banana to the right of the scissors?"). Exit code 0 when clear,
-1 when a question is asked.
+WORDS are what a person says, in the words people use (docs/grammar.md): "the left
+banana", "the cups", "the second cup from the left", "the cup next to the laptop", "the
+cup between the book and the plate", "the cup nearest to you". Prints the object's index
+when the words are clear, else a question that names each candidate by unambiguous words
+("Do you mean the left banana or the right banana?"), or says what is missing ("I don't see
+a mug. Which object do you mean?"). Exit code 0 when clear, 1 when a question is asked;
+no words are an error.
 """
 
 
@@ -194,16 +201,23 @@ def run_clarify(args: argparse.Namespace) -> int:
         model=model_of(args),
         frame=args.frame,
         personal=args.personal,
+        view=args.view,
         **kw,
     )
     if args.json:
+        r = c.resolution
         doc = {
             "question": c.question,
             "candidates": list(c.candidates),
             "expressions": [e.text for e in c.expressions],
-            "referent": c.resolution.referent,
-            "lead": c.resolution.lead,
-            "reason": c.resolution.reason,
+            "referent": r.referent,
+            "lead": r.lead,
+            "reason": r.reason,
+            "understood": r.said,
+            "form": r.form,
+            "ignored": list(r.ignored),
+            "missing": r.missing,
+            "suggestion": r.suggestion,
         }
         print(json.dumps(doc, indent=2))
     elif c.question is None:

@@ -60,6 +60,7 @@ fn refexp_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(scene::label_key, m)?)?;
     m.add_function(wrap_pyfunction!(scene::normalise_text, m)?)?;
     m.add_function(wrap_pyfunction!(scene::parse_words, m)?)?;
+    m.add_function(wrap_pyfunction!(scene::lexicon, m)?)?;
     m.add_function(wrap_pyfunction!(expression::_expression, m)?)?;
     m.add_function(wrap_pyfunction!(options::_options, m)?)?;
     m.add_function(wrap_pyfunction!(data::parse_scene, m)?)?;

@@ -292,3 +292,55 @@ pub fn label_key(label: &str) -> String {
 pub fn normalise_text(text: &str) -> String {
     label::normalise_text(text)
 }
+
+/// Every word and wording the listener knows, by what it means: a dict of category -> list of
+/// wordings (see `docs/grammar.md`).
+#[pyfunction]
+pub fn lexicon(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
+    use refexp::grammar::lexicon as lx;
+    use refexp::grammar::lexicon::Meaning;
+    let d = PyDict::new(py);
+    let mut by: std::collections::BTreeMap<String, Vec<&str>> = Default::default();
+    for (w, m) in lx::WORDINGS {
+        let kind = match m {
+            Meaning::Relation(r) => r.key().to_string(),
+            Meaning::Nearest => "nearest".into(),
+            Meaning::Farthest => "farthest".into(),
+            Meaning::Between => "between".into(),
+            Meaning::Place(_, _, None, _) => "middle".into(),
+            Meaning::Place(..) => "position".into(),
+            Meaning::From(..) => "from".into(),
+        };
+        by.entry(kind).or_default().push(w);
+    }
+    for (w, _, _, rank) in lx::PLACE_WORDS {
+        let kind = if rank.is_some() {
+            "before the label: position"
+        } else {
+            "before the label: middle"
+        };
+        by.entry(kind.into()).or_default().push(w);
+    }
+    let before = lx::RANK_WORDS
+        .iter()
+        .map(|w| w.0)
+        .chain(lx::LAST.iter().copied());
+    by.entry("before the label: ordinal".into())
+        .or_default()
+        .extend(before);
+    by.entry("before the label: nearest".into())
+        .or_default()
+        .extend(lx::NEAR_WORDS);
+    by.entry("before the label: farthest".into())
+        .or_default()
+        .extend(lx::FAR_WORDS);
+    by.entry("any class".into()).or_default().extend(lx::ANY);
+    by.entry("people".into())
+        .or_default()
+        .extend(lx::PEOPLE.iter().map(|p| p.0));
+    by.entry("fillers".into()).or_default().extend(lx::FILLERS);
+    for (k, v) in by {
+        d.set_item(k, v)?;
+    }
+    Ok(d)
+}

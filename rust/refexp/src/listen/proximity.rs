@@ -11,9 +11,9 @@
 //!   lower in the image is nearer), reversed for a person facing the camera.
 //! * **Between A and B**: a candidate's centre projected on the segment from an A's centre
 //!   to a B's lies a share t along it and at a distance p from it: the strict rule holds for
-//!   0.1 <= t <= 0.9 and p <= half the segment's length; the soft score is `exp(-(p + o) /
-//!   (0.5 L))`, `o` how far the projection falls outside the segment, L its length. The best
-//!   pair of A and B counts.
+//!   0.1 <= t <= 0.9 and p <= half the segment's length L; the soft score is `exp(-p / (0.5
+//!   L))` for 0 <= t <= 1 and p <= 0.5 L, else 0 (not between at all). The best pair of A and
+//!   B counts.
 
 use super::position::{along, ranked, Entry};
 use crate::scene::Scene;
@@ -86,10 +86,12 @@ pub fn between(
                     continue;
                 }
                 let t = (c - pu).dot(&seg) / (len * len);
-                // Off the line by p; off the segment by `to_segment` (p inside it).
+                // Off the line by p. Beyond either end, or farther off the line than half
+                // the segment, it is not between at all.
                 let p = (c - (pu + seg * t)).norm();
-                let to_segment = (c - (pu + seg * t.clamp(0.0, 1.0))).norm();
-                best = best.max((-to_segment / (0.5 * len)).exp());
+                if (0.0..=1.0).contains(&t) && p <= 0.5 * len {
+                    best = best.max((-p / (0.5 * len)).exp());
+                }
                 holds |= (0.1..=0.9).contains(&t) && p <= 0.5 * len;
             }
         }

@@ -437,6 +437,7 @@ impl<'a, N: Networks> Speech<'a, N> {
                 e
             }
             None => {
+                // The ordinal from the left, when there is a word for it; else the class.
                 let rank = rank_of(self.scene, &self.members, t, Axis::X, false);
                 let mut e = self.base(t, Form::Position);
                 e.position = Some(Position {
@@ -444,6 +445,9 @@ impl<'a, N: Networks> Speech<'a, N> {
                     from_end: false,
                     rank,
                 });
+                if rank > MAX_RANK {
+                    e = self.base(t, Form::Type);
+                }
                 let s = self.hear(t, e);
                 let mut e = s.e;
                 e.lead = Some(s.lead);
