@@ -1,7 +1,8 @@
 """The ``refexp`` command line: one module per command group (`describe`: describe, draw,
 detect, clarify; `stream`: replay; `data`: scenes, annotate; `research`: train, eval,
-evaluate-model, convert-keras), sharing the option groups of `common`. Data goes to stdout,
-diagnostics to stderr; on error the exit code is 2 with a one-line message."""
+evaluate-model, convert-keras; `ros`: ros, ros-setup), sharing the option groups of
+`common`. Data goes to stdout, diagnostics to stderr; on error the exit code is 2 with a
+one-line message."""
 
 from __future__ import annotations
 
@@ -12,7 +13,7 @@ from collections.abc import Sequence
 
 from .._version import __version__
 from ..errors import DetectorError, RefexpError
-from . import data, describe, research, stream
+from . import data, describe, research, ros, stream
 
 __all__ = ["main"]
 
@@ -24,7 +25,7 @@ def parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--version", action="version", version=f"refexp {__version__}")
     sub = p.add_subparsers(dest="command", required=True)
-    for group in (describe, stream, data, research):
+    for group in (describe, stream, data, research, ros):
         group.add(sub)
     return p
 

@@ -37,6 +37,9 @@
 //! `refexp.clarify` can then ask about. It never says two relations then, so it never says
 //! words that contradict themselves.
 
+use std::cell::RefCell;
+use std::collections::HashMap;
+
 use crate::error::Result;
 use crate::expression::Expression;
 use crate::grammar::{Axis, Form, Layout, Phrase, Position, Qualifier, Style};
@@ -129,6 +132,8 @@ struct Speech<'a, N: Networks> {
     opts: &'a Options,
     ear: Ear<'a, Cache<'a, N>>,
     members: Vec<usize>,
+    /// How each reference is said clearly, once found ([`Speech::clear_reference`]).
+    clear: RefCell<HashMap<usize, Option<Option<(Position, Style)>>>>,
 }
 
 impl<'a, N: Networks> Speech<'a, N> {
@@ -156,6 +161,15 @@ impl<'a, N: Networks> Speech<'a, N> {
     /// the only object of its class, Some(qualifier) when a position among its class singles
     /// it out for both listeners, None when nothing does.
     fn clear_reference(&self, v: usize) -> Option<Option<(Position, Style)>> {
+        if let Some(&q) = self.clear.borrow().get(&v) {
+            return q;
+        }
+        let q = self.find_clear_reference(v);
+        self.clear.borrow_mut().insert(v, q);
+        q
+    }
+
+    fn find_clear_reference(&self, v: usize) -> Option<Option<(Position, Style)>> {
         let class = self.ear.members(Some(&self.key(v)));
         if class.len() == 1 {
             return Some(None);
@@ -203,9 +217,14 @@ impl<'a, N: Networks> Speech<'a, N> {
         None
     }
 
-    /// The candidate `e` (parts set, words not yet), heard.
-    fn hear(&self, t: usize, mut e: Expression) -> Said {
-        e = e.rendered(self.scene);
+    /// The candidate `e` (parts set), with its words: heard only when its length could win
+    /// ([`Speech::speak`]).
+    fn push(&self, e: Expression, out: &mut Vec<Expression>) {
+        out.push(e.rendered(self.scene));
+    }
+
+    /// The rendered candidate `e`, heard.
+    fn hear(&self, t: usize, e: Expression) -> Said {
         let scores: Scores = self.ear.hear(&e.phrase(self.scene));
         let (passes, lead) = scores.verdict(t, self.opts.min_lead);
         let fits = scores.strict.iter().any(|&(o, s)| o == t && s > 0.0);
@@ -230,7 +249,7 @@ impl<'a, N: Networks> Speech<'a, N> {
         }
     }
 
-    fn positions(&self, t: usize, out: &mut Vec<Said>) {
+    fn positions(&self, t: usize, out: &mut Vec<Expression>) {
         let n = self.members.len();
         for axis in self.axes() {
             for from_end in [false, true] {
@@ -252,13 +271,13 @@ impl<'a, N: Networks> Speech<'a, N> {
                     rank,
                 });
                 e.style = style;
-                out.push(self.hear(t, e));
+                self.push(e, out);
             }
         }
     }
 
     /// One-relation candidates, and for each the target's soft fit (for pairing).
-    fn relations(&self, t: usize, out: &mut Vec<Said>) -> Vec<(usize, f32)> {
+    fn relations(&self, t: usize, out: &mut Vec<Expression>) -> Vec<(usize, f32)> {
         let (scene, opts) = (self.scene, self.opts);
         let table = opts.view.layout == Layout::Table;
         let mut fits = Vec::new();
@@ -298,13 +317,13 @@ impl<'a, N: Networks> Speech<'a, N> {
                 e.qualifiers = vec![q];
                 e.presence = Some(self.heard(t, v)[r.index()]);
                 fits.push((out.len(), fit));
-                out.push(self.hear(t, e));
+                self.push(e, out);
             }
         }
         fits
     }
 
-    fn next_to(&self, t: usize, out: &mut Vec<Said>) {
+    fn next_to(&self, t: usize, out: &mut Vec<Expression>) {
         let scene = self.scene;
         for c in 0..scene.names().len() as u32 {
             if c == scene.class(t) {
@@ -321,11 +340,11 @@ impl<'a, N: Networks> Speech<'a, N> {
             e.references = vec![v];
             e.reference = Some(v);
             e.qualifiers = vec![q];
-            out.push(self.hear(t, e));
+            self.push(e, out);
         }
     }
 
-    fn betweens(&self, t: usize, out: &mut Vec<Said>) {
+    fn betweens(&self, t: usize, out: &mut Vec<Expression>) {
         let scene = self.scene;
         let mut near: Vec<usize> = (0..scene.len())
             .filter(|&v| scene.class(v) != scene.class(t))
@@ -345,19 +364,19 @@ impl<'a, N: Networks> Speech<'a, N> {
                 e.references = vec![a, b];
                 e.reference = Some(a);
                 e.qualifiers = vec![qa, qb];
-                out.push(self.hear(t, e));
+                self.push(e, out);
             }
         }
     }
 
-    fn to_you(&self, t: usize, out: &mut Vec<Said>) {
+    fn to_you(&self, t: usize, out: &mut Vec<Expression>) {
         if self.opts.view.layout == Layout::Image && self.scene.depth().is_none() {
             return;
         }
         for nearest in [true, false] {
             let mut e = self.base(t, Form::ToYou);
             e.nearest = Some(nearest);
-            out.push(self.hear(t, e));
+            self.push(e, out);
         }
     }
 
@@ -384,24 +403,59 @@ impl<'a, N: Networks> Speech<'a, N> {
                 e.reference = Some(x.references[0]);
                 e.qualifiers = vec![x.qualifiers[0], y.qualifiers[0]];
                 e.presence = Some(x.presence.unwrap_or(0.0).min(y.presence.unwrap_or(0.0)));
-                out.push(self.hear(t, e));
+                out.push(self.hear(t, e.rendered(self.scene)));
             }
         }
     }
 
-    /// The words for `t` (see the module docs).
+    /// The words for `t` (see the module docs). The candidates are heard shortest first, a
+    /// length at a time: once one passes, no longer one can be chosen, so the rest are not
+    /// heard (the choice is the one hearing them all would make).
     fn speak(&self, t: usize) -> Expression {
-        let mut said: Vec<Said> = Vec::new();
-        self.positions(t, &mut said);
-        let fits = self.relations(t, &mut said);
-        self.next_to(t, &mut said);
-        self.betweens(t, &mut said);
-        self.to_you(t, &mut said);
-        if !said.iter().any(|s| s.passes) {
-            let mut twos = Vec::new();
-            self.pairs(t, &said, &fits, &mut twos);
-            said.extend(twos.into_iter().filter(|s| s.passes));
+        let words_of = |e: &Expression| e.text.split(' ').count();
+        let mut cands: Vec<Expression> = Vec::new();
+        self.positions(t, &mut cands);
+        // Every other form has at least "the <label> behind the X" or "the <label> nearest to
+        // you": three words more than the label. Positions shorter than that are heard first;
+        // when one passes, nothing else can be chosen.
+        let short = 3 + self.scene.label(t).split(' ').count();
+        let mut heard: Vec<Option<Said>> = cands.iter().map(|_| None).collect();
+        let mut lengths: Vec<usize> = cands.iter().map(words_of).filter(|&n| n < short).collect();
+        lengths.sort_unstable();
+        lengths.dedup();
+        for n in lengths {
+            for (k, e) in cands.iter().enumerate() {
+                if words_of(e) == n {
+                    heard[k] = Some(self.hear(t, e.clone()));
+                }
+            }
+            if heard.iter().flatten().any(|s| s.passes) {
+                return self.choose(t, heard.into_iter().flatten().collect());
+            }
         }
+        let fits = self.relations(t, &mut cands);
+        self.next_to(t, &mut cands);
+        self.betweens(t, &mut cands);
+        self.to_you(t, &mut cands);
+        heard.resize_with(cands.len(), || None);
+        let words: Vec<usize> = cands.iter().map(words_of).collect();
+        let mut lengths: Vec<usize> = words.clone();
+        lengths.sort_unstable();
+        lengths.dedup();
+        for n in lengths {
+            for (k, e) in cands.iter().enumerate() {
+                if words[k] == n && heard[k].is_none() {
+                    heard[k] = Some(self.hear(t, e.clone()));
+                }
+            }
+            if heard.iter().flatten().any(|s| s.passes) {
+                return self.choose(t, heard.into_iter().flatten().collect());
+            }
+        }
+        let mut said: Vec<Said> = heard.into_iter().flatten().collect();
+        let mut twos = Vec::new();
+        self.pairs(t, &said, &fits, &mut twos);
+        said.extend(twos.into_iter().filter(|s| s.passes));
         self.choose(t, said)
     }
 
@@ -448,7 +502,7 @@ impl<'a, N: Networks> Speech<'a, N> {
                 if rank > MAX_RANK {
                     e = self.base(t, Form::Type);
                 }
-                let s = self.hear(t, e);
+                let s = self.hear(t, e.rendered(self.scene));
                 let mut e = s.e;
                 e.lead = Some(s.lead);
                 e
@@ -535,6 +589,7 @@ fn speech<'a, N: Networks>(
             },
         },
         members,
+        clear: RefCell::new(HashMap::new()),
     }
 }
 

@@ -1,0 +1,4 @@
+# A box in an image: its centre and its size, in pixels.
+vision_msgs/Pose2D center
+float64 size_x
+float64 size_y
