@@ -290,8 +290,15 @@ def test_the_benchmark_reproduces_the_documented_figures(tmp_path: Path) -> None
                 assert m["checked"][ci][0] > m[other][ci][1], (other, listener)
         assert m["checked"]["soft"]["none"] == 0.0
     ours = report["tables"]["bundled"]["methods"]
-    assert ours["checked"]["unique"]["soft_correct"] >= 98.0
-    assert ours["checked"]["forms"]["relation"] + ours["checked"]["forms"]["type"] >= 60.0
+    checked = ours["checked"]
+    # The speaker's targets: what it marks unique is found, it is rarely wrong, it talks
+    # briefly, with references of other classes, never ambiguous ones.
+    assert checked["unique"]["soft_correct"] >= 99.5
+    assert checked["soft"]["wrong"] <= 1.5 and checked["strict"]["correct"] >= 92.0
+    assert checked["not_unique"]["soft_wrong"] <= 15.0
+    talk = checked["speech"]
+    assert talk["ambiguous_references"] == 0 and talk["same_class_references"] <= 15.0
+    assert talk["words_per_expression"] <= 7.0
     # The bundled model is mirror-equivariant: mirroring changes nothing beyond left/right.
     for method in ("learned", "krreg", "nearest"):
         assert ours[method]["mirror_changed"] == 0.0, method

@@ -207,3 +207,12 @@ def test_the_listen_benchmark_meets_its_targets(tmp_path: Path) -> None:
     assert groups["ambiguous"]["correct"] >= 95.0 and groups["no fit"]["correct"] >= 95.0
     assert report["exceptions"] == 0
     np.testing.assert_array_less(0, [g["cases"] for g in groups.values()])
+    # The documented table is this run's (the phrasings are seeded).
+    sys.path.insert(0, str(REPO / "benches"))
+    try:
+        import listen as bench
+    finally:
+        sys.path.pop(0)
+    doc = (REPO / "docs" / "evaluation.md").read_text().split("<!-- listen-table -->")[1]
+    rows = [line for line in bench.markdown(report).splitlines() if line.startswith("| ")]
+    assert rows and all(row in doc for row in rows), "docs/evaluation.md's listen table differs"

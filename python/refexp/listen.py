@@ -257,7 +257,7 @@ class Clarification:
     """What to ask back when a person's words are unclear.
 
     Attributes:
-        question: "Do you mean the cup on the left or the cup to the right of the laptop?",
+        question: "Do you mean the left cup or the cup next to the laptop?",
             or None when the words are clear (then ``candidates`` is the one referent).
         candidates: the objects the words leave open, best first.
         expressions: the speaker's words for each candidate, in the same order.
@@ -277,13 +277,13 @@ def clarify(
     """Ask back when `resolve` finds ``words`` unclear: a question that names each
     candidate by the checked speaker's unambiguous words for it.
 
-    * Several objects fit about equally: "Do you mean the cup on the left or the cup to the
-      right of the laptop?", the candidates being those whose soft score reaches
+    * Several objects fit about equally: "Do you mean the left cup or the cup next to the
+      laptop?", the candidates being those whose soft score reaches
       ``(1 - min_lead)`` of the best (every object of the class for a plural).
     * Nothing fits the words: "I don't see a cup behind the laptop. Do you mean ...?",
       naming every object of the class.
     * The scene has no object of the class: "I don't see a mug. Which object do you mean?";
-      with a close label, "I don't see a cupz. Do you mean the cup on the left or ...?".
+      with a close label, "I don't see a cupz. Do you mean the left cup or ...?".
       A reference the scene lacks ("the banana next to the mug") names the bananas.
     * No object heard: "Which object do you mean? I see a cup, a book and a laptop."
 

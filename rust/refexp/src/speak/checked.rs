@@ -27,8 +27,9 @@
 //! A candidate **passes** when the soft listener picks t with a lead of at least `min_lead`
 //! and the strict listener picks t alone. Among those that pass, the speaker says, in this
 //! order of preference (`docs/checked-speaker.md` has the measurements): the **shortest**
-//! (in words); then a reference of **another class** over one of K; then the **widest soft
-//! lead**; then the more natural form (position, next to, to you, relation, between, two
+//! (in words); then a reference of **another class** over one of K; then a position
+//! counted from the **nearer end** ("the second from the right" over "the third from the
+//! left"); then the **widest soft lead**; then the more natural form (position, next to, to you, relation, between, two
 //! relations) and, for relations, the higher RIN informativeness.
 //!
 //! When nothing passes, the words are marked `unique = false`: among the single forms whose
@@ -106,6 +107,8 @@ struct Said {
     e: Expression,
     words: usize,
     same_class: bool,
+    /// A position's rank: counted from the nearer end first.
+    rank: usize,
     passes: bool,
     /// The target is among the objects the strict rules fit.
     fits: bool,
@@ -125,6 +128,10 @@ fn form_order(f: Form) -> u8 {
     }
 }
 
+/// How a reference is said so that it is clear on its own: None when nothing makes it clear,
+/// Some(None) alone in its class, Some(qualifier) with a position.
+type ClearReference = Option<Option<(Position, Style)>>;
+
 /// The speaker's work for one class: the members, the presences, the listeners.
 struct Speech<'a, N: Networks> {
     nets: &'a N,
@@ -133,7 +140,7 @@ struct Speech<'a, N: Networks> {
     ear: Ear<'a, Cache<'a, N>>,
     members: Vec<usize>,
     /// How each reference is said clearly, once found ([`Speech::clear_reference`]).
-    clear: RefCell<HashMap<usize, Option<Option<(Position, Style)>>>>,
+    clear: RefCell<HashMap<usize, ClearReference>>,
 }
 
 impl<'a, N: Networks> Speech<'a, N> {
@@ -160,7 +167,7 @@ impl<'a, N: Networks> Speech<'a, N> {
     /// How `v` is said as a reference so that it is clear on its own: Some(None) when it is
     /// the only object of its class, Some(qualifier) when a position among its class singles
     /// it out for both listeners, None when nothing does.
-    fn clear_reference(&self, v: usize) -> Option<Option<(Position, Style)>> {
+    fn clear_reference(&self, v: usize) -> ClearReference {
         if let Some(&q) = self.clear.borrow().get(&v) {
             return q;
         }
@@ -169,7 +176,7 @@ impl<'a, N: Networks> Speech<'a, N> {
         q
     }
 
-    fn find_clear_reference(&self, v: usize) -> Option<Option<(Position, Style)>> {
+    fn find_clear_reference(&self, v: usize) -> ClearReference {
         let class = self.ear.members(Some(&self.key(v)));
         if class.len() == 1 {
             return Some(None);
@@ -234,6 +241,7 @@ impl<'a, N: Networks> Speech<'a, N> {
             .any(|&v| self.scene.class(v) == self.scene.class(t));
         Said {
             words: e.text.split(' ').count(),
+            rank: e.position.map_or(0, |p| p.rank),
             e,
             same_class,
             passes,
@@ -460,11 +468,13 @@ impl<'a, N: Networks> Speech<'a, N> {
     }
 
     fn choose(&self, t: usize, said: Vec<Said>) -> Expression {
-        // The order of preference: shortest, another class's reference, widest lead, form.
+        // The order of preference: shortest, another class's reference, counted from the
+        // nearer end, widest lead, form.
         let order = |a: &Said, b: &Said| {
             a.words
                 .cmp(&b.words)
                 .then(a.same_class.cmp(&b.same_class))
+                .then(a.rank.cmp(&b.rank))
                 .then(b.lead.total_cmp(&a.lead))
                 .then(form_order(a.e.form).cmp(&form_order(b.e.form)))
         };
