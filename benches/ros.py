@@ -73,15 +73,9 @@ def run(rate: float, seconds: float) -> dict[str, Any]:
     import rclpy
     from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
     from std_msgs.msg import String
-    from vision_msgs.msg import (
-        BoundingBox2D,
-        Detection2D,
-        Detection2DArray,
-        ObjectHypothesis,
-        ObjectHypothesisWithPose,
-        Point2D,
-        Pose2D,
-    )  # fmt: skip
+    from vision_msgs.msg import Detection2DArray
+
+    from refexp.ros.messages import detection_array
 
     rclpy.init()
     bench = rclpy.create_node("bench", namespace=ns)
@@ -120,18 +114,7 @@ def run(rate: float, seconds: float) -> dict[str, Any]:
 
         def message(k: int) -> Detection2DArray:
             boxes = base + rng.normal(0, 0.01, base.shape) * size
-            msg = Detection2DArray()
-            for i, (b, lab) in enumerate(zip(boxes, labels)):
-                d = Detection2D(id=str(i))
-                d.results = [
-                    ObjectHypothesisWithPose(hypothesis=ObjectHypothesis(class_id=lab, score=0.9))
-                ]
-                d.bbox = BoundingBox2D(
-                    center=Pose2D(position=Point2D(x=(b[0] + b[2]) / 2, y=(b[1] + b[3]) / 2)),
-                    size_x=float(b[2] - b[0]), size_y=float(b[3] - b[1]),
-                )  # fmt: skip
-                msg.detections.append(d)
-            return msg
+            return detection_array(boxes, labels, [str(i) for i in range(len(labels))], 0.9)
 
         # Warm up (discovery, the first frames), then measure.
         for k in range(30):

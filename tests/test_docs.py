@@ -72,5 +72,5 @@ def test_describe_all_is_parallel_only_where_the_docs_say() -> None:
     text = " ".join((REPO / "docs" / "performance.md").read_text().split())
     assert "So does `describe_all` with the learned method on scenes of 32 or more objects" in text
     learned = (REPO / "rust/refexp/src/speak/learned.rs").read_text()
-    checked = (REPO / "rust/refexp/src/speak/checked.rs").read_text()
+    checked = "".join(f.read_text() for f in (REPO / "rust/refexp/src/speak/checked").glob("*.rs"))
     assert "parallel::enabled() && n >= 32" in learned and "parallel" not in checked

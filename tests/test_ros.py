@@ -133,25 +133,11 @@ class Probe:
 
 
 def detections(boxes: np.ndarray, labels: list[str], ids: list[str], k: int) -> Any:
-    from vision_msgs.msg import (
-        BoundingBox2D,
-        Detection2D,
-        Detection2DArray,
-        ObjectHypothesis,
-        ObjectHypothesisWithPose,
-        Point2D,
-        Pose2D,
-    )  # fmt: skip
+    """Frame k's Detection2DArray, stamped k / 30 s."""
+    from refexp.ros.messages import detection_array
 
-    msg = Detection2DArray()
+    msg = detection_array(boxes, labels, ids, score=0.9)
     msg.header.stamp.sec, msg.header.stamp.nanosec = k // 30, (k % 30) * 33_333_333
-    for b, lab, i in zip(boxes, labels, ids):
-        d = Detection2D(id=i)
-        d.results = [ObjectHypothesisWithPose(hypothesis=ObjectHypothesis(class_id=lab, score=0.9))]
-        centre = Point2D(x=float(b[0] + b[2]) / 2, y=float(b[1] + b[3]) / 2)
-        d.bbox = BoundingBox2D(center=Pose2D(position=centre), size_x=float(b[2] - b[0]),
-                               size_y=float(b[3] - b[1]))  # fmt: skip
-        msg.detections.append(d)
     return msg
 
 

@@ -6,14 +6,16 @@
 * `depth_of`: each box's median depth in metres from a `sensor_msgs/Image` (16UC1
   millimetres or 32FC1 metres), ignoring missing and bad pixels;
 * `read_labels`: a label file (one class name per line, line k naming class id k; or a JSON
-  object from class id to name).
+  object from class id to name);
+* `detection_array`: boxes, classes and ids as a Detection2DArray (this one needs
+  vision_msgs), for publishing detections to the node.
 """
 
 from __future__ import annotations
 
 import json
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -22,7 +24,7 @@ import numpy as np
 
 from ..errors import InputError
 
-__all__ = ["Frame", "depth_of", "frame_of", "read_labels", "stamp_of"]
+__all__ = ["Frame", "depth_of", "detection_array", "frame_of", "read_labels", "stamp_of"]
 
 
 @dataclass
@@ -128,3 +130,32 @@ def depth_of(image: Any, boxes: list[list[float]], image_size: tuple[float, floa
             raise InputError(f"no valid depth inside box {k}")
         out.append(float(np.median(good)))
     return out
+
+
+def detection_array(
+    boxes: Any, class_ids: Sequence[str], ids: Sequence[str], score: float = 1.0
+) -> Any:
+    """A ``vision_msgs/Detection2DArray`` (an rclpy message; needs vision_msgs) of xyxy pixel
+    boxes, one hypothesis (``class_id``, ``score``) per detection and its ``id``; the header
+    is left for the caller to stamp."""
+    from vision_msgs.msg import (
+        BoundingBox2D,
+        Detection2D,
+        Detection2DArray,
+        ObjectHypothesis,
+        ObjectHypothesisWithPose,
+        Point2D,
+        Pose2D,
+    )
+
+    msg = Detection2DArray()
+    for b, class_id, det_id in zip(boxes, class_ids, ids):
+        x0, y0, x1, y1 = (float(v) for v in b)
+        d = Detection2D(id=str(det_id))
+        d.results = [
+            ObjectHypothesisWithPose(hypothesis=ObjectHypothesis(class_id=class_id, score=score))
+        ]
+        centre = Pose2D(position=Point2D(x=(x0 + x1) / 2, y=(y0 + y1) / 2))
+        d.bbox = BoundingBox2D(center=centre, size_x=x1 - x0, size_y=y1 - y0)
+        msg.detections.append(d)
+    return msg

@@ -6,9 +6,9 @@ use std::path::PathBuf;
 use numpy::{PyArray1, PyArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict};
+use refexp::annotate::columns::{Columns, StrColumn};
 use refexp::annotate::{self, Targets};
 use refexp::io::coco::Coco;
-use refexp::io::columns::{Columns, StrColumn};
 use refexp::io::scene_file::{self, SceneDoc};
 
 use crate::errors::{input, to_py};

@@ -3,7 +3,8 @@
 
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict, PyString};
-use refexp::grammar::parse::{closest_label, parse};
+use refexp::grammar::parse::parse;
+use refexp::grammar::spelling::closest_label;
 use refexp::grammar::{label, render};
 use refexp::listen::{self, Ear, Hearing, Voice};
 use refexp::scene::Scene;

@@ -6,7 +6,7 @@ use crate::options::Method;
 use crate::relation::Relation;
 use crate::scene::Scene;
 
-/// Why a stateful speaker's words for an object are what they are (see [`crate::stream`]).
+/// Why a stateful speaker's words for an object are what they are (see [`crate::speaker`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
 pub enum Continuity {
     /// The object's first words.
@@ -83,27 +83,12 @@ pub struct Expression {
 }
 
 impl Expression {
-    /// "the <label>" alone.
+    /// `the <label>` alone.
     pub fn bare(scene: &Scene, target: usize, unique: bool, method: Method) -> Expression {
         let mut e = Expression {
-            target,
-            relations: Vec::new(),
-            reference: None,
-            references: Vec::new(),
-            position: None,
-            style: Style::Trailing,
-            qualifiers: Vec::new(),
-            nearest: None,
-            form: Form::Type,
-            lead: None,
-            presence: None,
-            informativeness: None,
             unique,
             found: true,
-            method,
-            view: View::default(),
-            continuity: None,
-            text: String::new(),
+            ..Expression::none(target, method)
         };
         e.text = e.render(scene);
         e
@@ -133,7 +118,7 @@ impl Expression {
         }
     }
 
-    /// "the <target> <phrase> [and <phrase>] the <reference>".
+    /// `the <target> <phrase> [and <phrase>] the <reference>`.
     #[allow(clippy::too_many_arguments)]
     pub fn relational(
         scene: &Scene,
@@ -162,7 +147,7 @@ impl Expression {
         e
     }
 
-    /// "the <target> <phrase1> the <reference1> and <phrase2> the <reference2>".
+    /// `the <target> <phrase1> the <reference1> and <phrase2> the <reference2>`.
     pub fn clauses(
         scene: &Scene,
         target: usize,
@@ -188,7 +173,7 @@ impl Expression {
         e
     }
 
-    /// "the <target> on the left", "the second <target> from the top".
+    /// `the <target> on the left`, `the second <target> from the top`.
     pub fn position(
         scene: &Scene,
         target: usize,

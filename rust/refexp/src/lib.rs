@@ -14,7 +14,7 @@
 //! * [`listen`]: the listeners, shared by the checked speaker and `refexp.resolve`;
 //! * [`speak`]: the learned method, KRREG and the checked speaker;
 //! * [`speaker`]: the stateful speaker for a stream of frames;
-//! * [`io`] (bounded reads, scene files, COCO, Arrow columns) and [`annotate`] (datasets);
+//! * [`io`] (bounded reads, scene files, COCO) and [`annotate`] (datasets, as Arrow columns);
 //! * [`parallel`]: refexp's thread pool.
 //!
 //! Nothing here knows Python; the bindings are the `refexp-py` crate.

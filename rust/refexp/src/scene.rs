@@ -46,7 +46,7 @@ impl Interner {
 }
 
 /// Validated boxes, class ids and class names. Classes are identified by their label's key
-/// ([`crate::label::key`]): `"sports_ball"`, `"Sports Ball"` and `"sports ball"` are one
+/// ([`crate::grammar::label::key`]): `"sports_ball"`, `"Sports Ball"` and `"sports ball"` are one
 /// class. Each object keeps its own spelling for the words said about it.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Scene {
@@ -219,7 +219,7 @@ impl Scene {
         &self.names
     }
 
-    /// The key ([`crate::label::key`]) of class `c`.
+    /// The key ([`crate::grammar::label::key`]) of class `c`.
     pub fn class_key(&self, c: u32) -> &str {
         &self.keys.items[c as usize]
     }

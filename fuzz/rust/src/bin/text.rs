@@ -3,7 +3,8 @@
 //! understood is said back; the utterance is cut at the stated length.
 
 use refexp::grammar::lexicon::MAX_UTTERANCE_CHARS;
-use refexp::grammar::parse::{closest_label, parse};
+use refexp::grammar::parse::parse;
+use refexp::grammar::spelling::closest_label;
 use refexp::grammar::{render, Layout};
 use refexp::listen::{Ear, Hearing, Voice};
 use refexp::relation::Frame;

@@ -7,7 +7,8 @@
 //! * [`label`]: the one rule for labels (display form and class key);
 //! * [`lexicon`]: every word and wording the listener knows, with its meaning;
 //! * [`render`]: the words of an expression's parts;
-//! * [`parse`]: what a person says, as a [`Phrase`] (never an error: text is data).
+//! * [`parse`]: what a person says, as a [`Phrase`] (never an error: text is data);
+//! * [`spelling`]: the scene's label nearest to a class name the scene lacks.
 //!
 //! The relations' phrases are [`crate::relation::Relation::phrase`].
 
@@ -15,6 +16,7 @@ pub mod label;
 pub mod lexicon;
 pub mod parse;
 pub mod render;
+pub mod spelling;
 
 use crate::relation::{Frame, Relation};
 

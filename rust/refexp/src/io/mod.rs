@@ -1,9 +1,8 @@
 //! Reading and writing data: bounded reads (only regular files, since a FIFO or a device
 //! could stream forever; never more than a stated number of bytes; errors that name the
-//! file), scene files ([`scene_file`]), COCO ([`coco`]) and Arrow columns ([`columns`]).
+//! file), scene files ([`scene_file`]) and COCO ([`coco`]).
 
 pub mod coco;
-pub mod columns;
 pub mod scene_file;
 
 use std::fs::File;

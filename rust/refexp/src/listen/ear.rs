@@ -44,6 +44,20 @@ pub struct Hearing {
     pub voice: Voice,
 }
 
+impl Hearing {
+    /// How the robot hears its own words while choosing them: in the camera's frame (the
+    /// words are turned for the listener afterwards), with the speaking settings.
+    pub fn robot(opts: &crate::options::Options) -> Hearing {
+        Hearing {
+            sigma: opts.sigma,
+            min_lead: opts.min_lead,
+            frame: Frame::Camera,
+            layout: opts.view.layout,
+            voice: Voice::Robot,
+        }
+    }
+}
+
 /// Why an answer names no object.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Reason {

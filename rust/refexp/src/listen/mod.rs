@@ -1,6 +1,6 @@
 //! The listener's side, shared by `refexp.resolve` / `resolve_strict` / `clarify`, the
 //! checked speaker and the stateful speaker, so that what the speakers check is what the
-//! listener does. A listener hears a [`Phrase`] (from [`crate::grammar::parse`], or built
+//! listener does. A listener hears a [`crate::grammar::Phrase`] (from [`crate::grammar::parse`], or built
 //! from an expression's parts) and scores every candidate: every object of the class said
 //! (every object for "the one ..."). Two listeners do it at once ([`Ear::hear`]):
 //!
@@ -48,7 +48,7 @@ pub const POSITION_GAP: f32 = 0.5;
 /// The smallest presence P(r | o, v) with which a relation fits at all: below it, the soft
 /// listener counts the reference as not fitting (score 0), so that words nothing fits pick no
 /// object. Measured with the bundled model on the 2,360 VRD test triples people annotated
-/// ("the <subject> <relation> the <object>", the subject's best reference of the object's
+/// (`the <subject> <relation> the <object>`, the subject's best reference of the object's
 /// class): 8.4 % of them have P below 0.1 (the model disagrees with the annotator), while
 /// 83.3 % of the same pairs said with the opposite relation do (at 0.05: 5.6 % and 75.9 %).
 pub const MIN_FIT: f32 = 0.1;

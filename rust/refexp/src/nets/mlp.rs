@@ -194,7 +194,7 @@ impl Mlp {
     }
 
     /// Evaluates one input vector; `out` receives [`Mlp::outputs`] values. The plain
-    /// definition of the networks: [`crate::kernel`] evaluates them in batches and is tested
+    /// definition of the networks: [`crate::nets::kernel`] evaluates them in batches and is tested
     /// against this.
     pub fn forward(&self, x: &[f32], scratch: &mut [f32], out: &mut [f32]) {
         let (a, b) = scratch.split_at_mut(self.widest);

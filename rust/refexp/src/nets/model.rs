@@ -153,7 +153,7 @@ impl Model {
         &self.engine
     }
 
-    /// RPN on pairs: row `k` is p(r) of "targets[k] r references[k]", in [`Relation::ALL`]
+    /// RPN on pairs: row `k` is p(r) of `targets[k] r references[k]`, in [`Relation::ALL`]
     /// order (the current instruction-set path).
     pub fn presence(&self, targets: &[BoxXywh], references: &[BoxXywh]) -> Vec<[f32; COUNT]> {
         let mut out = vec![[0.0; COUNT]; targets.len().min(references.len())];
@@ -162,7 +162,7 @@ impl Model {
         out
     }
 
-    /// RIN on triples: `out[k]` is how informative "targets[k] rels[k] references[k]" is.
+    /// RIN on triples: `out[k]` is how informative `targets[k] rels[k] references[k]` is.
     pub fn informativeness(
         &self,
         targets: &[BoxXywh],

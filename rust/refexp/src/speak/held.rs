@@ -5,10 +5,9 @@
 use crate::expression::Expression;
 use crate::grammar::{Form, Landmark, Phrase, Qualifier};
 use crate::listen::proximity::distance;
-use crate::listen::{fitted, heard_presence, Ear, Hearing, Presences, Voice};
+use crate::listen::{fitted, heard_presence, Ear, Hearing, Presences};
 use crate::nets::Networks;
 use crate::options::Options;
-use crate::relation::Frame;
 use crate::scene::Scene;
 
 /// Words as said: the phrase a listener hears and the expression they came from (whose
@@ -79,13 +78,7 @@ pub fn check<N: Networks>(
     let ear = Ear {
         nets: Some(nets),
         scene,
-        hearing: Hearing {
-            sigma: opts.sigma,
-            min_lead: opts.min_lead,
-            frame: Frame::Camera,
-            layout: opts.view.layout,
-            voice: Voice::Robot,
-        },
+        hearing: Hearing::robot(opts),
     };
     let scores = ear.hear(&words.phrase);
     let (passes, lead) = scores.verdict(t, opts.min_lead);

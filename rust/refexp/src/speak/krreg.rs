@@ -12,7 +12,7 @@
 //!   tried, smaller subsets first, then in [`PRIORITY`] order. A subset is not distinctive when
 //!   some distractor d holds all of its relations to some object j of l's class.
 //! * The first distinctive subset is said. None at all: KRREG is silent (`found = false`);
-//!   with no distractor and no relation to any landmark: "the <label>".
+//!   with no distractor and no relation to any landmark: `the <label>`.
 //!
 //! The subsets act only when RPN gives several relations above T for one pair. A softmax RPN
 //! sums to 1, so at T = 0.5 it passes at most one relation per pair and KRREG says a single

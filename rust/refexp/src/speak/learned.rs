@@ -15,8 +15,8 @@
 //!
 //! Where the paper is silent (documented choices):
 //! * nothing survives: the best candidate before elimination is said, marked `unique = false`;
-//! * the target has no candidate at all: "the <label>" (`unique` when its class is unique);
-//! * one object alone: "the <label>";
+//! * the target has no candidate at all: `the <label>` (`unique` when its class is unique);
+//! * one object alone: `the <label>`;
 //! * a reference of the target's own class is allowed ("the book to the left of the book"),
 //!   as in the paper's 2019 study outputs.
 //!

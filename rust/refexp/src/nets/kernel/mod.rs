@@ -293,7 +293,7 @@ impl Engine {
         dispatch!(isa, presence_of(self, boxes, w, pairs, out));
     }
 
-    /// RPN on arbitrary pairs: row `k` of `out` is p(r) of "targets[k] r references[k]".
+    /// RPN on arbitrary pairs: row `k` of `out` is p(r) of `targets[k] r references[k]`.
     pub fn presence_pairs(
         &self,
         isa: Isa,
@@ -305,7 +305,7 @@ impl Engine {
         dispatch!(isa, presence_pairs(self, targets, references, out));
     }
 
-    /// RIN on arbitrary triples: `out[k]` is c of "targets[k] rels[k] references[k]".
+    /// RIN on arbitrary triples: `out[k]` is c of `targets[k] rels[k] references[k]`.
     pub fn informativeness_pairs(
         &self,
         isa: Isa,

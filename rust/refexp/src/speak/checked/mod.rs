@@ -46,10 +46,10 @@ use crate::expression::Expression;
 use crate::grammar::{Axis, Form, Layout, Phrase, Position, Qualifier, Style};
 use crate::listen::position::rank_of;
 use crate::listen::proximity::{between, distance};
-use crate::listen::{fitted, heard_presence, Ear, Hearing, Presences, Scores, Voice};
+use crate::listen::{fitted, heard_presence, Ear, Hearing, Presences, Scores};
 use crate::nets::{Candidate, Networks};
 use crate::options::{Method, Options};
-use crate::relation::{Frame, Relation, COUNT};
+use crate::relation::{Relation, COUNT};
 use crate::scene::Scene;
 
 /// How many of the target's best-fitting one-relation candidates are paired into
@@ -155,75 +155,6 @@ impl<'a, N: Networks> Speech<'a, N> {
         heard_presence(p, self.opts.view.layout, self.scene.depth().is_some())
     }
 
-    /// The axes positions are said along in this layout.
-    fn axes(&self) -> Vec<Axis> {
-        match (self.opts.view.layout, self.scene.depth().is_some()) {
-            (Layout::Table, _) => vec![Axis::X, Axis::Depth, Axis::Size],
-            (Layout::Image, true) => vec![Axis::X, Axis::Y, Axis::Depth, Axis::Size],
-            (Layout::Image, false) => vec![Axis::X, Axis::Y, Axis::Size],
-        }
-    }
-
-    /// How `v` is said as a reference so that it is clear on its own: Some(None) when it is
-    /// the only object of its class, Some(qualifier) when a position among its class singles
-    /// it out for both listeners, None when nothing does.
-    fn clear_reference(&self, v: usize) -> ClearReference {
-        if let Some(&q) = self.clear.borrow().get(&v) {
-            return q;
-        }
-        let q = self.find_clear_reference(v);
-        self.clear.borrow_mut().insert(v, q);
-        q
-    }
-
-    fn find_clear_reference(&self, v: usize) -> ClearReference {
-        let class = self.ear.members(Some(&self.key(v)));
-        if class.len() == 1 {
-            return Some(None);
-        }
-        for axis in self.axes() {
-            for from_end in [false, true] {
-                let rank = rank_of(self.scene, &class, v, axis, from_end);
-                let (q, style) = if rank == 0 {
-                    // "the leftmost book" among more than two; "the front book", "the
-                    // bottom book" along the other axes.
-                    let style = if class.len() > 2 && matches!(axis, Axis::X | Axis::Size) {
-                        Style::Superlative
-                    } else {
-                        Style::Adjective
-                    };
-                    (
-                        Qualifier::Position(
-                            Position {
-                                axis,
-                                from_end,
-                                rank,
-                            },
-                            None,
-                        ),
-                        style,
-                    )
-                } else if class.len() == 3 && rank == 1 && axis == Axis::X && !from_end {
-                    (Qualifier::Middle(axis), Style::Middle)
-                } else {
-                    continue;
-                };
-                let s = self.ear.hear(&Phrase::of(&self.key(v), vec![q]));
-                if s.verdict(v, self.opts.min_lead).0 {
-                    return Some(Some((
-                        Position {
-                            axis,
-                            from_end,
-                            rank,
-                        },
-                        style,
-                    )));
-                }
-            }
-        }
-        None
-    }
-
     /// The candidate `e` (parts set), with its words: heard only when its length could win
     /// ([`Speech::speak`]).
     fn push(&self, e: Expression, out: &mut Vec<Expression>) {
@@ -256,166 +187,6 @@ impl<'a, N: Networks> Speech<'a, N> {
             ..Expression::bare(self.scene, t, false, Method::Checked)
         }
     }
-
-    fn positions(&self, t: usize, out: &mut Vec<Expression>) {
-        let n = self.members.len();
-        for axis in self.axes() {
-            for from_end in [false, true] {
-                let rank = rank_of(self.scene, &self.members, t, axis, from_end);
-                let style = match rank {
-                    0 if n == 2 => Style::Adjective,
-                    // "the leftmost cup", "the biggest cup"; but "the cup at the bottom", not
-                    // "bottommost".
-                    0 if matches!(axis, Axis::X | Axis::Size) => Style::Superlative,
-                    _ if axis == Axis::Size => continue,
-                    1 if n == 3 && axis == Axis::X && !from_end => Style::Middle,
-                    r if r <= MAX_RANK => Style::Trailing,
-                    _ => continue,
-                };
-                let mut e = self.base(t, Form::Position);
-                e.position = Some(Position {
-                    axis,
-                    from_end,
-                    rank,
-                });
-                e.style = style;
-                self.push(e, out);
-            }
-        }
-    }
-
-    /// One-relation candidates, and for each the target's soft fit (for pairing).
-    fn relations(&self, t: usize, out: &mut Vec<Expression>) -> Vec<(usize, f32)> {
-        let (scene, opts) = (self.scene, self.opts);
-        let table = opts.view.layout == Layout::Table;
-        let mut fits = Vec::new();
-        for c in 0..scene.names().len() as u32 {
-            let class: Vec<usize> = (0..scene.len())
-                .filter(|&v| v != t && scene.class(v) == c)
-                .collect();
-            for r in Relation::ALL {
-                if table && matches!(r, Relation::OnTopOf | Relation::AtBottomOf) {
-                    continue;
-                }
-                if !class
-                    .iter()
-                    .any(|&v| self.heard(t, v)[r.index()] > opts.threshold)
-                {
-                    continue;
-                }
-                // The reference that grounds the target best.
-                let Some((v, fit)) = class
-                    .iter()
-                    .map(|&v| {
-                        let f = fitted(self.heard(t, v)[r.index()]);
-                        (v, f * (-distance(scene, t, v) / opts.sigma).exp())
-                    })
-                    .filter(|x| x.1 > 0.0)
-                    .max_by(|a, b| a.1.total_cmp(&b.1).then(b.0.cmp(&a.0)))
-                else {
-                    continue;
-                };
-                let Some(q) = self.clear_reference(v) else {
-                    continue;
-                };
-                let mut e = self.base(t, Form::Relation);
-                e.relations = vec![r];
-                e.references = vec![v];
-                e.reference = Some(v);
-                e.qualifiers = vec![q];
-                e.presence = Some(self.heard(t, v)[r.index()]);
-                fits.push((out.len(), fit));
-                self.push(e, out);
-            }
-        }
-        fits
-    }
-
-    fn next_to(&self, t: usize, out: &mut Vec<Expression>) {
-        let scene = self.scene;
-        for c in 0..scene.names().len() as u32 {
-            if c == scene.class(t) {
-                continue;
-            }
-            let nearest = (0..scene.len())
-                .filter(|&v| scene.class(v) == c)
-                .min_by(|&a, &b| distance(scene, t, a).total_cmp(&distance(scene, t, b)));
-            let Some(v) = nearest else { continue };
-            let Some(q) = self.clear_reference(v) else {
-                continue;
-            };
-            let mut e = self.base(t, Form::NextTo);
-            e.references = vec![v];
-            e.reference = Some(v);
-            e.qualifiers = vec![q];
-            self.push(e, out);
-        }
-    }
-
-    fn betweens(&self, t: usize, out: &mut Vec<Expression>) {
-        let scene = self.scene;
-        let mut near: Vec<usize> = (0..scene.len())
-            .filter(|&v| scene.class(v) != scene.class(t))
-            .collect();
-        near.sort_by(|&a, &b| distance(scene, t, a).total_cmp(&distance(scene, t, b)));
-        near.truncate(BETWEEN_POOL);
-        for (i, &a) in near.iter().enumerate() {
-            for &b in &near[i + 1..] {
-                if between(scene, &[t], &[a], &[b]).1[0] == 0.0 {
-                    continue;
-                }
-                let (Some(qa), Some(qb)) = (self.clear_reference(a), self.clear_reference(b))
-                else {
-                    continue;
-                };
-                let mut e = self.base(t, Form::Between);
-                e.references = vec![a, b];
-                e.reference = Some(a);
-                e.qualifiers = vec![qa, qb];
-                self.push(e, out);
-            }
-        }
-    }
-
-    fn to_you(&self, t: usize, out: &mut Vec<Expression>) {
-        if self.opts.view.layout == Layout::Image && self.scene.depth().is_none() {
-            return;
-        }
-        for nearest in [true, false] {
-            let mut e = self.base(t, Form::ToYou);
-            e.nearest = Some(nearest);
-            self.push(e, out);
-        }
-    }
-
-    /// Two-relation candidates from the one-relation ones (indices into `ones`, with their
-    /// fit) that fit the target best.
-    fn pairs(&self, t: usize, ones: &[Said], fits: &[(usize, f32)], out: &mut Vec<Said>) {
-        let mut pool = fits.to_vec();
-        pool.sort_by(|a, b| b.1.total_cmp(&a.1));
-        pool.truncate(PAIR_POOL);
-        for (i, &(a, _)) in pool.iter().enumerate() {
-            for &(b, _) in &pool[i + 1..] {
-                let (x, y) = (&ones[a].e, &ones[b].e);
-                let (rx, ry) = (x.relations[0], y.relations[0]);
-                let (cx, cy) = (
-                    self.scene.class(x.references[0]),
-                    self.scene.class(y.references[0]),
-                );
-                if cx == cy && opposite(rx, ry) {
-                    continue;
-                }
-                let mut e = self.base(t, Form::Relations);
-                e.relations = vec![rx, ry];
-                e.references = vec![x.references[0], y.references[0]];
-                e.reference = Some(x.references[0]);
-                e.qualifiers = vec![x.qualifiers[0], y.qualifiers[0]];
-                e.presence = Some(x.presence.unwrap_or(0.0).min(y.presence.unwrap_or(0.0)));
-                out.push(self.hear(t, e.rendered(self.scene)));
-            }
-        }
-    }
-
     /// The words for `t` (see the module docs). The candidates are heard shortest first, a
     /// length at a time: once one passes, no longer one can be chosen, so the rest are not
     /// heard (the choice is the one hearing them all would make).
@@ -560,21 +331,6 @@ impl<'a, N: Networks> Speech<'a, N> {
     }
 }
 
-/// Whether two relations pull opposite ways (left and right, on top and at the bottom, in
-/// front and behind).
-fn opposite(a: Relation, b: Relation) -> bool {
-    use Relation::*;
-    matches!(
-        (a, b),
-        (LeftOf, RightOf)
-            | (RightOf, LeftOf)
-            | (OnTopOf, AtBottomOf)
-            | (AtBottomOf, OnTopOf)
-            | (InFrontOf, Behind)
-            | (Behind, InFrontOf)
-    )
-}
-
 /// The speech for the class of `members`: presences of every (member, other) pair.
 fn speech<'a, N: Networks>(
     nets: &'a N,
@@ -590,13 +346,7 @@ fn speech<'a, N: Networks>(
         ear: Ear {
             nets: Some(cache),
             scene,
-            hearing: Hearing {
-                sigma: opts.sigma,
-                min_lead: opts.min_lead,
-                frame: Frame::Camera,
-                layout: opts.view.layout,
-                voice: Voice::Robot,
-            },
+            hearing: Hearing::robot(opts),
         },
         members,
         clear: RefCell::new(HashMap::new()),
@@ -665,118 +415,7 @@ pub fn describe_all<N: Networks>(nets: &N, scene: &Scene, opts: &Options) -> Vec
         .collect()
 }
 
+mod candidates;
+
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::listen::decide;
-    use crate::nets::testnet::{scene, RuleNet};
-
-    fn heard(e: &Expression, s: &Scene) -> Scores {
-        let ear = Ear {
-            nets: Some(&RuleNet),
-            scene: s,
-            hearing: Hearing {
-                sigma: 0.3,
-                min_lead: 0.2,
-                frame: e.view.frame,
-                layout: e.view.layout,
-                voice: Voice::Robot,
-            },
-        };
-        ear.hear(&e.phrase(s))
-    }
-
-    #[test]
-    fn a_unique_class_is_said_by_type() {
-        let s = scene(
-            &[[0.1, 0.1, 0.1, 0.1], [0.5, 0.1, 0.1, 0.1]],
-            &["cup", "book"],
-        );
-        let e = describe(&RuleNet, &s, 0, &Options::default()).unwrap();
-        assert_eq!(
-            (e.text.as_str(), e.form, e.unique),
-            ("the cup", Form::Type, true)
-        );
-    }
-
-    #[test]
-    fn the_shortest_words_that_pass_and_every_unique_answer_resolves() {
-        // Two cups: one left of the book, one right of it; a plate far below.
-        let s = scene(
-            &[
-                [0.10, 0.30, 0.08, 0.10],
-                [0.70, 0.30, 0.08, 0.10],
-                [0.40, 0.28, 0.15, 0.15],
-                [0.00, 0.80, 1.00, 0.15],
-            ],
-            &["cup", "cup", "book", "plate"],
-        );
-        let opts = Options::default();
-        let texts: Vec<String> = (0..2)
-            .map(|t| describe(&RuleNet, &s, t, &opts).unwrap().text)
-            .collect();
-        assert_eq!(texts, vec!["the left cup", "the right cup"]);
-        for t in 0..2 {
-            let e = describe(&RuleNet, &s, t, &opts).unwrap();
-            let h = heard(&e, &s);
-            assert_eq!(
-                decide(h.soft, opts.min_lead).referent,
-                Some(t),
-                "{}",
-                e.text
-            );
-            assert_eq!(decide(h.strict, 0.0).referent, Some(t), "{}", e.text);
-        }
-        // Three cups in a row and nothing else: positions, the middle one by name.
-        let row = scene(
-            &[
-                [0.1, 0.4, 0.1, 0.1],
-                [0.45, 0.4, 0.1, 0.1],
-                [0.8, 0.4, 0.1, 0.1],
-            ],
-            &["cup", "cup", "cup"],
-        );
-        let texts: Vec<String> = (0..3)
-            .map(|t| describe(&RuleNet, &row, t, &opts).unwrap().text)
-            .collect();
-        assert_eq!(
-            texts,
-            vec!["the leftmost cup", "the middle cup", "the rightmost cup"]
-        );
-    }
-
-    #[test]
-    fn references_are_clear_on_their_own() {
-        // Two cups stacked vertically at the same x, two bananas left and right: "the cup
-        // ... the left banana", never a bare "the banana".
-        let s = scene(
-            &[
-                [0.40, 0.10, 0.08, 0.08],
-                [0.40, 0.60, 0.08, 0.08],
-                [0.05, 0.10, 0.10, 0.10],
-                [0.85, 0.62, 0.10, 0.10],
-            ],
-            &["cup", "cup", "banana", "banana"],
-        );
-        for t in 0..2 {
-            let e = describe(&RuleNet, &s, t, &Options::default()).unwrap();
-            for (k, &v) in e.references.iter().enumerate() {
-                if s.label(v) == "banana" {
-                    assert!(e.qualifiers[k].is_some(), "{}", e.text);
-                }
-            }
-        }
-    }
-
-    #[test]
-    fn it_always_speaks_and_never_contradicts_itself() {
-        // Two identical cups: nothing can tell them apart; still words, marked not unique.
-        let s = scene(
-            &[[0.2, 0.2, 0.1, 0.1], [0.2, 0.2, 0.1, 0.1]],
-            &["cup", "cup"],
-        );
-        let e = describe(&RuleNet, &s, 1, &Options::default()).unwrap();
-        assert!(e.found && !e.unique && !e.text.is_empty());
-        assert_ne!(e.form, Form::Relations);
-    }
-}
+mod tests;

@@ -1,7 +1,7 @@
 //! Annotated rows laid out column by column as Arrow lays them out, so that the Python side
 //! hands them to pyarrow without copying the strings (see `refexp.annotate`).
 
-use crate::annotate::Annotated;
+use super::Annotated;
 use crate::error::{input_err, Result};
 
 /// Strings laid out as Arrow lays them out: UTF-8 bytes, `len + 1` 32-bit offsets, and a

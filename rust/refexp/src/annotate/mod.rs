@@ -1,9 +1,12 @@
 //! Annotating a dataset: lines of scene JSON in, one row per described object out.
 //!
-//! Each line is a scene file ([`crate::scene_file`]) with an `id`. The targets are every
+//! Each line is a scene file ([`crate::io::scene_file`]) with an `id`. The targets are every
 //! object whose class appears more than once in its scene ([`Targets::Ambiguous`]) or every
 //! object ([`Targets::All`]). Lines are parsed and described in parallel on refexp's pool
-//! (when parallelism is on); a bad line gives its error and the others go on.
+//! (when parallelism is on); a bad line gives its error and the others go on. The rows
+//! become Arrow-ready columns in [`columns`].
+
+pub mod columns;
 
 use rayon::prelude::*;
 

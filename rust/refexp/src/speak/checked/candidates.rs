@@ -1,0 +1,255 @@
+//! The checked speaker's candidates: positions, one relation, next to, between, to you, two
+//! relations, and how each reference is said so that it is clear on its own.
+
+use super::*;
+
+impl<N: Networks> Speech<'_, N> {
+    /// The axes positions are said along in this layout.
+    pub(super) fn axes(&self) -> Vec<Axis> {
+        match (self.opts.view.layout, self.scene.depth().is_some()) {
+            (Layout::Table, _) => vec![Axis::X, Axis::Depth, Axis::Size],
+            (Layout::Image, true) => vec![Axis::X, Axis::Y, Axis::Depth, Axis::Size],
+            (Layout::Image, false) => vec![Axis::X, Axis::Y, Axis::Size],
+        }
+    }
+
+    /// How `v` is said as a reference so that it is clear on its own: Some(None) when it is
+    /// the only object of its class, Some(qualifier) when a position among its class singles
+    /// it out for both listeners, None when nothing does.
+    pub(super) fn clear_reference(&self, v: usize) -> ClearReference {
+        if let Some(&q) = self.clear.borrow().get(&v) {
+            return q;
+        }
+        let q = self.find_clear_reference(v);
+        self.clear.borrow_mut().insert(v, q);
+        q
+    }
+
+    pub(super) fn find_clear_reference(&self, v: usize) -> ClearReference {
+        let class = self.ear.members(Some(&self.key(v)));
+        if class.len() == 1 {
+            return Some(None);
+        }
+        for axis in self.axes() {
+            for from_end in [false, true] {
+                let rank = rank_of(self.scene, &class, v, axis, from_end);
+                let (q, style) = if rank == 0 {
+                    // "the leftmost book" among more than two; "the front book", "the
+                    // bottom book" along the other axes.
+                    let style = if class.len() > 2 && matches!(axis, Axis::X | Axis::Size) {
+                        Style::Superlative
+                    } else {
+                        Style::Adjective
+                    };
+                    (
+                        Qualifier::Position(
+                            Position {
+                                axis,
+                                from_end,
+                                rank,
+                            },
+                            None,
+                        ),
+                        style,
+                    )
+                } else if class.len() == 3 && rank == 1 && axis == Axis::X && !from_end {
+                    (Qualifier::Middle(axis), Style::Middle)
+                } else {
+                    continue;
+                };
+                let s = self.ear.hear(&Phrase::of(&self.key(v), vec![q]));
+                if s.verdict(v, self.opts.min_lead).0 {
+                    return Some(Some((
+                        Position {
+                            axis,
+                            from_end,
+                            rank,
+                        },
+                        style,
+                    )));
+                }
+            }
+        }
+        None
+    }
+
+    pub(super) fn positions(&self, t: usize, out: &mut Vec<Expression>) {
+        let n = self.members.len();
+        for axis in self.axes() {
+            for from_end in [false, true] {
+                let rank = rank_of(self.scene, &self.members, t, axis, from_end);
+                let style = match rank {
+                    0 if n == 2 => Style::Adjective,
+                    // "the leftmost cup", "the biggest cup"; but "the cup at the bottom", not
+                    // "bottommost".
+                    0 if matches!(axis, Axis::X | Axis::Size) => Style::Superlative,
+                    _ if axis == Axis::Size => continue,
+                    1 if n == 3 && axis == Axis::X && !from_end => Style::Middle,
+                    r if r <= MAX_RANK => Style::Trailing,
+                    _ => continue,
+                };
+                let mut e = self.base(t, Form::Position);
+                e.position = Some(Position {
+                    axis,
+                    from_end,
+                    rank,
+                });
+                e.style = style;
+                self.push(e, out);
+            }
+        }
+    }
+
+    /// One-relation candidates, and for each the target's soft fit (for pairing).
+    pub(super) fn relations(&self, t: usize, out: &mut Vec<Expression>) -> Vec<(usize, f32)> {
+        let (scene, opts) = (self.scene, self.opts);
+        let table = opts.view.layout == Layout::Table;
+        let mut fits = Vec::new();
+        for c in 0..scene.names().len() as u32 {
+            let class: Vec<usize> = (0..scene.len())
+                .filter(|&v| v != t && scene.class(v) == c)
+                .collect();
+            for r in Relation::ALL {
+                if table && matches!(r, Relation::OnTopOf | Relation::AtBottomOf) {
+                    continue;
+                }
+                if !class
+                    .iter()
+                    .any(|&v| self.heard(t, v)[r.index()] > opts.threshold)
+                {
+                    continue;
+                }
+                // The reference that grounds the target best.
+                let Some((v, fit)) = class
+                    .iter()
+                    .map(|&v| {
+                        let f = fitted(self.heard(t, v)[r.index()]);
+                        (v, f * (-distance(scene, t, v) / opts.sigma).exp())
+                    })
+                    .filter(|x| x.1 > 0.0)
+                    .max_by(|a, b| a.1.total_cmp(&b.1).then(b.0.cmp(&a.0)))
+                else {
+                    continue;
+                };
+                let Some(q) = self.clear_reference(v) else {
+                    continue;
+                };
+                let mut e = self.base(t, Form::Relation);
+                e.relations = vec![r];
+                e.references = vec![v];
+                e.reference = Some(v);
+                e.qualifiers = vec![q];
+                e.presence = Some(self.heard(t, v)[r.index()]);
+                fits.push((out.len(), fit));
+                self.push(e, out);
+            }
+        }
+        fits
+    }
+
+    pub(super) fn next_to(&self, t: usize, out: &mut Vec<Expression>) {
+        let scene = self.scene;
+        for c in 0..scene.names().len() as u32 {
+            if c == scene.class(t) {
+                continue;
+            }
+            let nearest = (0..scene.len())
+                .filter(|&v| scene.class(v) == c)
+                .min_by(|&a, &b| distance(scene, t, a).total_cmp(&distance(scene, t, b)));
+            let Some(v) = nearest else { continue };
+            let Some(q) = self.clear_reference(v) else {
+                continue;
+            };
+            let mut e = self.base(t, Form::NextTo);
+            e.references = vec![v];
+            e.reference = Some(v);
+            e.qualifiers = vec![q];
+            self.push(e, out);
+        }
+    }
+
+    pub(super) fn betweens(&self, t: usize, out: &mut Vec<Expression>) {
+        let scene = self.scene;
+        let mut near: Vec<usize> = (0..scene.len())
+            .filter(|&v| scene.class(v) != scene.class(t))
+            .collect();
+        near.sort_by(|&a, &b| distance(scene, t, a).total_cmp(&distance(scene, t, b)));
+        near.truncate(BETWEEN_POOL);
+        for (i, &a) in near.iter().enumerate() {
+            for &b in &near[i + 1..] {
+                if between(scene, &[t], &[a], &[b]).1[0] == 0.0 {
+                    continue;
+                }
+                let (Some(qa), Some(qb)) = (self.clear_reference(a), self.clear_reference(b))
+                else {
+                    continue;
+                };
+                let mut e = self.base(t, Form::Between);
+                e.references = vec![a, b];
+                e.reference = Some(a);
+                e.qualifiers = vec![qa, qb];
+                self.push(e, out);
+            }
+        }
+    }
+
+    pub(super) fn to_you(&self, t: usize, out: &mut Vec<Expression>) {
+        if self.opts.view.layout == Layout::Image && self.scene.depth().is_none() {
+            return;
+        }
+        for nearest in [true, false] {
+            let mut e = self.base(t, Form::ToYou);
+            e.nearest = Some(nearest);
+            self.push(e, out);
+        }
+    }
+
+    /// Two-relation candidates from the one-relation ones (indices into `ones`, with their
+    /// fit) that fit the target best.
+    pub(super) fn pairs(
+        &self,
+        t: usize,
+        ones: &[Said],
+        fits: &[(usize, f32)],
+        out: &mut Vec<Said>,
+    ) {
+        let mut pool = fits.to_vec();
+        pool.sort_by(|a, b| b.1.total_cmp(&a.1));
+        pool.truncate(PAIR_POOL);
+        for (i, &(a, _)) in pool.iter().enumerate() {
+            for &(b, _) in &pool[i + 1..] {
+                let (x, y) = (&ones[a].e, &ones[b].e);
+                let (rx, ry) = (x.relations[0], y.relations[0]);
+                let (cx, cy) = (
+                    self.scene.class(x.references[0]),
+                    self.scene.class(y.references[0]),
+                );
+                if cx == cy && opposite(rx, ry) {
+                    continue;
+                }
+                let mut e = self.base(t, Form::Relations);
+                e.relations = vec![rx, ry];
+                e.references = vec![x.references[0], y.references[0]];
+                e.reference = Some(x.references[0]);
+                e.qualifiers = vec![x.qualifiers[0], y.qualifiers[0]];
+                e.presence = Some(x.presence.unwrap_or(0.0).min(y.presence.unwrap_or(0.0)));
+                out.push(self.hear(t, e.rendered(self.scene)));
+            }
+        }
+    }
+}
+
+/// Whether two relations pull opposite ways (left and right, on top and at the bottom, in
+/// front and behind).
+fn opposite(a: Relation, b: Relation) -> bool {
+    use Relation::*;
+    matches!(
+        (a, b),
+        (LeftOf, RightOf)
+            | (RightOf, LeftOf)
+            | (OnTopOf, AtBottomOf)
+            | (AtBottomOf, OnTopOf)
+            | (InFrontOf, Behind)
+            | (Behind, InFrontOf)
+    )
+}
