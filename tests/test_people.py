@@ -98,7 +98,7 @@ def test_what_was_understood_is_structured() -> None:
         ("the banana next to the mug", "not seen",
          "I don't see a mug. Do you mean the left banana or the right banana?"),
         ("hello robot", "no object",
-         "Which object do you mean? I see a cup, a banana, an apple, a bottle and a scissors."),
+         "Which object do you mean? I see a cup, a banana, an apple, a bottle and scissors."),
     ],
 )  # fmt: skip
 def test_unclear_words_get_a_reason_and_a_question(words: str, reason: str, question: str) -> None:

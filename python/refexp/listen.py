@@ -349,8 +349,12 @@ def _unarticled(words: str) -> str:
 
 
 def _a(word: str) -> str:
-    """``word`` with its indefinite article: "a cup", "an apple"."""
-    return f"{'an' if word[:1].lower() in 'aeiou' else 'a'} {word}"
+    """``word`` with its indefinite article: "a cup", "an apple"; none for a plural-only
+    name ("scissors", "glasses"; not "bus" or "glass")."""
+    w = word.lower()
+    if w.endswith("s") and not w.endswith(("ss", "us", "is")):
+        return word
+    return f"{'an' if w[:1] in 'aeiou' else 'a'} {word}"
 
 
 def _listed(items: list[str], last: str) -> str:
