@@ -74,7 +74,6 @@ WORDINGS = {
 NEAR = ("next to", "beside", "near", "by", "close to", "nearest to", "closest to")
 FAR = ("far from", "farthest from")
 TO_YOU = ("nearest to you", "closest to you", "nearest to me")
-GROUPS = {"unambiguous": None, "ambiguous": "ambiguous", "no fit": None}
 
 
 @dataclass(frozen=True)

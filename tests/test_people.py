@@ -140,9 +140,10 @@ def test_a_scene_resolves_as_the_function_does() -> None:
 @settings(max_examples=300, deadline=None)
 @given(st.one_of(st.text(max_size=600), st.binary(max_size=600)))
 def test_no_text_raises(words: str | bytes) -> None:
+    text = words if isinstance(words, str) else words.decode("utf-8", errors="replace")
     for r in (heard(words), refexp.resolve_strict(words, BOXES, LABELS, **KW)):
         assert (r.referent is None) == (r.reason is not None)
-        assert r.truncated == (isinstance(words, str) and len(words) > refexp.MAX_UTTERANCE_CHARS)
+        assert r.truncated == (len(text) > refexp.MAX_UTTERANCE_CHARS)
     c = refexp.clarify(words, BOXES, LABELS, **KW)
     assert (c.question is None) == (c.resolution.referent is not None)
 

@@ -67,7 +67,6 @@ def ros(tmp_path: Path) -> Iterator[dict[str, Any]]:
         for n in env["nodes"]:
             n.destroy_node()
         ctx.try_shutdown()
-        _ = rclpy
 
 
 def start(env: dict[str, Any], *nodes: Any) -> None:

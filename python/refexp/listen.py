@@ -51,7 +51,7 @@ from . import _refexp
 from ._convert import scene_args, unpack
 from .model import Model, compiled
 from .options import Options, split
-from .phrase import MAX_UTTERANCE_CHARS, Parsed, Phrase, Qualifier, parse
+from .phrase import MAX_UTTERANCE_CHARS, Parsed, Phrase, Qualifier, parse, text_of
 
 if TYPE_CHECKING:
     from typing_extensions import Unpack
@@ -146,17 +146,6 @@ class Resolution:
         """The form of the words understood (`Phrase.form`)."""
         return None if self.understood is None else self.understood.form
 
-    @property
-    def candidates(self) -> tuple[int, ...]:
-        """The objects the words leave open, best first: the referent alone when clear; for
-        ambiguous words every object that fits at all; else every object of the class."""
-        if self.referent is not None:
-            return (self.referent,)
-        order = sorted(self.scores, key=lambda i: (-self.scores[i], i))
-        if self.reason == AMBIGUOUS:
-            return tuple(i for i in order if self.scores[i] > 0)
-        return tuple(order)
-
 
 def _scene(boxes: Any, labels: Any, scene: dict[str, Any]) -> _refexp.Scene:
     """The compiled scene of a listener's call (boxes may be a `refexp.Detections`)."""
@@ -170,11 +159,8 @@ def hear(
 ) -> Resolution:  # fmt: skip
     """What a listener makes of ``words`` in a prepared scene: the soft listener with
     ``model``'s RPN, or the strict one when ``model`` is None."""
-    if isinstance(words, bytearray):
-        words = bytes(words)
-    if not isinstance(words, (str, bytes, _refexp.Expression)):
-        text = getattr(words, "text", None)
-        words = text if isinstance(text, str) else str(words)
+    if not isinstance(words, _refexp.Expression):  # an Expression is the robot's own words
+        words = text_of(words)
     core = None if model is None else model._core
     d = scene.resolve(core, words, options, said_by)
     return Resolution(
@@ -362,7 +348,3 @@ def _listed(items: list[str], last: str) -> str:
     if len(items) <= 1:
         return "".join(items)
     return ", ".join(items[:-1]) + f" {last} " + items[-1]
-
-
-# Re-exported for readers of the listener's answers.
-_ = (Parsed, Qualifier, parse)

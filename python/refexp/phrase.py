@@ -19,7 +19,7 @@ from typing import Any
 from . import _refexp
 from ._refexp import MAX_UTTERANCE_CHARS
 
-__all__ = ["MAX_UTTERANCE_CHARS", "SIDES", "Parsed", "Phrase", "Qualifier", "parse"]
+__all__ = ["MAX_UTTERANCE_CHARS", "SIDES", "Parsed", "Phrase", "Qualifier", "parse", "text_of"]
 
 #: The side each (axis, counted from the far end) names: x from the left or the right, y from
 #: the top or the bottom, depth from the front or the back, size from the small or the big end.
@@ -198,7 +198,7 @@ class Parsed:
         return self.phrase.position
 
 
-def _text(words: Any) -> str:
+def text_of(words: Any) -> str:
     """The text of an `Expression` or anything with ``text``, of bytes (UTF-8, undecodable
     bytes replaced), or of a string; anything else is read as its ``str()``."""
     if isinstance(words, str):
@@ -214,7 +214,7 @@ def parse(words: Any, labels: Sequence[str] | None = None) -> Parsed:
     class names ``labels`` (matched by `refexp.label_key`; the longest name wins, so "the
     wine glass" is not read as "the wine"). Without labels, a noun is any word the grammar
     does not know. Never raises for any text."""
-    said = _text(words)
+    said = text_of(words)
     if labels is not None:
         keys = sorted({_refexp.label_key(str(v)) for v in labels})
         return _parsed(said, keys)
@@ -229,9 +229,8 @@ def parse(words: Any, labels: Sequence[str] | None = None) -> Parsed:
 
 
 def _parsed(text: str, keys: list[str]) -> Parsed:
-    body, known, heard, ignored = _refexp.parse_words(text, keys)
-    phrase = Phrase._from_json(json.loads(body))
-    return Parsed(phrase, known, heard, tuple(ignored), len(text) > MAX_UTTERANCE_CHARS)
+    body, known, heard, ignored, truncated = _refexp.parse_words(text, keys)
+    return Parsed(Phrase._from_json(json.loads(body)), known, heard, tuple(ignored), truncated)
 
 
 def _nouns(p: Phrase) -> set[str]:

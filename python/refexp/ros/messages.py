@@ -99,9 +99,9 @@ def depth_of(image: Any, boxes: list[list[float]], image_size: tuple[float, floa
     """The median depth (metres) of the valid pixels inside each xyxy box.
 
     Raises:
-        InputError: an encoding other than 16UC1 / 32FC1 (and their aliases mono16 /
-            32FC1), an image whose size is not the detections' image size, or a box with no
-            valid depth pixel (zero, NaN or infinite ones are not valid).
+        InputError: an encoding other than 16UC1 (or mono16) and 32FC1, an image whose size
+            is not the detections' image size, or a box with no valid depth pixel (zero,
+            NaN or infinite ones are not valid).
     """
     h, w, step = int(image.height), int(image.width), int(image.step)
     if (w, h) != (round(image_size[0]), round(image_size[1])):

@@ -18,6 +18,7 @@ import threading
 import time
 from typing import Any
 
+from .._refexp import label_key
 from ..errors import RefexpError
 from ..listen import clarify
 from ..model import Model
@@ -100,7 +101,6 @@ def _node_class() -> Any:
                 )
             self.create_subscription(String, p["target_topic"], self.on_target, reliable)
             self.create_subscription(String, p["heard_topic"], self.on_heard, reliable)
-            self._String = String
 
         # -- logging -----------------------------------------------------------------------
 
@@ -143,8 +143,6 @@ def _node_class() -> Any:
                 return None, self.track_of[t]
             name, _, k = t.rpartition(" ")
             name, k = (name, k) if k.isdigit() else (t, "0")
-            from .._refexp import label_key
-
             key = label_key(name)
             same = [i for i, v in enumerate(frame.labels) if label_key(v) == key]
             same.sort(key=lambda i: frame.boxes[i][0] + frame.boxes[i][2])
@@ -193,14 +191,14 @@ def _node_class() -> Any:
                 changed = said.text != self.last_words
                 self.last_words = said.text
             if changed:
-                self.pub_words.publish(self._String(data=said.text))
+                self.pub_words.publish(String(data=said.text))
             info = {
                 "text": said.text, "form": said.form, "unique": said.unique, "lead": said.lead,
                 "continuity": said.continuity, "target": self.target,
                 "stamp": stamp_of(msg.header), "changed": changed,
                 "refexp_us": 1e6 * refexp_s, "callback_us": 1e6 * (time.perf_counter() - started),
             }  # fmt: skip
-            self.pub_info.publish(self._String(data=json.dumps(info)))
+            self.pub_info.publish(String(data=json.dumps(info)))
 
         def on_heard(self, msg: Any) -> None:
             try:
@@ -214,7 +212,7 @@ def _node_class() -> Any:
             with self.lock:
                 latest = self.latest
             if latest is None or self.image_size is None:
-                self.pub_question.publish(self._String(data="I don't see anything yet."))
+                self.pub_question.publish(String(data="I don't see anything yet."))
                 return
             det_msg, frame, depth = latest
             c = clarify(
@@ -225,7 +223,7 @@ def _node_class() -> Any:
                 det = det_msg.detections[frame.source[c.resolution.referent]]
                 self.pub_resolved.publish(det)
             else:
-                self.pub_question.publish(self._String(data=c.question or ""))
+                self.pub_question.publish(String(data=c.question or ""))
 
     return _RefexpNode
 

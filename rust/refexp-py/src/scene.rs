@@ -262,10 +262,19 @@ fn phrase_json(p: &refexp::grammar::Phrase) -> PyResult<String> {
 /// What a listener understands of `text` for a scene of classes `keys`, as JSON: the phrase
 /// (class, plural, qualifiers), whether the noun is known, the ignored words.
 #[pyfunction]
-pub fn parse_words(text: &str, keys: Vec<String>) -> PyResult<(String, bool, bool, Vec<String>)> {
+pub fn parse_words(
+    text: &str,
+    keys: Vec<String>,
+) -> PyResult<(String, bool, bool, Vec<String>, bool)> {
     let keys: Vec<&str> = keys.iter().map(String::as_str).collect();
     let p = parse(text, &keys);
-    Ok((phrase_json(&p.phrase)?, p.known, p.heard_object, p.ignored))
+    Ok((
+        phrase_json(&p.phrase)?,
+        p.known,
+        p.heard_object,
+        p.ignored,
+        p.truncated,
+    ))
 }
 
 /// A listener's verdict on scores: the best candidate unless the runner-up reaches
