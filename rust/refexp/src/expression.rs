@@ -147,32 +147,6 @@ impl Expression {
         e
     }
 
-    /// `the <target> <phrase1> the <reference1> and <phrase2> the <reference2>`.
-    pub fn clauses(
-        scene: &Scene,
-        target: usize,
-        clauses: &[(Relation, usize)],
-        presence: f32,
-        informativeness: Option<f32>,
-        method: Method,
-    ) -> Expression {
-        let mut e = Expression {
-            relations: clauses.iter().map(|c| c.0).collect(),
-            reference: clauses.first().map(|c| c.1),
-            references: clauses.iter().map(|c| c.1).collect(),
-            form: if clauses.len() > 1 {
-                Form::Relations
-            } else {
-                Form::Relation
-            },
-            presence: Some(presence),
-            informativeness,
-            ..Expression::bare(scene, target, false, method)
-        };
-        e.text = e.render(scene);
-        e
-    }
-
     /// `the <target> on the left`, `the second <target> from the top`.
     pub fn position(
         scene: &Scene,
