@@ -92,6 +92,8 @@ class Model:
         """The model bundled with the package: multi-label, mirror-equivariant, trained on
         VRD and 2.5VRD (see docs/training.md)."""
         global _default
+        if _default is not None:
+            return _default
         with _default_lock:
             if _default is None:
                 ref = resources.files("refexp") / "weights" / DEFAULT_MODEL_FILE

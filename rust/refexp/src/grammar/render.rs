@@ -51,18 +51,31 @@ pub fn side(p: Position, view: View) -> &'static str {
     }
 }
 
-/// "biggest", "smallest", "leftmost", "frontmost": the extreme one of more than two.
-fn superlative(p: Position, view: View) -> String {
-    match (p.axis, p.from_end) {
-        (Axis::Size, true) => "biggest".to_string(),
-        (Axis::Size, false) => "smallest".to_string(),
-        _ => format!("{}most", side(p, view)),
+/// Appends each of `parts` to `out`.
+fn push(out: &mut String, parts: &[&str]) {
+    for p in parts {
+        out.push_str(p);
     }
+}
+
+/// "biggest", "smallest", "leftmost", "frontmost": the extreme one of more than two.
+fn push_superlative(out: &mut String, p: Position, view: View) {
+    match (p.axis, p.from_end) {
+        (Axis::Size, true) => out.push_str("biggest"),
+        (Axis::Size, false) => out.push_str("smallest"),
+        _ => push(out, &[side(p, view), "most"]),
+    }
+}
+
+fn superlative(p: Position, view: View) -> String {
+    let mut s = String::new();
+    push_superlative(&mut s, p, view);
+    s
 }
 
 /// The words of a position after the label: "on the left", "on your left", "at the top",
 /// "from the back" (with the ordinal before the label).
-fn trailing(p: Position, view: View) -> String {
+fn push_trailing(out: &mut String, p: Position, view: View) {
     let s = side(p, view);
     let whose = if view.personal && p.axis == Axis::X {
         "your"
@@ -70,51 +83,78 @@ fn trailing(p: Position, view: View) -> String {
         "the"
     };
     match (p.rank, p.axis) {
-        (0, Axis::X) => format!("on {whose} {s}"),
-        (0, _) => format!("at the {s}"),
-        _ => format!("from {whose} {s}"),
+        (0, Axis::X) => push(out, &["on ", whose, " ", s]),
+        (0, _) => push(out, &["at the ", s]),
+        _ => push(out, &["from ", whose, " ", s]),
     }
 }
 
 /// The adjective of a position: "left", "leftmost", "middle".
-fn adjective(p: Position, style: Style, view: View) -> String {
+fn push_adjective(out: &mut String, p: Position, style: Style, view: View) {
     match style {
-        Style::Middle => "middle".to_string(),
-        Style::Adjective => side(p, view).to_string(),
-        Style::Trailing | Style::Superlative => superlative(p, view),
+        Style::Middle => out.push_str("middle"),
+        Style::Adjective => out.push_str(side(p, view)),
+        Style::Trailing | Style::Superlative => push_superlative(out, p, view),
     }
 }
 
 /// A noun phrase for object `i` of `labels`, with a position: "the left cup", "the second cup
 /// from the left", "the cup on the left".
-fn placed(labels: &impl Labels, i: usize, p: Position, style: Style, view: View) -> String {
+fn push_placed(
+    out: &mut String,
+    labels: &impl Labels,
+    i: usize,
+    p: Position,
+    style: Style,
+    view: View,
+) {
     let label = labels.label(i);
     let personal_x = view.personal && p.axis == Axis::X;
     match (style, p.ordinal()) {
-        (Style::Middle, _) => format!("the middle {label}"),
+        (Style::Middle, _) => push(out, &["the middle ", label]),
         // Sizes go before the label: "the big cup", "the second biggest cup".
         (_, Some(nth)) if p.axis == Axis::Size => {
-            format!("the {nth} {} {label}", superlative(p, view))
+            push(out, &["the ", nth, " "]);
+            push_superlative(out, p, view);
+            push(out, &[" ", label]);
         }
         (Style::Trailing, None) if p.axis == Axis::Size => {
-            format!("the {} {label}", superlative(p, view))
+            out.push_str("the ");
+            push_superlative(out, p, view);
+            push(out, &[" ", label]);
         }
         (Style::Adjective | Style::Superlative, None) if !personal_x => {
-            format!("the {} {label}", adjective(p, style, view))
+            out.push_str("the ");
+            push_adjective(out, p, style, view);
+            push(out, &[" ", label]);
         }
-        (_, Some(nth)) => format!("the {nth} {label} {}", trailing(p, view)),
-        (_, None) => format!("the {label} {}", trailing(p, view)),
+        (_, Some(nth)) => {
+            push(out, &["the ", nth, " ", label, " "]);
+            push_trailing(out, p, view);
+        }
+        (_, None) => {
+            push(out, &["the ", label, " "]);
+            push_trailing(out, p, view);
+        }
     }
 }
 
 /// A reference noun phrase: "the book", or with its qualifier "the left book", "the leftmost
 /// book", "the middle book" (a reference's qualifier always goes before its label, so that it
 /// cannot be heard as the target's).
-fn reference(labels: &impl Labels, v: usize, q: Option<(Position, Style)>, view: View) -> String {
-    match q {
-        None => format!("the {}", labels.label(v)),
-        Some((p, style)) => format!("the {} {}", adjective(p, style, view), labels.label(v)),
+fn push_reference(
+    out: &mut String,
+    labels: &impl Labels,
+    v: usize,
+    q: Option<(Position, Style)>,
+    view: View,
+) {
+    out.push_str("the ");
+    if let Some((p, style)) = q {
+        push_adjective(out, p, style, view);
+        out.push(' ');
     }
+    out.push_str(labels.label(v));
 }
 
 /// The words for `parts`, said from `view`.
@@ -122,31 +162,44 @@ pub fn words(labels: &impl Labels, parts: &Parts<'_>, view: View) -> String {
     let label = labels.label(parts.target);
     let refs = parts.references;
     let q = |k: usize| parts.qualifiers.get(k).copied().flatten();
-    let r = |k: usize| reference(labels, refs[k], q(k), view);
+    let r = |out: &mut String, k: usize| push_reference(out, labels, refs[k], q(k), view);
+    let mut out = String::with_capacity(64);
+    let o = &mut out;
     match (parts.form, parts.position, refs) {
-        (Form::Position, Some(p), _) => placed(labels, parts.target, p, parts.style, view),
+        (Form::Position, Some(p), _) => push_placed(o, labels, parts.target, p, parts.style, view),
         (Form::ToYou, ..) => match parts.nearest {
-            Some(false) => format!("the {label} farthest from you"),
-            _ => format!("the {label} nearest to you"),
+            Some(false) => push(o, &["the ", label, " farthest from you"]),
+            _ => push(o, &["the ", label, " nearest to you"]),
         },
-        (Form::NextTo, _, [_, ..]) => format!("the {label} next to {}", r(0)),
-        (Form::Between, _, [_, _, ..]) => format!("the {label} between {} and {}", r(0), r(1)),
-        (_, _, []) => format!("the {label}"),
+        (Form::NextTo, _, [_, ..]) => {
+            push(o, &["the ", label, " next to "]);
+            r(o, 0);
+        }
+        (Form::Between, _, [_, _, ..]) => {
+            push(o, &["the ", label, " between "]);
+            r(o, 0);
+            o.push_str(" and ");
+            r(o, 1);
+        }
+        (_, _, []) => push(o, &["the ", label]),
         // KRREG's "behind and to the left of the book": several relations, one reference.
         (_, _, [_]) => {
-            let phrase: Vec<&str> = parts.relations.iter().map(|r| r.phrase()).collect();
-            format!("the {label} {} {}", phrase.join(" and "), r(0))
+            push(o, &["the ", label, " "]);
+            for (k, rel) in parts.relations.iter().enumerate() {
+                push(o, &[if k == 0 { "" } else { " and " }, rel.phrase()]);
+            }
+            o.push(' ');
+            r(o, 0);
         }
         _ => {
-            let said: Vec<String> = parts
-                .relations
-                .iter()
-                .enumerate()
-                .map(|(k, rel)| format!("{} {}", rel.phrase(), r(k)))
-                .collect();
-            format!("the {label} {}", said.join(" and "))
+            push(o, &["the ", label, " "]);
+            for (k, rel) in parts.relations.iter().enumerate() {
+                push(o, &[if k == 0 { "" } else { " and " }, rel.phrase(), " "]);
+                r(o, k);
+            }
         }
     }
+    out
 }
 
 /// The words of a heard phrase, as said back ("the cup behind the left book"): `label` gives

@@ -166,7 +166,17 @@ pub fn describe<N: Networks>(
                 for (&u, list) in distractors.iter().zip(&theirs) {
                     tmp.clear();
                     tmp.extend(list.iter().filter(|x| x.relation == c.relation).copied());
-                    if tmp.is_empty() {
+                    let Some(first) = tmp.first() else {
+                        continue;
+                    };
+                    // Whichever is kept blocks one class when every reference is of that
+                    // class and none is the target: RIN cannot change the answer.
+                    let class = scene.class(first.reference);
+                    if tmp
+                        .iter()
+                        .all(|x| x.reference != t && scene.class(x.reference) == class)
+                    {
+                        blocked[class as usize] |= bit;
                         continue;
                     }
                     net.score(w, scene, u, &mut tmp);

@@ -4,18 +4,28 @@ use super::*;
 
 #[inline(always)]
 pub fn references<S: Simd>(s: S, e: &Engine, boxes: &[BoxXywh], w: &mut Work) {
-    let (a, b) = (e.rpn.width, e.rin.width);
+    let a = e.rpn.width;
     for (k, bx) in boxes.iter().enumerate() {
         e.rpn
             .reference_with(s, bx, &mut w.rpn_ref[k * a..(k + 1) * a]);
-        e.rin
-            .reference_with(s, bx, &mut w.rin_ref[k * b..(k + 1) * b]);
     }
     for (k, row) in w.rpn_ref.chunks_exact(a).enumerate() {
         for (u, v) in row.iter().enumerate() {
             w.rpn_ref_t[u * w.padded + k] = *v;
         }
     }
+}
+
+/// RIN's reference parts, computed when RIN is first asked for in a scene (the checked
+/// speaker rarely asks).
+#[inline(always)]
+pub fn rin_references<S: Simd>(s: S, e: &Engine, boxes: &[BoxXywh], w: &mut Work) {
+    let b = e.rin.width;
+    for (k, bx) in boxes.iter().enumerate() {
+        e.rin
+            .reference_with(s, bx, &mut w.rin_ref[k * b..(k + 1) * b]);
+    }
+    w.rin_ready = true;
 }
 
 /// Writes `pre[unit][lane] = t_rows[t_idx[lane]][unit] + r_rows[r_idx[lane]][unit]`.
@@ -65,12 +75,7 @@ pub fn candidates<S: Simd>(
     // computed and dropped): the first layer is one vector add per unit.
     let mut j0 = 0;
     while j0 < n {
-        let pre = &mut w.scratch[..e.rpn.width * lanes];
-        for (u, (row, t)) in pre.chunks_exact_mut(lanes).zip(&w.rpn_target).enumerate() {
-            let r = s.load(&w.rpn_ref_t[u * w.padded + j0..]);
-            s.store(s.add(s.splat(*t), r), row);
-        }
-        let p = e.rpn.eval_filled(s, &mut w.scratch);
+        let p = row_block(s, e, w, j0);
         for l in 0..lanes.min(n - j0) {
             let ref_j = j0 + l;
             if ref_j == i {
@@ -98,7 +103,7 @@ pub fn candidates<S: Simd>(
 /// RIN for `cands` of the subject whose `rin_target` rows `w` holds, in packed blocks.
 #[inline(always)]
 fn score_packed<S: Simd>(s: S, e: &Engine, w: &mut Work, cands: &mut [Candidate]) {
-    let (b, lanes) = (e.rin.width, S::LANES);
+    let lanes = S::LANES;
     for block in cands.chunks_mut(lanes) {
         let used = block.len();
         let mut rel = [0usize; MAX_LANES];
@@ -108,8 +113,16 @@ fn score_packed<S: Simd>(s: S, e: &Engine, w: &mut Work, cands: &mut [Candidate]
             rel[l] = c.relation.index();
             refs[l] = c.reference;
         }
-        let pre = &mut w.scratch[..b * lanes];
-        fill_pairs(pre, lanes, b, &rel, &w.rin_target, &refs, &w.rin_ref);
+        let pre = &mut w.scratch[..e.rin.width * lanes];
+        fill_pairs(
+            pre,
+            lanes,
+            e.rin.width,
+            &rel,
+            &w.rin_target,
+            &refs,
+            &w.rin_ref,
+        );
         let c = e.rin.eval_filled(s, &mut w.scratch);
         for (cand, v) in block.iter_mut().zip(c) {
             cand.informativeness = *v;
@@ -138,6 +151,23 @@ pub fn score<S: Simd>(
     score_packed(s, e, w, cands);
 }
 
+/// Writes `w.rpn_target`'s presences with references `j0..j0 + LANES` into `p` as
+/// `[relation][lane]` (the first layer one vector add per unit, from the transposed parts).
+#[inline(always)]
+fn row_block<'a, S: Simd>(s: S, e: &Engine, w: &'a mut Work, j0: usize) -> &'a [f32] {
+    let lanes = S::LANES;
+    let pre = &mut w.scratch[..e.rpn.width * lanes];
+    for (u, (row, t)) in pre.chunks_exact_mut(lanes).zip(&w.rpn_target).enumerate() {
+        let r = s.load(&w.rpn_ref_t[u * w.padded + j0..]);
+        s.store(s.add(s.splat(*t), r), row);
+    }
+    e.rpn.eval_filled(s, &mut w.scratch)
+}
+
+/// RPN on `pairs`. A run of at least `LANES` consecutive pairs with one subject (as the
+/// checked speaker asks: a class member against every other object) is evaluated by blocks
+/// of consecutive references, as [`candidates`] does; other pairs are gathered into blocks.
+/// Both give the same bits (the first layer's sum is the same two numbers either way).
 #[inline(always)]
 pub fn presence_of<S: Simd>(
     s: S,
@@ -148,12 +178,39 @@ pub fn presence_of<S: Simd>(
     out: &mut Vec<[f32; COUNT]>,
 ) {
     let (a, lanes) = (e.rpn.width, S::LANES);
+    let base = out.len();
+    out.resize(base + pairs.len(), [0.0; COUNT]);
+    let mut rest: Vec<usize> = Vec::new();
+    let mut k = 0;
+    while k < pairs.len() {
+        let i = pairs[k].0;
+        let end = k + pairs[k..].iter().take_while(|p| p.0 == i).count();
+        if end - k < lanes {
+            rest.extend(k..end);
+            k = end;
+            continue;
+        }
+        e.rpn.target_with(s, &boxes[i], 0, &mut w.rpn_target);
+        let mut block = usize::MAX;
+        let mut rows = [[0.0f32; COUNT]; MAX_LANES];
+        for (slot, &(_, j)) in out[base + k..base + end].iter_mut().zip(&pairs[k..end]) {
+            if j / lanes != block {
+                block = j / lanes;
+                let p = row_block(s, e, w, block * lanes);
+                for (l, row) in rows.iter_mut().enumerate().take(lanes) {
+                    *row = std::array::from_fn(|r| p[r * lanes + l]);
+                }
+            }
+            *slot = rows[j % lanes];
+        }
+        k = end;
+    }
     let own: [usize; MAX_LANES] = std::array::from_fn(|l| l);
-    for block in pairs.chunks(lanes) {
+    for block in rest.chunks(lanes) {
         let used = block.len();
         let mut refs = [0usize; MAX_LANES];
         for l in 0..lanes {
-            let (i, j) = block[if l < used { l } else { 0 }];
+            let (i, j) = pairs[block[if l < used { l } else { 0 }]];
             refs[l] = j;
             let dst = &mut w.lane_targets[l * a..(l + 1) * a];
             e.rpn.target_with(s, &boxes[i], 0, dst);
@@ -161,8 +218,8 @@ pub fn presence_of<S: Simd>(
         let pre = &mut w.scratch[..a * lanes];
         fill_pairs(pre, lanes, a, &own, &w.lane_targets, &refs, &w.rpn_ref);
         let p = e.rpn.eval_filled(s, &mut w.scratch);
-        for l in 0..used {
-            out.push(std::array::from_fn(|r| p[r * lanes + l]));
+        for (l, &k) in block.iter().enumerate() {
+            out[base + k] = std::array::from_fn(|r| p[r * lanes + l]);
         }
     }
 }

@@ -170,6 +170,8 @@ pub struct Work {
     lane_targets: Vec<f32>,
     scratch: Vec<f32>,
     isa: Option<Isa>,
+    /// Whether `rin_ref` holds this scene's RIN parts (they are computed on first use).
+    rin_ready: bool,
     /// The boxes this memory was prepared for: every entry point checks them, so a stale or
     /// foreign `Work` is prepared again instead of giving wrong numbers.
     boxes: Vec<BoxXywh>,
@@ -233,6 +235,7 @@ impl Engine {
         w.lane_targets.resize(MAX_LANES * a.max(b), 0.0);
         let need = self.rpn.scratch_len().max(self.rin.scratch_len());
         w.scratch.resize(need, 0.0);
+        w.rin_ready = false;
         dispatch!(isa, references(self, boxes, w));
     }
 
@@ -249,6 +252,15 @@ impl Engine {
         }
     }
 
+    /// `w` ready for RIN on `boxes` (its reference parts computed once per scene).
+    fn rin_ready(&self, boxes: &[BoxXywh], w: &mut Work) -> Isa {
+        let isa = self.ready(boxes, w);
+        if !w.rin_ready {
+            dispatch!(isa, rin_references(self, boxes, w));
+        }
+        isa
+    }
+
     /// Eq. 1 for subject `q.subject`: every (r, j) with r in `q.mask` and presence above
     /// `q.threshold`, appended to `out` in order of j, then r; with their informativeness
     /// when `q.scored` (else NaN: see [`Engine::score`]). `q.subject` must index `boxes`.
@@ -257,7 +269,11 @@ impl Engine {
         if q.mask == 0 || q.subject >= boxes.len() {
             return;
         }
-        let isa = self.ready(boxes, w);
+        let isa = if q.scored {
+            self.rin_ready(boxes, w)
+        } else {
+            self.ready(boxes, w)
+        };
         dispatch!(isa, candidates(self, boxes, w, q, out));
     }
 
@@ -270,7 +286,7 @@ impl Engine {
             cands.iter_mut().for_each(|c| c.informativeness = f32::NAN);
             return;
         }
-        let isa = self.ready(boxes, w);
+        let isa = self.rin_ready(boxes, w);
         dispatch!(isa, score(self, boxes, w, i, cands));
     }
 
@@ -332,6 +348,11 @@ macro_rules! path {
             $(#[target_feature(enable = $feature)])?
             pub fn references(s: $token, e: &Engine, boxes: &[BoxXywh], w: &mut Work) {
                 body::references(s, e, boxes, w)
+            }
+
+            $(#[target_feature(enable = $feature)])?
+            pub fn rin_references(s: $token, e: &Engine, boxes: &[BoxXywh], w: &mut Work) {
+                body::rin_references(s, e, boxes, w)
             }
 
             $(#[target_feature(enable = $feature)])?
