@@ -159,6 +159,85 @@ fn benches(c: &mut Criterion) {
         });
     }
     g.finish();
+    flop_limit(&m, t, r, &rels);
+}
+
+/// Multiply-adds per pair the kernels do: the fused first layer is `width` additions (counted
+/// as multiply-adds), then every later layer in full.
+fn madds(net: &Mlp) -> usize {
+    let layers = net.layers();
+    layers[0].outputs()
+        + layers[1..]
+            .iter()
+            .map(|l| l.inputs() * l.outputs())
+            .sum::<usize>()
+}
+
+/// The distance to the machine, printed beside the kernel cases: each kernel's multiply-adds
+/// per pair, its median time per pair here, and the share of the FMA limit that is (vector
+/// lanes x 2 FMA ports x the clock of /proc/cpuinfo; an upper bound no real kernel reaches).
+fn flop_limit(m: &Model, t: &[[f32; 4]], r: &[[f32; 4]], rels: &[Relation]) {
+    let ghz = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|c| {
+            c.lines()
+                .find(|l| l.starts_with("cpu MHz"))
+                .and_then(|l| l.split(':').nth(1))
+                .and_then(|v| v.trim().parse::<f64>().ok())
+        })
+        .map(|mhz| mhz / 1000.0);
+    let mut p = vec![[0.0; 6]; t.len()];
+    let mut c = vec![0.0; t.len()];
+    let median_ns = |f: &mut dyn FnMut()| {
+        let mut v: Vec<f64> = (0..51)
+            .map(|_| {
+                let s = std::time::Instant::now();
+                for _ in 0..20 {
+                    f();
+                }
+                s.elapsed().as_nanos() as f64 / 20.0 / t.len() as f64
+            })
+            .collect();
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    for isa in Isa::available() {
+        let lanes = match isa {
+            Isa::Avx512 => 16.0,
+            _ => 8.0,
+        };
+        let kernels: [(&str, usize, f64); 2] = [
+            (
+                "rpn",
+                madds(m.rpn()),
+                median_ns(&mut || m.engine().presence_pairs(isa, black_box(t), r, &mut p)),
+            ),
+            (
+                "rin",
+                madds(m.rin()),
+                median_ns(&mut || {
+                    m.engine()
+                        .informativeness_pairs(isa, black_box(t), r, rels, &mut c)
+                }),
+            ),
+        ];
+        for (name, ops, ns) in kernels {
+            let limit = ghz.map_or_else(
+                || "clock unknown".to_string(),
+                |g| {
+                    let best = ops as f64 / (lanes * 2.0 * g);
+                    format!(
+                        "FMA limit {best:.1} ns per pair at {g:.2} GHz: {:.0} % of it",
+                        100.0 * best / ns
+                    )
+                },
+            );
+            eprintln!(
+                "kernel {name}/{}: {ops} multiply-adds per pair, {ns:.1} ns per pair; {limit}",
+                isa.name()
+            );
+        }
+    }
 }
 
 criterion_group!(core, benches);
