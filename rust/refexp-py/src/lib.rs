@@ -19,6 +19,10 @@ use refexp::relation::Relation;
 
 use crate::convert::decimal;
 
+/// The allocator of the engine's memory (see `Cargo.toml`).
+#[global_allocator]
+static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 /// The instruction-set path the kernels use on this CPU: "avx512", "avx2" or "portable".
 #[pyfunction]
 fn simd_path() -> &'static str {

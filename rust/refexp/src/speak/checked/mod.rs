@@ -38,7 +38,7 @@
 //! `refexp.clarify` can then ask about. It never says two relations then, so it never says
 //! words that contradict themselves.
 
-use std::cell::RefCell;
+use std::cell::{OnceCell, RefCell};
 use std::collections::HashMap;
 
 use crate::error::Result;
@@ -62,19 +62,36 @@ pub const MAX_RANK: usize = 4;
 /// How many of the objects nearest the target are tried as the ends of "between".
 pub const BETWEEN_POOL: usize = 5;
 
-/// RPN on every (member of the class, other object) pair, computed once per class and served
-/// to the listeners; other pairs are asked of the networks.
+/// RPN on every (member of the class, other object) pair, computed once per class, when a
+/// listener first needs a presence (positions need none: most targets are said without
+/// it), and served to the listeners; other pairs are asked of the networks.
 struct Cache<'a, N: Networks> {
     nets: &'a N,
+    scene: &'a Scene,
     members: Vec<usize>,
     n: usize,
-    p: Vec<[f32; COUNT]>,
+    p: OnceCell<Vec<[f32; COUNT]>>,
 }
 
 impl<N: Networks> Cache<'_, N> {
     fn row(&self, o: usize, v: usize) -> Option<usize> {
         let m = self.members.iter().position(|&x| x == o)?;
         (v != o).then(|| m * (self.n - 1) + if v > o { v - 1 } else { v })
+    }
+
+    /// The presences of every (member, other) pair, computed on first use.
+    fn table(&self) -> &[[f32; COUNT]] {
+        self.p.get_or_init(|| {
+            let n = self.n;
+            let pairs: Vec<(usize, usize)> = self
+                .members
+                .iter()
+                .flat_map(|&o| (0..n).filter(move |&v| v != o).map(move |v| (o, v)))
+                .collect();
+            let mut p = Vec::with_capacity(pairs.len());
+            self.nets.presences(self.scene, &pairs, &mut p);
+            p
+        })
     }
 }
 
@@ -89,10 +106,15 @@ impl<N: Networks> Presences for Cache<'_, N> {
         if !missing.is_empty() {
             self.nets.presences(scene, &missing, &mut extra);
         }
+        let table = if missing.len() < pairs.len() {
+            self.table()
+        } else {
+            &[]
+        };
         let mut k = 0;
         for &(o, v) in pairs {
             match self.row(o, v) {
-                Some(r) => out.push(self.p[r]),
+                Some(r) => out.push(table[r]),
                 None => {
                     out.push(extra[k]);
                     k += 1;
@@ -151,7 +173,7 @@ impl<'a, N: Networks> Speech<'a, N> {
     /// Presence as the listeners hear it, of "o r v".
     fn heard(&self, o: usize, v: usize) -> [f32; COUNT] {
         let cache = self.ear.nets.expect("the speaker's ear has the cache");
-        let p = cache.row(o, v).map_or([0.0; COUNT], |r| cache.p[r]);
+        let p = cache.row(o, v).map_or([0.0; COUNT], |r| cache.table()[r]);
         heard_presence(p, self.opts.view.layout, self.scene.depth().is_some())
     }
 
@@ -353,19 +375,13 @@ fn speech<'a, N: Networks>(
     }
 }
 
-fn cache<'a, N: Networks>(nets: &'a N, scene: &Scene, members: &[usize]) -> Cache<'a, N> {
-    let n = scene.len();
-    let pairs: Vec<(usize, usize)> = members
-        .iter()
-        .flat_map(|&o| (0..n).filter(move |&v| v != o).map(move |v| (o, v)))
-        .collect();
-    let mut p = Vec::with_capacity(pairs.len());
-    nets.presences(scene, &pairs, &mut p);
+fn cache<'a, N: Networks>(nets: &'a N, scene: &'a Scene, members: &[usize]) -> Cache<'a, N> {
     Cache {
         nets,
+        scene,
         members: members.to_vec(),
-        n,
-        p,
+        n: scene.len(),
+        p: OnceCell::new(),
     }
 }
 
