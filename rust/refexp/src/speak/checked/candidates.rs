@@ -100,11 +100,56 @@ impl<N: Networks> Speech<'_, N> {
         }
     }
 
-    /// One-relation candidates, and for each the target's soft fit (for pairing).
-    pub(super) fn relations(&self, t: usize, out: &mut Vec<Expression>) -> Vec<(usize, f32)> {
+    /// Words in object `o`'s label.
+    fn label_words(&self, o: usize) -> usize {
+        self.scene.label(o).split(' ').count()
+    }
+
+    /// The pending candidate `spec` made: its references said clearly, or None when one
+    /// cannot be.
+    pub(super) fn make(&self, t: usize, spec: Spec) -> Option<Expression> {
+        let e = match spec {
+            Spec::Relation { r, v, presence } => {
+                let q = self.clear_reference(v)?;
+                let mut e = self.base(t, Form::Relation);
+                e.relations = vec![r];
+                e.references = vec![v];
+                e.reference = Some(v);
+                e.qualifiers = vec![q];
+                e.presence = Some(presence);
+                e
+            }
+            Spec::NextTo(v) => {
+                let q = self.clear_reference(v)?;
+                let mut e = self.base(t, Form::NextTo);
+                e.references = vec![v];
+                e.reference = Some(v);
+                e.qualifiers = vec![q];
+                e
+            }
+            Spec::Between(a, b) => {
+                let (qa, qb) = (self.clear_reference(a)?, self.clear_reference(b)?);
+                let mut e = self.base(t, Form::Between);
+                e.references = vec![a, b];
+                e.reference = Some(a);
+                e.qualifiers = vec![qa, qb];
+                e
+            }
+        };
+        Some(e.rendered(self.scene))
+    }
+
+    /// One-relation candidates, and for each its slot and the target's soft fit (for
+    /// pairing).
+    pub(super) fn relations(&self, t: usize, out: &mut Vec<Slot>) -> Vec<(usize, f32)> {
         let (scene, opts) = (self.scene, self.opts);
         let table = opts.view.layout == Layout::Table;
         let mut fits = Vec::new();
+        // The target's row of presences and nearness, once (each is read per relation).
+        let heard: Vec<[f32; COUNT]> = (0..scene.len()).map(|v| self.heard(t, v)).collect();
+        let near: Vec<f32> = (0..scene.len())
+            .map(|v| (-distance(scene, t, v) / opts.sigma).exp())
+            .collect();
         for c in 0..scene.names().len() as u32 {
             let class: Vec<usize> = (0..scene.len())
                 .filter(|&v| v != t && scene.class(v) == c)
@@ -113,41 +158,33 @@ impl<N: Networks> Speech<'_, N> {
                 if table && matches!(r, Relation::OnTopOf | Relation::AtBottomOf) {
                     continue;
                 }
-                if !class
-                    .iter()
-                    .any(|&v| self.heard(t, v)[r.index()] > opts.threshold)
-                {
+                if !class.iter().any(|&v| heard[v][r.index()] > opts.threshold) {
                     continue;
                 }
                 // The reference that grounds the target best.
                 let Some((v, fit)) = class
                     .iter()
-                    .map(|&v| {
-                        let f = fitted(self.heard(t, v)[r.index()]);
-                        (v, f * (-distance(scene, t, v) / opts.sigma).exp())
-                    })
+                    .map(|&v| (v, fitted(heard[v][r.index()]) * near[v]))
                     .filter(|x| x.1 > 0.0)
                     .max_by(|a, b| a.1.total_cmp(&b.1).then(b.0.cmp(&a.0)))
                 else {
                     continue;
                 };
-                let Some(q) = self.clear_reference(v) else {
-                    continue;
-                };
-                let mut e = self.base(t, Form::Relation);
-                e.relations = vec![r];
-                e.references = vec![v];
-                e.reference = Some(v);
-                e.qualifiers = vec![q];
-                e.presence = Some(self.heard(t, v)[r.index()]);
+                // "the <t> <relation> the <v>"
+                let least =
+                    2 + self.label_words(t) + r.phrase().split(' ').count() + self.label_words(v);
                 fits.push((out.len(), fit));
-                self.push(e, out);
+                let presence = heard[v][r.index()];
+                out.push(Slot::Pending {
+                    least,
+                    spec: Spec::Relation { r, v, presence },
+                });
             }
         }
         fits
     }
 
-    pub(super) fn next_to(&self, t: usize, out: &mut Vec<Expression>) {
+    pub(super) fn next_to(&self, t: usize, out: &mut Vec<Slot>) {
         let scene = self.scene;
         for c in 0..scene.names().len() as u32 {
             if c == scene.class(t) {
@@ -157,18 +194,16 @@ impl<N: Networks> Speech<'_, N> {
                 .filter(|&v| scene.class(v) == c)
                 .min_by(|&a, &b| distance(scene, t, a).total_cmp(&distance(scene, t, b)));
             let Some(v) = nearest else { continue };
-            let Some(q) = self.clear_reference(v) else {
-                continue;
-            };
-            let mut e = self.base(t, Form::NextTo);
-            e.references = vec![v];
-            e.reference = Some(v);
-            e.qualifiers = vec![q];
-            self.push(e, out);
+            // "the <t> next to the <v>"
+            let least = 4 + self.label_words(t) + self.label_words(v);
+            out.push(Slot::Pending {
+                least,
+                spec: Spec::NextTo(v),
+            });
         }
     }
 
-    pub(super) fn betweens(&self, t: usize, out: &mut Vec<Expression>) {
+    pub(super) fn betweens(&self, t: usize, out: &mut Vec<Slot>) {
         let scene = self.scene;
         let mut near: Vec<usize> = (0..scene.len())
             .filter(|&v| scene.class(v) != scene.class(t))
@@ -180,27 +215,24 @@ impl<N: Networks> Speech<'_, N> {
                 if between(scene, &[t], &[a], &[b]).1[0] == 0.0 {
                     continue;
                 }
-                let (Some(qa), Some(qb)) = (self.clear_reference(a), self.clear_reference(b))
-                else {
-                    continue;
-                };
-                let mut e = self.base(t, Form::Between);
-                e.references = vec![a, b];
-                e.reference = Some(a);
-                e.qualifiers = vec![qa, qb];
-                self.push(e, out);
+                // "the <t> between the <a> and the <b>"
+                let least = 5 + self.label_words(t) + self.label_words(a) + self.label_words(b);
+                out.push(Slot::Pending {
+                    least,
+                    spec: Spec::Between(a, b),
+                });
             }
         }
     }
 
-    pub(super) fn to_you(&self, t: usize, out: &mut Vec<Expression>) {
+    pub(super) fn to_you(&self, t: usize, out: &mut Vec<Slot>) {
         if self.opts.view.layout == Layout::Image && self.scene.depth().is_none() {
             return;
         }
         for nearest in [true, false] {
             let mut e = self.base(t, Form::ToYou);
             e.nearest = Some(nearest);
-            self.push(e, out);
+            out.push(Slot::Made(Some(e.rendered(self.scene))));
         }
     }
 

@@ -137,6 +137,28 @@ struct Said {
     lead: f32,
 }
 
+/// A candidate of the checked speaker, in the order they are made (the order decides ties).
+enum Slot {
+    /// Made and rendered; None when its references cannot be said clearly.
+    Made(Option<Expression>),
+    /// Waiting to be made: how its references are said clearly (the costly part: each is
+    /// heard) is found only once a length it could have is reached: `least` words, with
+    /// every reference said without a qualifier.
+    Pending { least: usize, spec: Spec },
+}
+
+/// What a pending candidate says.
+#[derive(Clone, Copy)]
+enum Spec {
+    Relation {
+        r: Relation,
+        v: usize,
+        presence: f32,
+    },
+    NextTo(usize),
+    Between(usize, usize),
+}
+
 /// The order of forms when all else ties: the lower, the more natural.
 fn form_order(f: Form) -> u8 {
     match f {
@@ -234,25 +256,68 @@ impl<'a, N: Networks> Speech<'a, N> {
                 return self.choose(t, heard.into_iter().flatten().collect());
             }
         }
-        let fits = self.relations(t, &mut cands);
-        self.next_to(t, &mut cands);
-        self.betweens(t, &mut cands);
-        self.to_you(t, &mut cands);
-        heard.resize_with(cands.len(), || None);
-        let words: Vec<usize> = cands.iter().map(words_of).collect();
-        let mut lengths: Vec<usize> = words.clone();
-        lengths.sort_unstable();
-        lengths.dedup();
-        for n in lengths {
-            for (k, e) in cands.iter().enumerate() {
-                if words[k] == n && heard[k].is_none() {
-                    heard[k] = Some(self.hear(t, e.clone()));
+        // The longer forms, made as their length is reached: the candidates heard, in the
+        // order they are made, are those hearing every candidate a length at a time would
+        // hear, so the choice is the same.
+        let mut slots: Vec<Slot> = cands.into_iter().map(|e| Slot::Made(Some(e))).collect();
+        let fits = self.relations(t, &mut slots);
+        self.next_to(t, &mut slots);
+        self.betweens(t, &mut slots);
+        self.to_you(t, &mut slots);
+        heard.resize_with(slots.len(), || None);
+        // Each slot's length in words once made (None: nothing to say).
+        let mut words: Vec<Option<usize>> = slots
+            .iter()
+            .map(|s| match s {
+                Slot::Made(e) => e.as_ref().map(words_of),
+                Slot::Pending { .. } => None,
+            })
+            .collect();
+        loop {
+            let next = slots
+                .iter()
+                .zip(&heard)
+                .zip(&words)
+                .filter_map(|((s, h), w)| match s {
+                    Slot::Made(Some(_)) if h.is_none() => *w,
+                    Slot::Pending { least, .. } => Some(*least),
+                    Slot::Made(_) => None,
+                })
+                .min();
+            let Some(n) = next else { break };
+            for (slot, w) in slots.iter_mut().zip(words.iter_mut()) {
+                if let Slot::Pending { least, spec } = *slot {
+                    if least <= n {
+                        let e = self.make(t, spec);
+                        *w = e.as_ref().map(words_of);
+                        *slot = Slot::Made(e);
+                    }
+                }
+            }
+            for (k, slot) in slots.iter().enumerate() {
+                if let Slot::Made(Some(e)) = slot {
+                    if heard[k].is_none() && words[k] == Some(n) {
+                        heard[k] = Some(self.hear(t, e.clone()));
+                    }
                 }
             }
             if heard.iter().flatten().any(|s| s.passes) {
                 return self.choose(t, heard.into_iter().flatten().collect());
             }
         }
+        // Everything made and heard, nothing passes: `fits` by position among those heard.
+        let mut at = vec![None; heard.len()];
+        let mut k = 0;
+        for (slot, h) in at.iter_mut().zip(&heard) {
+            if h.is_some() {
+                *slot = Some(k);
+                k += 1;
+            }
+        }
+        let fits: Vec<(usize, f32)> = fits
+            .iter()
+            .filter_map(|&(slot, fit)| at[slot].map(|i| (i, fit)))
+            .collect();
         let mut said: Vec<Said> = heard.into_iter().flatten().collect();
         let mut twos = Vec::new();
         self.pairs(t, &said, &fits, &mut twos);
