@@ -34,6 +34,7 @@ __all__ = [
     "_options",
     "annotate_lines",
     "decide",
+    "describe",
     "describe_batch",
     "label_key",
     "lexicon",
@@ -206,6 +207,17 @@ class Pairs:
     def __len__(self) -> int: ...
     def rule_relations(self) -> npt.NDArray[np.bool_]: ...
 
+def describe(
+    model: Model,
+    boxes: Any,
+    labels: Any,
+    target: Any,
+    options: Options,
+    image_size: Any = None,
+    box_format: str = "xyxy",
+    names: Any = None,
+    depth: Any = None,
+) -> Expression: ...
 def describe_batch(
     model: Model,
     scenes: Any,

@@ -24,12 +24,14 @@ from __future__ import annotations
 from collections.abc import Iterable, Mapping
 from typing import TYPE_CHECKING, Any
 
+import numpy as np
+
 from . import _refexp
 from ._convert import as_array, scene_args, unpack
 from ._refexp import Expression
 from .errors import InputError
-from .model import Model, compiled
-from .options import Options, split
+from .model import Model, compiled, default_core
+from .options import DEFAULT, Options, split
 
 if TYPE_CHECKING:
     from typing_extensions import Unpack
@@ -76,13 +78,26 @@ def describe(
     Raises:
         InputError: malformed input; the message names what was wrong.
     """
+    if (
+        not kwargs
+        and model is None
+        and options is None
+        and type(boxes) is np.ndarray
+        and type(labels) is list
+        and target is not None
+    ):
+        # The call of a robot loop (an array, a list of labels, the default settings): no
+        # settings to merge and nothing to unpack; the same answer as below.
+        return _refexp.describe(default_core(), boxes, labels, target, DEFAULT)
     target = _target(target, kwargs)  # type: ignore[arg-type]
     opts, scene = split(kwargs, options, "describe")
     boxes, labels, target = unpack(boxes, labels, target, scene)
     if target is None:
         raise InputError("describe needs the target index: describe(boxes, labels, target)")
-    prepared = _refexp.Scene(*scene_args(boxes, labels, scene))
-    return prepared.describe(compiled(model, opts), target, opts)
+    b, labels_in, size, box_format, names, depth = scene_args(boxes, labels, scene)
+    return _refexp.describe(
+        compiled(model, opts), b, labels_in, target, opts, size, box_format, names, depth
+    )
 
 
 def describe_all(

@@ -230,6 +230,12 @@ def _relation_index(r: Any) -> int:
 _warned_learned = False
 
 
+def default_core() -> _refexp.Model:
+    """The bundled model's compiled networks (loaded on first use)."""
+    d = _default
+    return (d if d is not None else Model.default())._core
+
+
 def compiled(model: Model | None, options: Any = None) -> _refexp.Model:
     """The compiled networks of ``model`` (default: the bundled model). Speaking with
     ``options`` whose method is ``"learned"`` on the bundled model warns once

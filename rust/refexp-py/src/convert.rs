@@ -4,7 +4,7 @@ use std::collections::HashMap;
 
 use numpy::{AllowTypeChange, PyArrayLikeDyn, PyUntypedArrayMethods};
 use pyo3::prelude::*;
-use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyString};
+use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
 use refexp::geom::BoxFormat;
 use refexp::scene::{Scene, MAX_OBJECTS};
 
@@ -135,6 +135,57 @@ pub fn fmt_shape(shape: &[usize]) -> String {
                 .join(", ")
         ),
     }
+}
+
+/// The labels of a list or tuple of `str` (no `names`), each distinct string object
+/// converted once: the texts, and each label's index into them. A detector's labels repeat
+/// the same few `str` objects. None for anything else ([`extract_labels`] then converts, or
+/// says what is wrong).
+fn distinct_labels(
+    obj: &Bound<'_, PyAny>,
+    names: Option<&Bound<'_, PyAny>>,
+) -> Option<(Vec<String>, Vec<usize>)> {
+    if names.is_some_and(|n| !n.is_none()) {
+        return None;
+    }
+    let items: Vec<Bound<'_, PyAny>> = if let Ok(l) = obj.cast::<PyList>() {
+        l.iter().collect()
+    } else if let Ok(t) = obj.cast::<PyTuple>() {
+        t.iter().collect()
+    } else {
+        return None;
+    };
+    // `items` holds every object for the whole call, so no address is reused meanwhile.
+    // Looked up by a scan while few, then by hashing.
+    let mut seen: Vec<*mut pyo3::ffi::PyObject> = Vec::new();
+    let mut many: HashMap<*mut pyo3::ffi::PyObject, usize> = HashMap::new();
+    let mut texts: Vec<String> = Vec::new();
+    let mut of = Vec::with_capacity(items.len());
+    for item in &items {
+        let p = item.as_ptr();
+        let found = if many.is_empty() {
+            seen.iter().position(|&q| q == p)
+        } else {
+            many.get(&p).copied()
+        };
+        let k = match found {
+            Some(k) => k,
+            None => {
+                texts.push(item.cast::<PyString>().ok()?.to_cow().ok()?.into_owned());
+                if seen.len() < 32 {
+                    seen.push(p);
+                } else {
+                    if many.is_empty() {
+                        many.extend(seen.iter().copied().zip(0..));
+                    }
+                    many.insert(p, texts.len() - 1);
+                }
+                texts.len() - 1
+            }
+        };
+        of.push(k);
+    }
+    Some((texts, of))
 }
 
 /// N strings, or N integers looked up in `names` (a dict or a sequence).
@@ -273,8 +324,19 @@ pub fn build_scene(args: &SceneArgs<'_, '_>) -> PyResult<Scene> {
             raw.len()
         )));
     }
-    let labels = extract_labels(args.labels, args.names)?;
-    let scene = Scene::new(&raw, format, size, &labels).map_err(to_py)?;
+    let scene = match distinct_labels(args.labels, args.names) {
+        Some((texts, of)) => {
+            let labels: Vec<&str> = of.iter().map(|&k| texts[k].as_str()).collect();
+            Scene::new(&raw, format, size, &labels)
+        }
+        None => Scene::new(
+            &raw,
+            format,
+            size,
+            &extract_labels(args.labels, args.names)?,
+        ),
+    }
+    .map_err(to_py)?;
     match args.depth.filter(|d| !d.is_none()) {
         None => Ok(scene),
         Some(d) => scene.with_depth(&extract_depth(d)?).map_err(to_py),

@@ -59,6 +59,7 @@ fn refexp_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<data::PyCoco>()?;
     m.add_class::<scene::PyScene>()?;
     m.add_class::<pairs::PyPairs>()?;
+    m.add_function(wrap_pyfunction!(scene::describe, m)?)?;
     m.add_function(wrap_pyfunction!(scene::describe_batch, m)?)?;
     m.add_function(wrap_pyfunction!(scene::decide, m)?)?;
     m.add_function(wrap_pyfunction!(scene::label_key, m)?)?;

@@ -70,6 +70,40 @@ pub fn describe_batch(
         .collect()
 }
 
+/// Builds the scene and describes `target` in one call: `refexp.describe` (the same as
+/// `Scene(...).describe(...)`, without the scene object).
+#[pyfunction]
+#[pyo3(signature = (model, boxes, labels, target, options, image_size=None, box_format="xyxy", names=None, depth=None))]
+#[allow(clippy::too_many_arguments)]
+pub fn describe(
+    py: Python<'_>,
+    model: &PyModel,
+    boxes: &Bound<'_, PyAny>,
+    labels: &Bound<'_, PyAny>,
+    target: &Bound<'_, PyAny>,
+    options: &PyOptions,
+    image_size: Option<&Bound<'_, PyAny>>,
+    box_format: &str,
+    names: Option<&Bound<'_, PyAny>>,
+    depth: Option<&Bound<'_, PyAny>>,
+) -> PyResult<PyExpression> {
+    let scene = build_scene(&SceneArgs {
+        boxes,
+        labels,
+        names,
+        image_size,
+        box_format,
+        depth,
+    })?;
+    let opts = options.speaking()?;
+    let t = extract_index(target, "target")?;
+    let m = &model.inner;
+    let e = py
+        .detach(|| refexp::describe(m, &scene, t, &opts))
+        .map_err(to_py)?;
+    Ok(PyExpression::new(e, &scene))
+}
+
 /// What `decide` returns to Python: (referent, best score, lead, scores per candidate,
 /// whether anything fits).
 type ListenResult = (Option<usize>, f32, f32, Vec<(usize, f32)>, bool);

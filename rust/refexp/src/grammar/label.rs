@@ -16,6 +16,18 @@ use unicode_normalization::UnicodeNormalization;
 /// Whether `label` is already in display form (no underscores, no runs or other kinds of
 /// white space, no white space at the ends).
 fn is_display_form(label: &str) -> bool {
+    if label.is_ascii() {
+        // One pass: the ASCII white space `char::is_whitespace` knows is 0x09-0x0D and ' '.
+        let b = label.as_bytes();
+        let mut prev = b' ';
+        for &c in b {
+            if c == b'_' || (0x09..=0x0d).contains(&c) || (c == b' ' && prev == b' ') {
+                return false;
+            }
+            prev = c;
+        }
+        return b.last() != Some(&b' ');
+    }
     !label.starts_with(' ')
         && !label.ends_with(' ')
         && !label.contains("  ")
@@ -73,6 +85,33 @@ mod tests {
         assert_eq!(display_label("sports_ball"), "sports ball");
         assert_eq!(display_label("  Coffee \t Mug "), "Coffee Mug");
         assert!(matches!(display_form("cup"), Cow::Borrowed(_)));
+    }
+
+    #[test]
+    fn the_ascii_pass_agrees_with_the_definition() {
+        let by_chars = |l: &str| {
+            !l.starts_with(' ')
+                && !l.ends_with(' ')
+                && !l.contains("  ")
+                && !l
+                    .chars()
+                    .any(|c| c == '_' || (c.is_whitespace() && c != ' '))
+        };
+        let alphabet = [
+            'a', ' ', '_', '\t', '\u{b}', '\u{c}', '\r', '\n', '\u{1c}', 'Z',
+        ];
+        let mut all = vec![String::new()];
+        for _ in 0..4 {
+            let longer: Vec<String> = all
+                .iter()
+                .flat_map(|s| alphabet.iter().map(move |c| format!("{s}{c}")))
+                .collect();
+            all.extend(longer);
+            all.dedup();
+        }
+        for l in &all {
+            assert_eq!(is_display_form(l), by_chars(l), "{l:?}");
+        }
     }
 
     #[test]

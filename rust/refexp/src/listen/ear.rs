@@ -3,7 +3,7 @@
 
 use super::position::{middle, position};
 use super::proximity::{between, distance, to_objects, to_person};
-use super::{decide, fitted, heard_presence, heard_rule, Resolution, Scores};
+use super::{decide, fitted, heard_presence, heard_rule, referent, Resolution, Scores};
 use crate::grammar::parse::Parsed;
 use crate::grammar::{Landmark, Layout, Person, Phrase, Qualifier};
 use crate::nets::Networks;
@@ -144,8 +144,7 @@ impl<N: Presences> Ear<'_, N> {
             let all: Vec<usize> = s.soft.iter().map(|e| e.0).collect();
             return (all.clone(), all);
         }
-        let pick = |scores: &[(usize, f32)], lead: f32| match decide(scores.to_vec(), lead).referent
-        {
+        let pick = |scores: &[(usize, f32)], lead: f32| match referent(scores, lead) {
             Some(r) => vec![r],
             None => scores.iter().filter(|e| e.1 > 0.0).map(|e| e.0).collect(),
         };

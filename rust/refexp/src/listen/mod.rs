@@ -123,9 +123,27 @@ impl Resolution {
 /// nothing scores above 0 (nothing fits). Ties between equal scores go to the earlier
 /// candidate.
 pub fn decide(scores: Vec<(usize, f32)>, margin: f32) -> Resolution {
+    let (referent, score, lead, fits) = pick(&scores, margin);
+    Resolution {
+        referent,
+        score,
+        lead,
+        scores,
+        fits,
+    }
+}
+
+/// The object [`decide`] picks from `scores`, without taking them.
+pub fn referent(scores: &[(usize, f32)], margin: f32) -> Option<usize> {
+    pick(scores, margin).0
+}
+
+/// [`decide`]'s verdict on borrowed scores: the referent, the best score, the lead and
+/// whether anything fits.
+fn pick(scores: &[(usize, f32)], margin: f32) -> (Option<usize>, f32, f32, bool) {
     let mut best: Option<(usize, f32)> = None;
     let mut second = 0.0f32;
-    for &(i, s) in &scores {
+    for &(i, s) in scores {
         match best {
             Some((_, b)) if s <= b => second = second.max(s),
             Some((_, b)) => {
@@ -136,23 +154,11 @@ pub fn decide(scores: Vec<(usize, f32)>, margin: f32) -> Resolution {
         }
     }
     let Some((i, s1)) = best.filter(|&(_, s)| s > 0.0) else {
-        return Resolution {
-            referent: None,
-            score: 0.0,
-            lead: 0.0,
-            scores,
-            fits: false,
-        };
+        return (None, 0.0, 0.0, false);
     };
     let lead = (s1 - second) / s1;
     let clear = second < (1.0 - margin) * s1;
-    Resolution {
-        referent: clear.then_some(i),
-        score: s1,
-        lead,
-        scores,
-        fits: true,
-    }
+    (clear.then_some(i), s1, lead, true)
 }
 
 /// The signed lead of `t` in `scores`: its lead over the best other object, relative to the
@@ -184,8 +190,8 @@ impl Scores {
     /// strict one alone; and the soft lead `t` has (negative when another object wins).
     pub fn verdict(&self, t: usize, min_lead: f32) -> (bool, f32) {
         let lead = signed_lead(&self.soft, t);
-        let soft = decide(self.soft.clone(), min_lead).referent == Some(t);
-        let strict = decide(self.strict.clone(), 0.0).referent == Some(t);
+        let soft = pick(&self.soft, min_lead).0 == Some(t);
+        let strict = pick(&self.strict, 0.0).0 == Some(t);
         (soft && strict, lead)
     }
 }

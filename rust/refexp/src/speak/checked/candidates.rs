@@ -76,8 +76,10 @@ impl<N: Networks> Speech<'_, N> {
     pub(super) fn positions(&self, t: usize, out: &mut Vec<Expression>) {
         let n = self.members.len();
         for axis in self.axes() {
+            // Counted from the start; from the end it is the mirror place of the same order.
+            let first = rank_of(self.scene, &self.members, t, axis, false);
             for from_end in [false, true] {
-                let rank = rank_of(self.scene, &self.members, t, axis, from_end);
+                let rank = if from_end { n - 1 - first } else { first };
                 let style = match rank {
                     0 if n == 2 => Style::Adjective,
                     // "the leftmost cup", "the biggest cup"; but "the cup at the bottom", not

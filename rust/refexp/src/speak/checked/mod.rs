@@ -159,6 +159,11 @@ enum Spec {
     Between(usize, usize),
 }
 
+/// The words in `text` (one more than its spaces: the words are joined by one space).
+fn words(text: &str) -> usize {
+    text.bytes().filter(|&b| b == b' ').count() + 1
+}
+
 /// The order of forms when all else ties: the lower, the more natural.
 fn form_order(f: Form) -> u8 {
     match f {
@@ -215,7 +220,7 @@ impl<'a, N: Networks> Speech<'a, N> {
             .iter()
             .any(|&v| self.scene.class(v) == self.scene.class(t));
         Said {
-            words: e.text.split(' ').count(),
+            words: words(&e.text),
             rank: e.position.map_or(0, |p| p.rank),
             e,
             same_class,
@@ -225,17 +230,20 @@ impl<'a, N: Networks> Speech<'a, N> {
         }
     }
 
+    /// A candidate of `form` for `t`, its words not yet rendered (every caller sets its
+    /// parts, then renders).
     fn base(&self, t: usize, form: Form) -> Expression {
         Expression {
             form,
-            ..Expression::bare(self.scene, t, false, Method::Checked)
+            found: true,
+            ..Expression::none(t, Method::Checked)
         }
     }
     /// The words for `t` (see the module docs). The candidates are heard shortest first, a
     /// length at a time: once one passes, no longer one can be chosen, so the rest are not
     /// heard (the choice is the one hearing them all would make).
     fn speak(&self, t: usize) -> Expression {
-        let words_of = |e: &Expression| e.text.split(' ').count();
+        let words_of = |e: &Expression| words(&e.text);
         let mut cands: Vec<Expression> = Vec::new();
         self.positions(t, &mut cands);
         // Every other form has at least "the <label> behind the X" or "the <label> nearest to
