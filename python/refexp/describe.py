@@ -141,7 +141,9 @@ def describe_batch(
     return _refexp.describe_batch(
         compiled(model, opts),
         [
-            tuple(as_array(v) if k != 2 else v for k, v in enumerate(item))
+            item
+            if all(type(v) in _PLAIN for v in item)
+            else tuple(as_array(v) if k != 2 else v for k, v in enumerate(item))
             for item in _items(scenes)
         ],
         opts,
@@ -149,6 +151,11 @@ def describe_batch(
         scene.get("box_format", "xyxy"),
         scene.get("names"),
     )
+
+
+#: Item values the compiled module takes as they are (anything else, a torch tensor say, goes
+#: through `as_array`).
+_PLAIN = (np.ndarray, list, tuple, int, type(None))
 
 
 def _items(scenes: Any) -> list[Any]:

@@ -15,8 +15,8 @@ from . import _refexp
 from ._convert import scene_args, unpack
 from ._refexp import Expression
 from .listen import Resolution, hear
-from .model import Model, compiled
-from .options import Names, Options, split
+from .model import Model, compiled, default_core
+from .options import DEFAULT, Names, Options, split
 
 if TYPE_CHECKING:
     from typing_extensions import Unpack
@@ -68,6 +68,8 @@ class Scene:
         **settings: Unpack[Settings],
     ) -> Expression:
         """`refexp.describe` of object ``target``."""
+        if not settings and options is None and model is None:
+            return self._core.describe(default_core(), target, DEFAULT)
         opts, _ = split(settings, options, "Scene.describe", scene=False)
         return self._core.describe(compiled(model, opts), target, opts)
 
