@@ -1,6 +1,7 @@
 //! The generic bodies of the kernels, instantiated per path by `path!` in `mod.rs`.
 
 use super::*;
+use crate::nets::mlp::Activation;
 
 #[inline(always)]
 pub fn references<S: Simd>(s: S, e: &Engine, boxes: &[BoxXywh], w: &mut Work) {
@@ -157,11 +158,16 @@ pub fn score<S: Simd>(
 fn row_block<'a, S: Simd>(s: S, e: &Engine, w: &'a mut Work, j0: usize) -> &'a [f32] {
     let lanes = S::LANES;
     let pre = &mut w.scratch[..e.rpn.width * lanes];
+    let relu = e.rpn.first == Activation::Relu;
     for (u, (row, t)) in pre.chunks_exact_mut(lanes).zip(&w.rpn_target).enumerate() {
-        let r = s.load(&w.rpn_ref_t[u * w.padded + j0..]);
-        s.store(s.add(s.splat(*t), r), row);
+        let v = s.add(s.splat(*t), s.load(&w.rpn_ref_t[u * w.padded + j0..]));
+        s.store(if relu { s.max(v, s.splat(0.0)) } else { v }, row);
     }
-    e.rpn.eval_filled(s, &mut w.scratch)
+    if relu {
+        e.rpn.eval_activated(s, &mut w.scratch)
+    } else {
+        e.rpn.eval_filled(s, &mut w.scratch)
+    }
 }
 
 /// RPN on `pairs`. A run of at least `LANES` consecutive pairs with one subject (as the

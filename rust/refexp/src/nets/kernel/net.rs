@@ -159,26 +159,37 @@ impl Net {
     /// `scratch[..width * LANES]` as `[unit][lane]`; returns the outputs as `[output][lane]`.
     #[inline(always)]
     pub(super) fn eval_filled<'a, S: Simd>(&self, s: S, scratch: &'a mut [f32]) -> &'a [f32] {
+        activate(s, self.first, &mut scratch[..self.width * S::LANES]);
+        self.eval_activated(s, scratch)
+    }
+
+    /// [`Net::eval_filled`] of a block whose first layer the caller has activated too.
+    #[inline(always)]
+    pub(super) fn eval_activated<'a, S: Simd>(&self, s: S, scratch: &'a mut [f32]) -> &'a [f32] {
         let l = S::LANES;
         let (mut cur, mut next) = scratch.split_at_mut(self.widest * MAX_LANES);
-        activate(s, self.first, &mut cur[..self.width * l]);
         for layer in &self.tail {
+            let relu = layer.activation == Activation::Relu;
             dense(
                 s,
                 layer,
                 &cur[..layer.inputs * l],
                 &mut next[..layer.padded() * l],
+                relu,
             );
-            activate(s, layer.activation, &mut next[..layer.outputs * l]);
+            if !relu {
+                activate(s, layer.activation, &mut next[..layer.outputs * l]);
+            }
             std::mem::swap(&mut cur, &mut next);
         }
         &cur[..self.outputs * l]
     }
 }
 
-/// `y = W x + b` for a block of lanes (`x`: `[input][lane]`, `y`: `[padded output][lane]`).
+/// `y = W x + b` for a block of lanes (`x`: `[input][lane]`, `y`: `[padded output][lane]`),
+/// with `relu`, `max(y, 0)` as each is stored (the same operation [`activate`] does after).
 #[inline(always)]
-pub(super) fn dense<S: Simd>(s: S, layer: &Layer, x: &[f32], y: &mut [f32]) {
+pub(super) fn dense<S: Simd>(s: S, layer: &Layer, x: &[f32], y: &mut [f32], relu: bool) {
     let l = S::LANES;
     let blocks = layer.packed.chunks_exact(layer.inputs * OUT_BLOCK);
     for ((wb, bb), yb) in blocks
@@ -193,7 +204,7 @@ pub(super) fn dense<S: Simd>(s: S, layer: &Layer, x: &[f32], y: &mut [f32]) {
             }
         }
         for (a, yo) in acc.iter().zip(yb.chunks_exact_mut(l)) {
-            s.store(*a, yo);
+            s.store(if relu { s.max(*a, s.splat(0.0)) } else { *a }, yo);
         }
     }
 }
