@@ -191,7 +191,7 @@ impl Networks for Model {
         }
         WORK.with(|cell| match cell.try_borrow_mut() {
             Ok(mut w) => {
-                self.engine.prepare(Isa::current(), scene.boxes(), &mut w);
+                self.engine.ensure(Isa::current(), scene.boxes(), &mut w);
                 f(&mut w)
             }
             // Re-entered on this thread: use memory of its own.
@@ -279,7 +279,12 @@ pub(crate) mod tests {
 
     /// A small deterministic model for tests: weights from a linear congruential sequence.
     pub(crate) fn toy_model() -> Model {
-        let mut state = 12345u32;
+        toy_model_seeded(12345)
+    }
+
+    /// [`toy_model`] with other weights.
+    pub(crate) fn toy_model_seeded(seed: u32) -> Model {
+        let mut state = seed;
         let mut next = move || {
             state = state.wrapping_mul(1_103_515_245).wrapping_add(12345);
             ((state >> 8) as f32 / (1u32 << 24) as f32) - 0.5

@@ -154,6 +154,25 @@ use simd::Simd;
 pub struct Engine {
     rpn: Net,
     rin: Net,
+    id: EngineId,
+}
+
+/// Which engine a [`Work`] was prepared by: unique per [`Engine::new`] (a clone shares it, and
+/// its weights). Engines compare by their weights alone.
+#[derive(Clone, Copy, Debug, Default)]
+struct EngineId(u64);
+
+impl PartialEq for EngineId {
+    fn eq(&self, _: &EngineId) -> bool {
+        true
+    }
+}
+
+impl EngineId {
+    fn new() -> EngineId {
+        static NEXT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
+        EngineId(NEXT.fetch_add(1, Ordering::Relaxed))
+    }
 }
 
 /// Per-scene reference parts `R[j]` of both networks, and working memory. Reuse one per thread.
@@ -170,6 +189,10 @@ pub struct Work {
     lane_targets: Vec<f32>,
     scratch: Vec<f32>,
     isa: Option<Isa>,
+    /// The path asked for when it was prepared (`isa` is the one it runs).
+    requested: Option<Isa>,
+    /// The engine it was prepared by (0: none).
+    engine: u64,
     /// Whether `rin_ref` holds this scene's RIN parts (they are computed on first use).
     rin_ready: bool,
     /// The boxes this memory was prepared for: every entry point checks them, so a stale or
@@ -198,6 +221,7 @@ impl Engine {
         Ok(Engine {
             rpn: Net::new(rpn, 0)?,
             rin: Net::new(rin, COUNT)?,
+            id: EngineId::new(),
         })
     }
 
@@ -216,6 +240,8 @@ impl Engine {
 
     /// Fills `w` for `boxes` on path `isa`, reusing its memory.
     pub fn prepare(&self, isa: Isa, boxes: &[BoxXywh], w: &mut Work) {
+        w.requested = Some(isa);
+        w.engine = self.id.0;
         let mut isa = isa.checked();
         // Blocks of 16 would be mostly padding: AVX2 gives the same bits with 8 lanes.
         if isa == Isa::Avx512 && boxes.len() <= 8 && Isa::Avx2.supported() {
@@ -244,11 +270,24 @@ impl Engine {
     /// but then no caller can get numbers of another scene).
     fn ready(&self, boxes: &[BoxXywh], w: &mut Work) -> Isa {
         match w.isa {
-            Some(isa) if w.boxes == boxes => isa,
+            Some(isa) if w.engine == self.id.0 && w.boxes == boxes => isa,
             isa => {
                 self.prepare(isa.unwrap_or_else(Isa::current), boxes, w);
                 w.isa.unwrap_or(Isa::Portable)
             }
+        }
+    }
+
+    /// Prepares `w` for `boxes` on path `isa` unless it already is (by this engine, for
+    /// these boxes, on that path): a scene's parts are computed once, however many calls
+    /// ask for them (the numbers are the same: they depend on nothing else).
+    pub fn ensure(&self, isa: Isa, boxes: &[BoxXywh], w: &mut Work) {
+        let ready = w.isa.is_some()
+            && w.requested == Some(isa)
+            && w.engine == self.id.0
+            && w.boxes == boxes;
+        if !ready {
+            self.prepare(isa, boxes, w);
         }
     }
 
@@ -500,6 +539,34 @@ mod tests {
             e.presence_of(other, &mut w, &[(0, 1), (3, 2)], &mut p);
             assert_eq!((out, p), fresh(other));
         }
+    }
+
+    #[test]
+    fn memory_of_another_model_gives_this_models_numbers() {
+        let (a, b) = (
+            crate::nets::model::tests::toy_model(),
+            crate::nets::model::tests::toy_model_seeded(777),
+        );
+        let boxes = crate::nets::model::tests::random_boxes(12, 3);
+        let q = Query::all(2, 0.0, true);
+        let answer = |e: &Engine, w: &mut Work| {
+            let mut out = Vec::new();
+            e.candidates(&boxes, w, q, &mut out);
+            let mut p = Vec::new();
+            e.presence_of(&boxes, w, &[(0, 1), (3, 2)], &mut p);
+            (out, p)
+        };
+        let fresh = answer(b.engine(), &mut b.engine().work(&boxes));
+        // Memory prepared by `a` for the same boxes, used by `b`: directly, and through
+        // `ensure` (what each call's per-thread memory goes through).
+        let mut w = a.engine().work(&boxes);
+        assert_eq!(answer(b.engine(), &mut w), fresh);
+        let mut w = a.engine().work(&boxes);
+        b.engine().ensure(Isa::current(), &boxes, &mut w);
+        assert_eq!(answer(b.engine(), &mut w), fresh);
+        // The same engine and boxes: kept, with the same numbers.
+        b.engine().ensure(Isa::current(), &boxes, &mut w);
+        assert_eq!(answer(b.engine(), &mut w), fresh);
     }
 
     #[test]

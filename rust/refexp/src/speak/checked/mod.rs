@@ -62,64 +62,53 @@ pub const MAX_RANK: usize = 4;
 /// How many of the objects nearest the target are tried as the ends of "between".
 pub const BETWEEN_POOL: usize = 5;
 
-/// RPN on every (member of the class, other object) pair, computed once per class, when a
-/// listener first needs a presence (positions need none: most targets are said without
-/// it), and served to the listeners; other pairs are asked of the networks.
+/// RPN on the (member of the class, other object) pairs, computed a member's row at a time
+/// when a listener first needs one of its presences (positions need none: most targets are
+/// said without any; the relations the target could be said with need its row alone), and
+/// served to the listeners; other pairs are asked of the networks.
 struct Cache<'a, N: Networks> {
     nets: &'a N,
     scene: &'a Scene,
     members: Vec<usize>,
-    n: usize,
-    p: OnceCell<Vec<[f32; COUNT]>>,
+    rows: Vec<OnceCell<Vec<[f32; COUNT]>>>,
 }
 
 impl<N: Networks> Cache<'_, N> {
-    fn row(&self, o: usize, v: usize) -> Option<usize> {
+    /// p(r) of "o r v" when `o` is a member (and not `v`), from its row.
+    fn get(&self, o: usize, v: usize) -> Option<[f32; COUNT]> {
         let m = self.members.iter().position(|&x| x == o)?;
-        (v != o).then(|| m * (self.n - 1) + if v > o { v - 1 } else { v })
-    }
-
-    /// The presences of every (member, other) pair, computed on first use.
-    fn table(&self) -> &[[f32; COUNT]] {
-        self.p.get_or_init(|| {
-            let n = self.n;
-            let pairs: Vec<(usize, usize)> = self
-                .members
-                .iter()
-                .flat_map(|&o| (0..n).filter(move |&v| v != o).map(move |v| (o, v)))
+        if v == o {
+            return None;
+        }
+        let row = self.rows[m].get_or_init(|| {
+            let pairs: Vec<(usize, usize)> = (0..self.scene.len())
+                .filter(|&x| x != o)
+                .map(|x| (o, x))
                 .collect();
             let mut p = Vec::with_capacity(pairs.len());
             self.nets.presences(self.scene, &pairs, &mut p);
             p
-        })
+        });
+        Some(row[if v > o { v - 1 } else { v }])
     }
 }
 
 impl<N: Networks> Presences for Cache<'_, N> {
     fn presences(&self, scene: &Scene, pairs: &[(usize, usize)], out: &mut Vec<[f32; COUNT]>) {
+        let known: Vec<Option<[f32; COUNT]>> = pairs.iter().map(|&(o, v)| self.get(o, v)).collect();
         let missing: Vec<(usize, usize)> = pairs
             .iter()
-            .copied()
-            .filter(|&(o, v)| self.row(o, v).is_none())
+            .zip(&known)
+            .filter(|(_, k)| k.is_none())
+            .map(|(p, _)| *p)
             .collect();
         let mut extra = Vec::new();
         if !missing.is_empty() {
             self.nets.presences(scene, &missing, &mut extra);
         }
-        let table = if missing.len() < pairs.len() {
-            self.table()
-        } else {
-            &[]
-        };
-        let mut k = 0;
-        for &(o, v) in pairs {
-            match self.row(o, v) {
-                Some(r) => out.push(table[r]),
-                None => {
-                    out.push(extra[k]);
-                    k += 1;
-                }
-            }
+        let mut rest = extra.into_iter();
+        for k in known {
+            out.push(k.or_else(|| rest.next()).unwrap_or([0.0; COUNT]));
         }
     }
 }
@@ -200,7 +189,7 @@ impl<'a, N: Networks> Speech<'a, N> {
     /// Presence as the listeners hear it, of "o r v".
     fn heard(&self, o: usize, v: usize) -> [f32; COUNT] {
         let cache = self.ear.nets.expect("the speaker's ear has the cache");
-        let p = cache.row(o, v).map_or([0.0; COUNT], |r| cache.table()[r]);
+        let p = cache.get(o, v).unwrap_or([0.0; COUNT]);
         heard_presence(p, self.opts.view.layout, self.scene.depth().is_some())
     }
 
@@ -453,8 +442,7 @@ fn cache<'a, N: Networks>(nets: &'a N, scene: &'a Scene, members: &[usize]) -> C
         nets,
         scene,
         members: members.to_vec(),
-        n: scene.len(),
-        p: OnceCell::new(),
+        rows: members.iter().map(|_| OnceCell::new()).collect(),
     }
 }
 
