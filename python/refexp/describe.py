@@ -31,7 +31,7 @@ from ._convert import as_array, scene_args, unpack
 from ._refexp import Expression
 from .errors import InputError
 from .model import Model, compiled, default_core
-from .options import DEFAULT, Options, split
+from .options import DEFAULT, Options, quick, split
 
 if TYPE_CHECKING:
     from typing_extensions import Unpack
@@ -78,17 +78,14 @@ def describe(
     Raises:
         InputError: malformed input; the message names what was wrong.
     """
-    if (
-        not kwargs
-        and model is None
-        and options is None
-        and type(boxes) is np.ndarray
-        and type(labels) is list
-        and target is not None
-    ):
-        # The call of a robot loop (an array, a list of labels, the default settings): no
-        # settings to merge and nothing to unpack; the same answer as below.
-        return _refexp.describe(default_core(), boxes, labels, target, DEFAULT)
+    if type(boxes) is np.ndarray and type(labels) is list and target is not None:
+        # The call of a robot loop (an array, a list of labels, settings alone): nothing to
+        # unpack or merge; the same answer as below.
+        opts = quick(options, kwargs)
+        if opts is not None:
+            fixed = model is None and opts is DEFAULT
+            core = default_core() if fixed else compiled(model, opts)
+            return _refexp.describe(core, boxes, labels, target, opts)
     target = _target(target, kwargs)  # type: ignore[arg-type]
     opts, scene = split(kwargs, options, "describe")
     boxes, labels, target = unpack(boxes, labels, target, scene)

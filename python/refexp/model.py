@@ -231,7 +231,8 @@ _warned_learned = False
 
 
 def default_core() -> _refexp.Model:
-    """The bundled model's compiled networks (loaded on first use)."""
+    """The bundled model's compiled networks (loaded on first use), for the default options
+    (whose method never warns)."""
     d = _default
     return (d if d is not None else Model.default())._core
 

@@ -33,7 +33,16 @@ from typing import Any, TypedDict, Union
 from ._refexp import OPTION_NAMES, Options
 from .errors import InputError
 
-__all__ = ["OPTION_NAMES", "SCENE_KEYS", "Keywords", "Names", "Options", "Settings", "split"]
+__all__ = [
+    "OPTION_NAMES",
+    "SCENE_KEYS",
+    "Keywords",
+    "Names",
+    "Options",
+    "Settings",
+    "quick",
+    "split",
+]
 
 #: Class names for integer labels: a dict or a sequence mapping each id to a name.
 Names = Union[Mapping[int, str], Sequence[str], None]
@@ -96,3 +105,33 @@ def split(
             known = (SCENE_KEYS if scene else ()) + OPTION_NAMES
             raise InputError(f"{where}() got an unknown argument {k!r}; known: {', '.join(known)}")
     return (base.replace(**changes) if changes else base), found
+
+
+#: Options made from keyword settings, by their settings (`quick`), at most this many.
+_MADE: dict[tuple[tuple[str, Any], ...], Options] = {}
+_MADE_MAX = 256
+
+
+def quick(options: Options | None, kwargs: Mapping[str, Any]) -> Options | None:
+    """The options of a call whose keywords are settings alone (the call of a loop, made
+    again and again): ``options`` or the default, or the ``Options`` those settings made
+    before. None when ``split`` must look at the keywords (scene keys, an old or unknown
+    name, settings beside ``options``, values that cannot be remembered); a bad setting raises
+    as ``split`` would."""
+    if not kwargs:
+        if options is None:
+            return DEFAULT
+        return options if isinstance(options, Options) else None
+    if options is not None or not all(k in OPTION_NAMES for k in kwargs):
+        return None
+    try:
+        key = tuple(sorted(kwargs.items()))
+        made = _MADE.get(key)
+    except TypeError:
+        return None
+    if made is None:
+        made = DEFAULT.replace(**kwargs)
+        if len(_MADE) >= _MADE_MAX:
+            _MADE.clear()
+        _MADE[key] = made
+    return made

@@ -16,7 +16,7 @@ from ._convert import scene_args, unpack
 from ._refexp import Expression
 from .listen import Resolution, hear
 from .model import Model, compiled, default_core
-from .options import DEFAULT, Names, Options, split
+from .options import DEFAULT, Names, Options, quick, split
 
 if TYPE_CHECKING:
     from typing_extensions import Unpack
@@ -68,9 +68,11 @@ class Scene:
         **settings: Unpack[Settings],
     ) -> Expression:
         """`refexp.describe` of object ``target``."""
-        if not settings and options is None and model is None:
-            return self._core.describe(default_core(), target, DEFAULT)
-        opts, _ = split(settings, options, "Scene.describe", scene=False)
+        opts = quick(options, settings)
+        if opts is DEFAULT and model is None:
+            return self._core.describe(default_core(), target, opts)
+        if opts is None:
+            opts, _ = split(settings, options, "Scene.describe", scene=False)
         return self._core.describe(compiled(model, opts), target, opts)
 
     def describe_all(
