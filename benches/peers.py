@@ -12,7 +12,9 @@ model's weights):
 
 All peers are single-threaded (torch gets ``set_num_threads(1)``). Scenes have a realistic class
 mix: about N/3 classes, so most objects share their class with others. The numbers are medians
-over many calls, cycling over targets and scenes.
+over many calls, cycling over targets and 16 scenes per size; the peers take turns in five
+rounds, so that a load which comes and goes falls on all of them alike.
+``describe_batch`` is measured with the checked and the learned method.
 
     python benches/peers.py            # N = 5 ... 200, a few minutes
     python benches/peers.py --quick    # under a minute
@@ -153,19 +155,22 @@ def torch_peers(model: refexp.Model) -> dict[str, Callable[..., str]]:
     return {"torch naive": peer(naive), "torch batched": peer(batched)}
 
 
-def median_us(fn: Callable[[int], Any], calls: int, budget_s: float) -> float:
-    """Median wall time of fn(k) for k = 0, 1, ... (stops early after budget_s)."""
-    for k in range(min(3, calls)):
-        fn(k)
+def timed(fn: Callable[[int], Any], first: int, calls: int, budget_s: float) -> list[int]:
+    """Wall times (ns) of fn(k) for k = first, first + 1, ... (stops early after budget_s)."""
     times = []
     start = time.perf_counter()
-    for k in range(calls):
+    for k in range(first, first + calls):
         t0 = time.perf_counter_ns()
         fn(k)
         times.append(time.perf_counter_ns() - t0)
         if time.perf_counter() - start > budget_s and len(times) >= 5:
             break
-    return statistics.median(times) / 1e3
+    return times
+
+
+#: Rounds the peers take turns in: a load that comes and goes on a shared machine falls on
+#: every peer alike, so their ratios hold.
+ROUNDS = 5
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -209,7 +214,7 @@ def main(argv: list[str] | None = None) -> int:
     results: dict[str, dict[int, float]] = {name: {} for name in peers}
     agree: dict[int, str] = {}
     for n in sizes:
-        scenes = [scene(n, 1000 * n + s) for s in range(8)]
+        scenes = [scene(n, 1000 * n + s) for s in range(16)]
         # The numpy peer and refexp must say the same words (same weights, same algorithm).
         same = sum(
             select(xywh_of(b), lab, t, rpn_np, lambda x: rin_np(x).reshape(-1))
@@ -218,13 +223,20 @@ def main(argv: list[str] | None = None) -> int:
             for t in range(min(n, 10))
         )
         agree[n] = f"{same}/{len(scenes) * min(n, 10)}"
-        for name, fn in peers.items():
-            few = name == "torch naive"
-            results[name][n] = median_us(
-                lambda k, fn=fn, sc=scenes, n=n: fn(*sc[k % len(sc)], (k * 7) % n),
-                calls // 20 if few else calls,
-                budget / 3 if few else budget,
-            )
+        samples: dict[str, list[int]] = {name: [] for name in peers}
+        for r in range(ROUNDS):
+            for name, fn in peers.items():
+                few = name == "torch naive"
+                each = (calls // 20 if few else calls) // ROUNDS
+                call = lambda k, fn=fn, sc=scenes, n=n: fn(*sc[k % len(sc)], (k * 7) % n)  # noqa: E731
+                if r == 0:
+                    for k in range(min(3, each)):
+                        call(k)
+                samples[name] += timed(
+                    call, r * each, max(each, 1), (budget / 3 if few else budget) / ROUNDS
+                )
+        for name in peers:
+            results[name][n] = statistics.median(samples[name]) / 1e3
             print(f"  N={n:<4} {name:<15} {results[name][n]:>11.2f} us", file=sys.stderr)
 
     cpu = cpu_name()
@@ -238,14 +250,20 @@ def main(argv: list[str] | None = None) -> int:
         cells = []
         for n in sizes:
             v = row[n]
-            cells.append(f"{fmt(v)} ({v / base[n]:.0f}x)" if name != "refexp (numpy)" else fmt(v))
+            r = v / base[n]
+            ratio = f"{r:.1f}x" if r < 10 else f"{r:.0f}x"
+            cells.append(f"{fmt(v)} ({ratio})" if name != "refexp (numpy)" else fmt(v))
         print(f"| {name} | " + " | ".join(cells) + " |")
     print(f"\nnumpy peer and refexp said the same words: {agree}")
-    batch = batch_throughput(model, 20, 400 if args.quick else 2000)
-    print(
-        f"\ndescribe_batch, N=20 scenes: {batch['1']:,.0f} scenes/s on 1 thread, "
-        f"{batch['pool']:,.0f} scenes/s on the pool ({refexp.num_threads()} threads)"
-    )
+    batch = {
+        method: batch_throughput(model, 20, 400 if args.quick else 2000, method)
+        for method in ("checked", "learned")
+    }
+    for method, b in batch.items():
+        print(
+            f"\ndescribe_batch ({method}), N=20 scenes: {b['1']:,.0f} scenes/s on 1 thread, "
+            f"{b['pool']:,.0f} scenes/s on the pool ({refexp.num_threads()} threads)"
+        )
     if args.json:
         with open(args.json, "w") as f:
             json.dump(
@@ -262,7 +280,7 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-def batch_throughput(model: refexp.Model, n: int, count: int) -> dict[str, float]:
+def batch_throughput(model: refexp.Model, n: int, count: int, method: str) -> dict[str, float]:
     """Scenes per second of describe_batch, best of 5, sequential and on the pool."""
     items = [(*scene(n, 7 + k), k % n) for k in range(count)]
     out = {}
@@ -271,7 +289,7 @@ def batch_throughput(model: refexp.Model, n: int, count: int) -> dict[str, float
         best = float("inf")
         for _ in range(5):
             t0 = time.perf_counter()
-            refexp.describe_batch(items, model=model, method="learned")
+            refexp.describe_batch(items, model=model, method=method)
             best = min(best, time.perf_counter() - t0)
         out[key] = count / best
     refexp.set_parallel(False)
