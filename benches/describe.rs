@@ -221,6 +221,35 @@ fn flop_limit(m: &Model, t: &[[f32; 4]], r: &[[f32; 4]], rels: &[Relation]) {
                 }),
             ),
         ];
+        // RPN as `describe` runs it: a subject against every object of a scene, by blocks of
+        // consecutive references (N = 24: three blocks of 8 per subject, no padding).
+        let rows = scene(24, 24);
+        let mut w = m.engine().work_on(isa, rows.boxes());
+        let mut out = Vec::new();
+        let per_pair = {
+            let n = rows.len();
+            let mut v: Vec<f64> = (0..51)
+                .map(|_| {
+                    let s = std::time::Instant::now();
+                    for _ in 0..20 {
+                        for i in 0..n {
+                            out.clear();
+                            let q = refexp::nets::Query::all(i, 0.5, false);
+                            m.engine()
+                                .candidates(black_box(rows.boxes()), &mut w, q, &mut out);
+                        }
+                    }
+                    s.elapsed().as_nanos() as f64 / 20.0 / (n * n) as f64
+                })
+                .collect();
+            v.sort_by(f64::total_cmp);
+            v[v.len() / 2]
+        };
+        let kernels = [
+            kernels[0],
+            kernels[1],
+            ("rpn by rows (describe)", madds(m.rpn()), per_pair),
+        ];
         for (name, ops, ns) in kernels {
             let limit = ghz.map_or_else(
                 || "clock unknown".to_string(),
