@@ -386,16 +386,21 @@ def test_reads_are_bounded_and_name_the_file_and_the_line(tmp_path: Path) -> Non
     assert "more than 16777216 bytes" in json.loads(errs[1])["error"]
 
 
+@pytest.mark.filterwarnings("ignore::refexp.LearnedMethodWarning")
 def test_a_busy_speaker_does_not_hold_the_gil() -> None:
-    speaker = refexp.Speaker()
+    # The paper's method on a one-class scene of 1,200 objects: calls of a few tenths of a
+    # second, each holding the speaker's lock.
+    speaker = refexp.Speaker(method="learned")
     rng = np.random.default_rng(0)
     xy = rng.random((1200, 2)) * 0.9
     big = np.hstack([xy, xy + 0.02]).astype(np.float32)
     labels = ["cup"] * 1200
-    done = threading.Event()
+    done, stop = threading.Event(), threading.Event()
 
     def busy() -> None:
-        for _ in range(3):
+        # Calls one after another, each holding the speaker's lock while it works, until this
+        # thread has been watched long enough (however fast a call is).
+        while not stop.is_set():
             speaker.describe(big, labels, 0)
         done.set()
 
@@ -407,15 +412,22 @@ def test_a_busy_speaker_does_not_hold_the_gil() -> None:
     threads = [threading.Thread(target=busy), threading.Thread(target=waiting)]
     for t in threads:
         t.start()
-    gaps, last = [], time.perf_counter()
+    gaps, start = [], time.perf_counter()
+    last = start
     while not done.is_set():
         now = time.perf_counter()
         gaps.append(now - last)
         last = now
+        if (now - start > 0.5 and len(gaps) >= 100) or now - start > 10:
+            stop.set()
         time.sleep(0.001)
     for t in threads:
         t.join()
-    assert len(gaps) > 50 and max(gaps) < 0.25, max(gaps)
+    # This thread sleeps 1 ms at a time. A wait for the lock that held the GIL would stall it
+    # for a whole call (0.35 s and more, measured with such a build), again and again.
+    assert len(gaps) >= 100 and max(gaps) < 0.25, max(gaps)
+    stalled = sum(g for g in gaps if g > 0.004) / sum(gaps)
+    assert stalled < 0.2, stalled
 
 
 # ---- errors that name what was wrong ----------------------------------------------------------

@@ -87,14 +87,7 @@ pub fn describe(
     names: Option<&Bound<'_, PyAny>>,
     depth: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<PyExpression> {
-    let scene = build_scene(&SceneArgs {
-        boxes,
-        labels,
-        names,
-        image_size,
-        box_format,
-        depth,
-    })?;
+    let scene = PyScene::new(boxes, labels, image_size, box_format, names, depth)?.inner;
     let opts = options.speaking()?;
     let t = extract_index(target, "target")?;
     let m = &model.inner;

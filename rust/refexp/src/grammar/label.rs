@@ -28,6 +28,11 @@ fn is_display_form(label: &str) -> bool {
         }
         return b.last() != Some(&b' ');
     }
+    is_display_form_by_chars(label)
+}
+
+/// [`is_display_form`] by its definition, a character at a time (any label).
+fn is_display_form_by_chars(label: &str) -> bool {
     !label.starts_with(' ')
         && !label.ends_with(' ')
         && !label.contains("  ")
@@ -89,14 +94,6 @@ mod tests {
 
     #[test]
     fn the_ascii_pass_agrees_with_the_definition() {
-        let by_chars = |l: &str| {
-            !l.starts_with(' ')
-                && !l.ends_with(' ')
-                && !l.contains("  ")
-                && !l
-                    .chars()
-                    .any(|c| c == '_' || (c.is_whitespace() && c != ' '))
-        };
         let alphabet = [
             'a', ' ', '_', '\t', '\u{b}', '\u{c}', '\r', '\n', '\u{1c}', 'Z',
         ];
@@ -110,7 +107,7 @@ mod tests {
             all.dedup();
         }
         for l in &all {
-            assert_eq!(is_display_form(l), by_chars(l), "{l:?}");
+            assert_eq!(is_display_form(l), is_display_form_by_chars(l), "{l:?}");
         }
     }
 
