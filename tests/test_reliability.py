@@ -455,6 +455,22 @@ def test_every_bad_option_names_its_argument(call: Any, name: str) -> None:
     assert name in str(e.value)
 
 
+def test_a_bad_setting_is_refused_after_an_equal_good_one() -> None:
+    # Settings made once are remembered; 1 == True and 1.0 == 1 must not let a bad one through.
+    boxes = np.array([[0, 0, 0.2, 0.2], [0.5, 0.5, 0.7, 0.7]], dtype=np.float32)
+    scene = refexp.Scene(boxes, ["cup", "cup"])
+    for good, bad in (({"personal": True}, {"personal": 1}), ({"sigma": 1}, {"sigma": True})):
+        refexp.describe(boxes, ["cup", "cup"], 0, **good)
+        scene.describe(0, **good)
+        for call in (
+            lambda bad=bad: refexp.describe(boxes, ["cup", "cup"], 0, **bad),
+            lambda bad=bad: scene.describe(0, **bad),
+        ):
+            with pytest.raises(refexp.InputError) as e:
+                call()
+            assert next(iter(bad)) in str(e.value)
+
+
 def test_the_command_line_gives_one_line_and_a_non_zero_exit(tmp_path: Path) -> None:
     scene = str(REPO / "examples/ambiguous_scene.json")
     r = cli("draw", scene, "-t", "2", "--out", str(tmp_path))

@@ -107,8 +107,9 @@ def split(
     return (base.replace(**changes) if changes else base), found
 
 
-#: Options made from keyword settings, by their settings (`quick`), at most this many.
-_MADE: dict[tuple[tuple[str, Any], ...], Options] = {}
+#: Options made from keyword settings, by their settings and the settings' types (`quick`:
+#: ``personal=1`` must not find ``personal=True``, which is equal), at most this many.
+_MADE: dict[tuple[tuple[str, type, Any], ...], Options] = {}
 _MADE_MAX = 256
 
 
@@ -125,7 +126,7 @@ def quick(options: Options | None, kwargs: Mapping[str, Any]) -> Options | None:
     if options is not None or not all(k in OPTION_NAMES for k in kwargs):
         return None
     try:
-        key = tuple(sorted(kwargs.items()))
+        key = tuple(sorted((k, type(v), v) for k, v in kwargs.items()))
         made = _MADE.get(key)
     except TypeError:
         return None

@@ -137,6 +137,9 @@ pub fn fmt_shape(shape: &[usize]) -> String {
     }
 }
 
+/// Distinct label objects up to which [`distinct_labels`] converts each once.
+const DISTINCT_LABELS: usize = 32;
+
 /// The labels of a list or tuple of `str` (no `names`), each distinct string object
 /// converted once: the texts, and each label's index into them. A detector's labels repeat
 /// the same few `str` objects. None for anything else ([`extract_labels`] then converts, or
@@ -156,32 +159,21 @@ fn distinct_labels(
         return None;
     };
     // `items` holds every object for the whole call, so no address is reused meanwhile.
-    // Looked up by a scan while few, then by hashing.
+    // Looked up by a scan: with more distinct objects than [`DISTINCT_LABELS`], None (and the
+    // plain conversion).
     let mut seen: Vec<*mut pyo3::ffi::PyObject> = Vec::new();
-    let mut many: HashMap<*mut pyo3::ffi::PyObject, usize> = HashMap::new();
     let mut texts: Vec<String> = Vec::new();
     let mut of = Vec::with_capacity(items.len());
     for item in &items {
         let p = item.as_ptr();
-        let found = if many.is_empty() {
-            seen.iter().position(|&q| q == p)
-        } else {
-            many.get(&p).copied()
-        };
-        let k = match found {
+        let k = match seen.iter().position(|&q| q == p) {
             Some(k) => k,
-            None => {
+            None if seen.len() < DISTINCT_LABELS => {
                 texts.push(item.cast::<PyString>().ok()?.to_cow().ok()?.into_owned());
-                if seen.len() < 32 {
-                    seen.push(p);
-                } else {
-                    if many.is_empty() {
-                        many.extend(seen.iter().copied().zip(0..));
-                    }
-                    many.insert(p, texts.len() - 1);
-                }
-                texts.len() - 1
+                seen.push(p);
+                seen.len() - 1
             }
+            None => return None,
         };
         of.push(k);
     }

@@ -150,28 +150,19 @@ pub use net::Net;
 use simd::Simd;
 
 /// RPN and RIN prepared for batched evaluation.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug)]
 pub struct Engine {
     rpn: Net,
     rin: Net,
-    id: EngineId,
+    /// Which engine a [`Work`] was prepared by: unique per [`Engine::new`] (a clone shares
+    /// it, and its weights).
+    id: u64,
 }
 
-/// Which engine a [`Work`] was prepared by: unique per [`Engine::new`] (a clone shares it, and
-/// its weights). Engines compare by their weights alone.
-#[derive(Clone, Copy, Debug, Default)]
-struct EngineId(u64);
-
-impl PartialEq for EngineId {
-    fn eq(&self, _: &EngineId) -> bool {
-        true
-    }
-}
-
-impl EngineId {
-    fn new() -> EngineId {
-        static NEXT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
-        EngineId(NEXT.fetch_add(1, Ordering::Relaxed))
+/// Engines compare by their weights.
+impl PartialEq for Engine {
+    fn eq(&self, other: &Engine) -> bool {
+        self.rpn == other.rpn && self.rin == other.rin
     }
 }
 
@@ -195,8 +186,8 @@ pub struct Work {
     engine: u64,
     /// Whether `rin_ref` holds this scene's RIN parts (they are computed on first use).
     rin_ready: bool,
-    /// The boxes this memory was prepared for: every entry point checks them, so a stale or
-    /// foreign `Work` is prepared again instead of giving wrong numbers.
+    /// The boxes this memory was prepared for: every entry point checks them and the engine,
+    /// so a stale or foreign `Work` is prepared again instead of giving wrong numbers.
     boxes: Vec<BoxXywh>,
 }
 
@@ -221,7 +212,10 @@ impl Engine {
         Ok(Engine {
             rpn: Net::new(rpn, 0)?,
             rin: Net::new(rin, COUNT)?,
-            id: EngineId::new(),
+            id: {
+                static NEXT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
+                NEXT.fetch_add(1, Ordering::Relaxed)
+            },
         })
     }
 
@@ -241,7 +235,7 @@ impl Engine {
     /// Fills `w` for `boxes` on path `isa`, reusing its memory.
     pub fn prepare(&self, isa: Isa, boxes: &[BoxXywh], w: &mut Work) {
         w.requested = Some(isa);
-        w.engine = self.id.0;
+        w.engine = self.id;
         let mut isa = isa.checked();
         // Blocks of 16 would be mostly padding: AVX2 gives the same bits with 8 lanes.
         if isa == Isa::Avx512 && boxes.len() <= 8 && Isa::Avx2.supported() {
@@ -270,7 +264,7 @@ impl Engine {
     /// but then no caller can get numbers of another scene).
     fn ready(&self, boxes: &[BoxXywh], w: &mut Work) -> Isa {
         match w.isa {
-            Some(isa) if w.engine == self.id.0 && w.boxes == boxes => isa,
+            Some(isa) if self.holds(boxes, w) => isa,
             isa => {
                 self.prepare(isa.unwrap_or_else(Isa::current), boxes, w);
                 w.isa.unwrap_or(Isa::Portable)
@@ -282,13 +276,14 @@ impl Engine {
     /// these boxes, on that path): a scene's parts are computed once, however many calls
     /// ask for them (the numbers are the same: they depend on nothing else).
     pub fn ensure(&self, isa: Isa, boxes: &[BoxXywh], w: &mut Work) {
-        let ready = w.isa.is_some()
-            && w.requested == Some(isa)
-            && w.engine == self.id.0
-            && w.boxes == boxes;
-        if !ready {
+        if !(w.requested == Some(isa) && self.holds(boxes, w)) {
             self.prepare(isa, boxes, w);
         }
+    }
+
+    /// Whether `w` was prepared by this engine for `boxes`.
+    fn holds(&self, boxes: &[BoxXywh], w: &Work) -> bool {
+        w.isa.is_some() && w.engine == self.id && w.boxes == boxes
     }
 
     /// `w` ready for RIN on `boxes` (its reference parts computed once per scene).

@@ -149,7 +149,7 @@ enum Spec {
 }
 
 /// The words in `text` (one more than its spaces: the words are joined by one space).
-fn words(text: &str) -> usize {
+fn word_count(text: &str) -> usize {
     text.bytes().filter(|&b| b == b' ').count() + 1
 }
 
@@ -209,7 +209,7 @@ impl<'a, N: Networks> Speech<'a, N> {
             .iter()
             .any(|&v| self.scene.class(v) == self.scene.class(t));
         Said {
-            words: words(&e.text),
+            words: word_count(&e.text),
             rank: e.position.map_or(0, |p| p.rank),
             e,
             same_class,
@@ -232,75 +232,24 @@ impl<'a, N: Networks> Speech<'a, N> {
     /// length at a time: once one passes, no longer one can be chosen, so the rest are not
     /// heard (the choice is the one hearing them all would make).
     fn speak(&self, t: usize) -> Expression {
-        let words_of = |e: &Expression| words(&e.text);
         let mut cands: Vec<Expression> = Vec::new();
         self.positions(t, &mut cands);
+        let mut slots: Vec<Slot> = cands.into_iter().map(|e| Slot::Made(Some(e))).collect();
+        let (mut words, mut heard) = (Vec::new(), Vec::new());
         // Every other form has at least "the <label> behind the X" or "the <label> nearest to
         // you": three words more than the label. Positions shorter than that are heard first;
-        // when one passes, nothing else can be chosen.
+        // when one passes, nothing else can be chosen (nor need be made).
         let short = 3 + self.scene.label(t).split(' ').count();
-        let mut heard: Vec<Option<Said>> = cands.iter().map(|_| None).collect();
-        let mut lengths: Vec<usize> = cands.iter().map(words_of).filter(|&n| n < short).collect();
-        lengths.sort_unstable();
-        lengths.dedup();
-        for n in lengths {
-            for (k, e) in cands.iter().enumerate() {
-                if words_of(e) == n {
-                    heard[k] = Some(self.hear(t, e.clone()));
-                }
-            }
-            if heard.iter().flatten().any(|s| s.passes) {
-                return self.choose(t, heard.into_iter().flatten().collect());
-            }
+        if self.hear_by_length(t, &mut slots, &mut words, &mut heard, short) {
+            return self.choose(t, heard.into_iter().flatten().collect());
         }
-        // The longer forms, made as their length is reached: the candidates heard, in the
-        // order they are made, are those hearing every candidate a length at a time would
-        // hear, so the choice is the same.
-        let mut slots: Vec<Slot> = cands.into_iter().map(|e| Slot::Made(Some(e))).collect();
+        // The longer forms, made as their length is reached.
         let fits = self.relations(t, &mut slots);
         self.next_to(t, &mut slots);
         self.betweens(t, &mut slots);
         self.to_you(t, &mut slots);
-        heard.resize_with(slots.len(), || None);
-        // Each slot's length in words once made (None: nothing to say).
-        let mut words: Vec<Option<usize>> = slots
-            .iter()
-            .map(|s| match s {
-                Slot::Made(e) => e.as_ref().map(words_of),
-                Slot::Pending { .. } => None,
-            })
-            .collect();
-        loop {
-            let next = slots
-                .iter()
-                .zip(&heard)
-                .zip(&words)
-                .filter_map(|((s, h), w)| match s {
-                    Slot::Made(Some(_)) if h.is_none() => *w,
-                    Slot::Pending { least, .. } => Some(*least),
-                    Slot::Made(_) => None,
-                })
-                .min();
-            let Some(n) = next else { break };
-            for (slot, w) in slots.iter_mut().zip(words.iter_mut()) {
-                if let Slot::Pending { least, spec } = *slot {
-                    if least <= n {
-                        let e = self.make(t, spec);
-                        *w = e.as_ref().map(words_of);
-                        *slot = Slot::Made(e);
-                    }
-                }
-            }
-            for (k, slot) in slots.iter().enumerate() {
-                if let Slot::Made(Some(e)) = slot {
-                    if heard[k].is_none() && words[k] == Some(n) {
-                        heard[k] = Some(self.hear(t, e.clone()));
-                    }
-                }
-            }
-            if heard.iter().flatten().any(|s| s.passes) {
-                return self.choose(t, heard.into_iter().flatten().collect());
-            }
+        if self.hear_by_length(t, &mut slots, &mut words, &mut heard, usize::MAX) {
+            return self.choose(t, heard.into_iter().flatten().collect());
         }
         // Everything made and heard, nothing passes: `fits` by position among those heard.
         let mut at = vec![None; heard.len()];
@@ -320,6 +269,62 @@ impl<'a, N: Networks> Speech<'a, N> {
         self.pairs(t, &said, &fits, &mut twos);
         said.extend(twos.into_iter().filter(|s| s.passes));
         self.choose(t, said)
+    }
+
+    /// Hears the candidates of `slots` a length at a time, shortest first, for the lengths
+    /// below `below`; a pending one is made once a length it could have is reached. True once
+    /// one passes: no longer one could then be chosen, and the candidates heard, in the order
+    /// they are made, are those hearing every candidate a length at a time would hear, so the
+    /// choice is the same. `words` (each slot's length once made) and `heard` follow `slots`.
+    fn hear_by_length(
+        &self,
+        t: usize,
+        slots: &mut [Slot],
+        words: &mut Vec<Option<usize>>,
+        heard: &mut Vec<Option<Said>>,
+        below: usize,
+    ) -> bool {
+        let words_of = |e: &Option<Expression>| e.as_ref().map(|e| word_count(&e.text));
+        for slot in &slots[words.len()..] {
+            words.push(match slot {
+                Slot::Made(e) => words_of(e),
+                Slot::Pending { .. } => None,
+            });
+        }
+        heard.resize_with(slots.len(), || None);
+        loop {
+            let next = slots
+                .iter()
+                .zip(heard.iter())
+                .zip(words.iter())
+                .filter_map(|((s, h), w)| match s {
+                    Slot::Made(Some(_)) if h.is_none() => *w,
+                    Slot::Pending { least, .. } => Some(*least),
+                    Slot::Made(_) => None,
+                })
+                .min()
+                .filter(|&n| n < below);
+            let Some(n) = next else { return false };
+            for (slot, w) in slots.iter_mut().zip(words.iter_mut()) {
+                if let Slot::Pending { least, spec } = *slot {
+                    if least <= n {
+                        let e = self.make(t, spec);
+                        *w = words_of(&e);
+                        *slot = Slot::Made(e);
+                    }
+                }
+            }
+            for (k, slot) in slots.iter().enumerate() {
+                if let Slot::Made(Some(e)) = slot {
+                    if heard[k].is_none() && words[k] == Some(n) {
+                        heard[k] = Some(self.hear(t, e.clone()));
+                    }
+                }
+            }
+            if heard.iter().flatten().any(|s| s.passes) {
+                return true;
+            }
+        }
     }
 
     fn choose(&self, t: usize, said: Vec<Said>) -> Expression {
