@@ -237,18 +237,8 @@ impl PyScene {
         let (parsed, answer, suggestion, said) = py.detach(|| {
             let parsed = parse(&text, &keys);
             let answer = match model {
-                Some(m) => Ear {
-                    nets: Some(&m.inner),
-                    scene,
-                    hearing,
-                }
-                .answer(&parsed, false),
-                None => Ear::<refexp::Model> {
-                    nets: None,
-                    scene,
-                    hearing,
-                }
-                .answer(&parsed, true),
+                Some(m) => Ear::new(Some(&m.inner), scene, hearing).answer(&parsed, false),
+                None => Ear::<refexp::Model>::new(None, scene, hearing).answer(&parsed, true),
             };
             let suggestion = answer
                 .missing

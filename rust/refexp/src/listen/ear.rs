@@ -1,11 +1,14 @@
 //! Hearing a phrase in a scene: both listeners' scores of every candidate ([`Ear::hear`]),
 //! and the answer to an utterance ([`Ear::answer`]): a referent, or why there is none.
 
-use super::position::{middle, position};
+use std::cell::RefCell;
+use std::rc::Rc;
+
+use super::position::{along, middle_in, position_in, Entry};
 use super::proximity::{between, distance, to_objects, to_person};
 use super::{decide, fitted, heard_presence, heard_rule, referent, Resolution, Scores};
 use crate::grammar::parse::Parsed;
-use crate::grammar::{Landmark, Layout, Person, Phrase, Qualifier};
+use crate::grammar::{Axis, Landmark, Layout, Person, Phrase, Qualifier};
 use crate::nets::Networks;
 use crate::relation::{Frame, Relation, COUNT};
 use crate::scene::Scene;
@@ -100,45 +103,145 @@ pub struct Ear<'a, N: Presences> {
     pub nets: Option<&'a N>,
     pub scene: &'a Scene,
     pub hearing: Hearing,
+    memo: Memo,
+}
+
+/// The candidates of a phrase: every object (None: "the one ...") or those of a class.
+type Class = Option<u32>;
+
+/// What an ear works out once and then reuses, as often as its phrases ask: each class's
+/// objects, their order along each axis, and the objects each reference phrase means. These
+/// depend on nothing but the scene and the hearing, both fixed for an ear, so reusing them
+/// gives what working them out again would (a checked speaker hears tens of phrases that
+/// share them).
+#[derive(Default)]
+struct Memo {
+    members: RefCell<Vec<(Class, Rc<[usize]>)>>,
+    orders: RefCell<Vec<(Class, Axis, Order)>>,
+    references: RefCell<Vec<(Phrase, Rc<Meant>)>>,
 }
 
 type Pair = (Vec<f32>, Vec<f32>);
 
+/// Objects along an axis ([`along`]).
+type Order = Rc<[Entry]>;
+
+/// The objects a reference phrase means for the soft and the strict listener.
+type Meant = (Vec<usize>, Vec<usize>);
+
+impl<'a, N: Presences> Ear<'a, N> {
+    /// A listener of `scene` hearing as `hearing`, its soft side with `nets` (None: the
+    /// strict listener alone).
+    pub fn new(nets: Option<&'a N>, scene: &'a Scene, hearing: Hearing) -> Self {
+        Ear {
+            nets,
+            scene,
+            hearing,
+            memo: Memo::default(),
+        }
+    }
+}
+
 impl<N: Presences> Ear<'_, N> {
+    /// The candidates of a phrase naming class `key`: None for every object ("the one
+    /// ..."), Some(None) for a class the scene does not have.
+    fn class(&self, key: Option<&str>) -> Option<Class> {
+        match key {
+            None => Some(None),
+            Some(k) => self.scene.class_of_key(k).map(Some),
+        }
+    }
+
     /// The objects of class `key`; every object for None ("the one ..."); none for a class
     /// the scene does not have.
-    pub fn members(&self, key: Option<&str>) -> Vec<usize> {
-        let n = self.scene.len();
-        match key {
-            None => (0..n).collect(),
-            Some(k) => match self.scene.class_of_key(k) {
-                Some(c) => (0..n).filter(|&o| self.scene.class(o) == c).collect(),
-                None => Vec::new(),
-            },
+    pub fn members(&self, key: Option<&str>) -> Rc<[usize]> {
+        match self.class(key) {
+            Some(c) => self.members_of(c),
+            None => Rc::from(Vec::new()),
         }
+    }
+
+    fn members_of(&self, class: Class) -> Rc<[usize]> {
+        if let Some((_, m)) = self.memo.members.borrow().iter().find(|e| e.0 == class) {
+            return m.clone();
+        }
+        let n = self.scene.len();
+        let m: Rc<[usize]> = match class {
+            None => (0..n).collect(),
+            Some(c) => (0..n).filter(|&o| self.scene.class(o) == c).collect(),
+        };
+        self.memo.members.borrow_mut().push((class, m.clone()));
+        m
+    }
+
+    /// The objects of `class` along `axis` ([`along`]).
+    pub fn order(&self, class: Class, axis: Axis) -> Rc<[Entry]> {
+        let found = self
+            .memo
+            .orders
+            .borrow()
+            .iter()
+            .find_map(|e| (e.0 == class && e.1 == axis).then(|| e.2.clone()));
+        if let Some(o) = found {
+            return o;
+        }
+        let o: Rc<[Entry]> = along(self.scene, &self.members_of(class), axis).into();
+        self.memo.orders.borrow_mut().push((class, axis, o.clone()));
+        o
     }
 
     /// Both listeners' scores of every candidate of `phrase` (the objects of its class).
     pub fn hear(&self, phrase: &Phrase) -> Scores {
-        let candidates = self.members(phrase.class.as_deref());
-        let mut soft = vec![1.0f32; candidates.len()];
-        let mut strict = vec![1.0f32; candidates.len()];
+        self.scores(phrase, true)
+    }
+
+    /// The strict listener's scores alone (`hear(phrase).strict`), without the soft
+    /// listener's work (its presences, above all).
+    pub fn hear_strict(&self, phrase: &Phrase) -> Vec<(usize, f32)> {
+        self.scores(phrase, false).strict
+    }
+
+    /// Both listeners' scores; the soft ones all 0 unless `soft`.
+    fn scores(&self, phrase: &Phrase, soft_too: bool) -> Scores {
+        let class = self.class(phrase.class.as_deref());
+        let candidates = class.map_or_else(|| Rc::from(Vec::new()), |c| self.members_of(c));
+        let start = f32::from(u8::from(soft_too));
+        let mut soft: Vec<(usize, f32)> = candidates.iter().map(|&o| (o, start)).collect();
+        let mut strict: Vec<(usize, f32)> = candidates.iter().map(|&o| (o, 1.0)).collect();
         for q in &phrase.qualifiers {
-            let (s, t) = self.qualifier(q, &candidates);
-            for (k, (a, b)) in s.iter().zip(&t).enumerate() {
-                soft[k] *= a;
-                strict[k] *= b;
+            let (s, t) = self.qualifier(q, class, &candidates, soft_too);
+            for (e, b) in strict.iter_mut().zip(&t) {
+                e.1 *= b;
+            }
+            for (e, a) in soft.iter_mut().zip(&s) {
+                e.1 *= a;
             }
         }
-        Scores {
-            soft: candidates.iter().copied().zip(soft).collect(),
-            strict: candidates.iter().copied().zip(strict).collect(),
-        }
+        Scores { soft, strict }
     }
 
     /// The objects a reference phrase means, for the soft and the strict listener: the one
     /// it singles out when it does, else every candidate that fits it at all.
     pub fn references(&self, phrase: &Phrase) -> (Vec<usize>, Vec<usize>) {
+        let found = self
+            .memo
+            .references
+            .borrow()
+            .iter()
+            .find_map(|e| (&e.0 == phrase).then(|| e.1.clone()));
+        let meant = match found {
+            Some(m) => m,
+            None => {
+                let m = Rc::new(self.find_references(phrase));
+                let mut memo = self.memo.references.borrow_mut();
+                memo.push((phrase.clone(), m.clone()));
+                m
+            }
+        };
+        (meant.0.clone(), meant.1.clone())
+    }
+
+    fn find_references(&self, phrase: &Phrase) -> (Vec<usize>, Vec<usize>) {
         let s = self.hear(phrase);
         if phrase.qualifiers.is_empty() {
             let all: Vec<usize> = s.soft.iter().map(|e| e.0).collect();
@@ -169,13 +272,27 @@ impl<N: Presences> Ear<'_, N> {
         )
     }
 
-    fn qualifier(&self, q: &Qualifier, candidates: &[usize]) -> Pair {
+    /// The scores of `candidates` (the objects of `class`: None for a class the scene does
+    /// not have, when there are none) for qualifier `q`; the soft ones may be left out
+    /// (empty) unless `soft`.
+    fn qualifier(
+        &self,
+        q: &Qualifier,
+        class: Option<Class>,
+        candidates: &[usize],
+        soft: bool,
+    ) -> Pair {
         let (scene, layout) = (self.scene, self.hearing.layout);
+        let order = |axis| match class {
+            Some(c) => self.order(c, axis),
+            None => Rc::from(Vec::new()),
+        };
         match q {
             Qualifier::Position(p, who) => {
-                position(scene, candidates, p.in_frame(self.side_frame(*who), layout))
+                let p = p.in_frame(self.side_frame(*who), layout);
+                position_in(candidates, &order(p.axis), p)
             }
-            Qualifier::Middle(axis) => middle(scene, candidates, *axis),
+            Qualifier::Middle(axis) => middle_in(candidates, &order(*axis)),
             Qualifier::Relations {
                 relations,
                 reference,
@@ -185,8 +302,13 @@ impl<N: Presences> Ear<'_, N> {
                     .iter()
                     .map(|r| r.in_frame(self.hearing.frame))
                     .collect();
+                let soft = if soft {
+                    self.soft_relations(candidates, &camera, &soft_refs)
+                } else {
+                    Vec::new()
+                };
                 (
-                    self.soft_relations(candidates, &camera, &soft_refs),
+                    soft,
                     self.strict_relations(candidates, &camera, &strict_refs),
                 )
             }
@@ -339,17 +461,17 @@ mod tests {
     use crate::nets::testnet::{scene, RuleNet};
 
     fn ear<'a>(s: &'a Scene, frame: Frame) -> Ear<'a, RuleNet> {
-        Ear {
-            nets: Some(&RuleNet),
-            scene: s,
-            hearing: Hearing {
+        Ear::new(
+            Some(&RuleNet),
+            s,
+            Hearing {
                 sigma: 0.3,
                 min_lead: 0.1,
                 frame,
                 layout: Layout::Image,
                 voice: Voice::Person,
             },
-        }
+        )
     }
 
     fn table() -> Scene {

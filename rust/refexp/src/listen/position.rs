@@ -85,26 +85,38 @@ pub fn ranked(candidates: &[usize], order: &[Entry], rank: usize) -> (Vec<f32>, 
 
 /// "The k-th from the end" among `candidates` (in the camera's frame).
 pub fn position(scene: &Scene, candidates: &[usize], p: Position) -> (Vec<f32>, Vec<f32>) {
-    let mut order = along(scene, candidates, p.axis);
-    if p.from_end {
-        order.reverse();
-    }
-    ranked(candidates, &order, p.rank)
+    position_in(candidates, &along(scene, candidates, p.axis), p)
+}
+
+/// [`position`] given the candidates' order along the position's axis ([`along`]).
+pub fn position_in(candidates: &[usize], order: &[Entry], p: Position) -> (Vec<f32>, Vec<f32>) {
+    // From the end, rank k is place len - 1 - k from the start, and its two neighbours are
+    // the same two objects: the scores are those of that place.
+    let at = if p.from_end {
+        order.len().checked_sub(p.rank + 1).unwrap_or(order.len())
+    } else {
+        p.rank
+    };
+    ranked(candidates, order, at)
 }
 
 /// "The middle one" along `axis`: the central one of an odd number of candidates; with an
 /// even number, the two central ones tie (and the strict listener takes neither).
 pub fn middle(scene: &Scene, candidates: &[usize], axis: Axis) -> (Vec<f32>, Vec<f32>) {
-    let order = along(scene, candidates, axis);
+    middle_in(candidates, &along(scene, candidates, axis))
+}
+
+/// [`middle`] given the candidates' order along the axis ([`along`]).
+pub fn middle_in(candidates: &[usize], order: &[Entry]) -> (Vec<f32>, Vec<f32>) {
     let n = order.len();
     if n < 3 {
         return (vec![0.0; candidates.len()], vec![0.0; candidates.len()]);
     }
-    let (soft, strict) = ranked(candidates, &order, n / 2);
+    let (soft, strict) = ranked(candidates, order, n / 2);
     if n % 2 == 1 {
         return (soft, strict);
     }
-    let (other, _) = ranked(candidates, &order, n / 2 - 1);
+    let (other, _) = ranked(candidates, order, n / 2 - 1);
     let soft = soft.iter().zip(&other).map(|(a, b)| a.max(*b)).collect();
     (soft, vec![0.0; candidates.len()])
 }

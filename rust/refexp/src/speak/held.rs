@@ -75,11 +75,7 @@ pub fn check<N: Networks>(
     words: &Words,
     opts: &Options,
 ) -> Option<(Expression, bool)> {
-    let ear = Ear {
-        nets: Some(nets),
-        scene,
-        hearing: Hearing::robot(opts),
-    };
+    let ear = Ear::new(Some(nets), scene, Hearing::robot(opts));
     let scores = ear.hear(&words.phrase);
     let (passes, lead) = scores.verdict(t, opts.min_lead);
     let mut e = words.said.clone();

@@ -32,7 +32,7 @@ impl<N: Networks> Speech<'_, N> {
         }
         for axis in self.axes() {
             for from_end in [false, true] {
-                let rank = rank_of(self.scene, &class, v, axis, from_end);
+                let rank = self.rank(v, axis, from_end);
                 let (q, style) = if rank == 0 {
                     // "the leftmost book" among more than two; "the front book", "the
                     // bottom book" along the other axes.
@@ -73,11 +73,23 @@ impl<N: Networks> Speech<'_, N> {
         None
     }
 
+    /// The rank of `o` among the objects of its class along `axis`, counted from the end
+    /// `from_end` says ([`crate::listen::position::rank_of`], from the ear's orders).
+    pub(super) fn rank(&self, o: usize, axis: Axis, from_end: bool) -> usize {
+        let order = self.ear.order(Some(self.scene.class(o)), axis);
+        let at = order.iter().position(|e| e.0 == o).unwrap_or(0);
+        if from_end {
+            order.len() - 1 - at
+        } else {
+            at
+        }
+    }
+
     pub(super) fn positions(&self, t: usize, out: &mut Vec<Expression>) {
         let n = self.members.len();
         for axis in self.axes() {
             // Counted from the start; from the end it is the mirror place of the same order.
-            let first = rank_of(self.scene, &self.members, t, axis, false);
+            let first = self.rank(t, axis, false);
             for from_end in [false, true] {
                 let rank = if from_end { n - 1 - first } else { first };
                 let style = match rank {

@@ -44,9 +44,10 @@ use std::collections::HashMap;
 use crate::error::Result;
 use crate::expression::Expression;
 use crate::grammar::{Axis, Form, Layout, Phrase, Position, Qualifier, Style};
-use crate::listen::position::rank_of;
 use crate::listen::proximity::{between, distance};
-use crate::listen::{fitted, heard_presence, Ear, Hearing, Presences, Scores};
+use crate::listen::{
+    fitted, heard_presence, referent, signed_lead, Ear, Hearing, Presences, Scores,
+};
 use crate::nets::{Candidate, Networks};
 use crate::options::{Method, Options};
 use crate::relation::{Relation, COUNT};
@@ -123,7 +124,10 @@ struct Said {
     passes: bool,
     /// The target is among the objects the strict rules fit.
     fits: bool,
-    lead: f32,
+    /// The soft listener's lead for the target; None until it is needed when the strict
+    /// listener does not pick the target alone (then the words cannot pass, and the lead
+    /// matters only when nothing passes: [`Speech::choose`]).
+    lead: Option<f32>,
 }
 
 /// A candidate of the checked speaker, in the order they are made (the order decides ties).
@@ -199,11 +203,19 @@ impl<'a, N: Networks> Speech<'a, N> {
         out.push(e.rendered(self.scene));
     }
 
-    /// The rendered candidate `e`, heard.
+    /// The rendered candidate `e`, heard: by the strict listener first; by the soft one
+    /// too when the strict one picks the target alone (else the words cannot pass).
     fn hear(&self, t: usize, e: Expression) -> Said {
-        let scores: Scores = self.ear.hear(&e.phrase(self.scene));
-        let (passes, lead) = scores.verdict(t, self.opts.min_lead);
-        let fits = scores.strict.iter().any(|&(o, s)| o == t && s > 0.0);
+        let phrase = e.phrase(self.scene);
+        let strict = self.ear.hear_strict(&phrase);
+        let fits = strict.iter().any(|&(o, s)| o == t && s > 0.0);
+        let (passes, lead) = if referent(&strict, 0.0) == Some(t) {
+            let scores: Scores = self.ear.hear(&phrase);
+            let (passes, lead) = scores.verdict(t, self.opts.min_lead);
+            (passes, Some(lead))
+        } else {
+            (false, None)
+        };
         let same_class = e
             .references
             .iter()
@@ -327,7 +339,13 @@ impl<'a, N: Networks> Speech<'a, N> {
         }
     }
 
-    fn choose(&self, t: usize, said: Vec<Said>) -> Expression {
+    /// The soft lead of a candidate heard (the soft listener asked now if it was not yet).
+    fn lead(&self, t: usize, s: &Said) -> f32 {
+        s.lead
+            .unwrap_or_else(|| signed_lead(&self.ear.hear(&s.e.phrase(self.scene)).soft, t))
+    }
+
+    fn choose(&self, t: usize, mut said: Vec<Said>) -> Expression {
         // The order of preference: shortest, another class's reference, counted from the
         // nearer end, widest lead, form.
         let order = |a: &Said, b: &Said| {
@@ -335,7 +353,7 @@ impl<'a, N: Networks> Speech<'a, N> {
                 .cmp(&b.words)
                 .then(a.same_class.cmp(&b.same_class))
                 .then(a.rank.cmp(&b.rank))
-                .then(b.lead.total_cmp(&a.lead))
+                .then(b.lead.unwrap_or(0.0).total_cmp(&a.lead.unwrap_or(0.0)))
                 .then(form_order(a.e.form).cmp(&form_order(b.e.form)))
         };
         let passing: Vec<&Said> = said.iter().filter(|s| s.passes).collect();
@@ -350,19 +368,31 @@ impl<'a, N: Networks> Speech<'a, N> {
             return e;
         }
         // Nothing passes: a single form whose rule holds for the target, widest lead first.
+        let leads: Vec<Option<f32>> = said
+            .iter()
+            .map(|s| (s.fits && s.e.form != Form::Relations).then(|| self.lead(t, s)))
+            .collect();
+        for (s, lead) in said.iter_mut().zip(leads) {
+            s.lead = lead.or(s.lead);
+        }
         let fallback = said
             .iter()
             .filter(|s| s.fits && s.e.form != Form::Relations)
-            .max_by(|a, b| a.lead.total_cmp(&b.lead).then(b.words.cmp(&a.words)));
+            .max_by(|a, b| {
+                a.lead
+                    .unwrap_or(0.0)
+                    .total_cmp(&b.lead.unwrap_or(0.0))
+                    .then(b.words.cmp(&a.words))
+            });
         let mut e = match fallback {
             Some(s) => {
                 let mut e = s.e.clone();
-                e.lead = Some(s.lead);
+                e.lead = s.lead;
                 e
             }
             None => {
                 // The ordinal from the left, when there is a word for it; else the class.
-                let rank = rank_of(self.scene, &self.members, t, Axis::X, false);
+                let rank = self.rank(t, Axis::X, false);
                 let mut e = self.base(t, Form::Position);
                 e.position = Some(Position {
                     axis: Axis::X,
@@ -373,8 +403,9 @@ impl<'a, N: Networks> Speech<'a, N> {
                     e = self.base(t, Form::Type);
                 }
                 let s = self.hear(t, e.rendered(self.scene));
+                let lead = self.lead(t, &s);
                 let mut e = s.e;
-                e.lead = Some(s.lead);
+                e.lead = Some(lead);
                 e
             }
         };
@@ -411,11 +442,11 @@ impl<'a, N: Networks> Speech<'a, N> {
             best = tied[k];
             let mut e = best.e.clone();
             e.informativeness = Some(cands[k].informativeness);
-            e.lead = Some(best.lead);
+            e.lead = best.lead;
             return e;
         }
         let mut e = best.e.clone();
-        e.lead = Some(best.lead);
+        e.lead = best.lead;
         e
     }
 }
@@ -432,11 +463,7 @@ fn speech<'a, N: Networks>(
         nets,
         scene,
         opts,
-        ear: Ear {
-            nets: Some(cache),
-            scene,
-            hearing: Hearing::robot(opts),
-        },
+        ear: Ear::new(Some(cache), scene, Hearing::robot(opts)),
         members,
         clear: RefCell::new(HashMap::new()),
     }

@@ -5,17 +5,17 @@ use crate::listen::{decide, Voice};
 use crate::nets::testnet::{scene, RuleNet};
 
 fn heard(e: &Expression, s: &Scene) -> Scores {
-    let ear = Ear {
-        nets: Some(&RuleNet),
-        scene: s,
-        hearing: Hearing {
+    let ear = Ear::new(
+        Some(&RuleNet),
+        s,
+        Hearing {
             sigma: 0.3,
             min_lead: 0.2,
             frame: e.view.frame,
             layout: e.view.layout,
             voice: Voice::Robot,
         },
-    };
+    );
     ear.hear(&e.phrase(s))
 }
 
