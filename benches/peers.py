@@ -8,7 +8,9 @@ model's weights):
 * ``numpy batched``: the same with numpy;
 * ``refexp``: ``refexp.describe(method="learned")`` with numpy input, and with plain lists;
 * ``refexp checked``: the default method (the checked speaker), held to 2x the learned one;
-* ``refexp Scene``: a scene prepared once (``refexp.Scene``), then ``scene.describe(t)``.
+* ``refexp Scene``: a scene prepared once (``refexp.Scene``), then ``scene.describe(t)``;
+  ``in turn``: every target of one scene before the next (the thread's memory then keeps the
+  scene's RPN rows from call to call; the other rows take another scene at every call).
 
 All peers are single-threaded (torch gets ``set_num_threads(1)``). Scenes have a realistic class
 mix: about N/3 classes, so most objects share their class with others. The numbers are medians
@@ -210,6 +212,10 @@ def main(argv: list[str] | None = None) -> int:
 
     peers["refexp Scene, learned"] = lambda b, lab, t: on_scene(b, lab, t, "learned")
     peers["refexp Scene, checked"] = lambda b, lab, t: on_scene(b, lab, t, "checked")
+    # The same, every target of a scene in turn before the next scene (the other rows take a
+    # new scene each call, so that no call finds work of the call before).
+    peers["refexp Scene in turn, learned"] = lambda b, lab, t: on_scene(b, lab, t, "learned")
+    peers["refexp Scene in turn, checked"] = lambda b, lab, t: on_scene(b, lab, t, "checked")
 
     results: dict[str, dict[int, float]] = {name: {} for name in peers}
     agree: dict[int, str] = {}
@@ -228,7 +234,10 @@ def main(argv: list[str] | None = None) -> int:
             for name, fn in peers.items():
                 few = name == "torch naive"
                 each = (calls // 20 if few else calls) // ROUNDS
-                call = lambda k, fn=fn, sc=scenes, n=n: fn(*sc[k % len(sc)], (k * 7) % n)  # noqa: E731
+                if "in turn" in name:
+                    call = lambda k, fn=fn, sc=scenes, n=n: fn(*sc[(k // n) % len(sc)], k % n)  # noqa: E731
+                else:
+                    call = lambda k, fn=fn, sc=scenes, n=n: fn(*sc[k % len(sc)], (k * 7) % n)  # noqa: E731
                 if r == 0:
                     for k in range(min(3, each)):
                         call(k)

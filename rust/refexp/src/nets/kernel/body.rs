@@ -72,6 +72,28 @@ pub fn candidates<S: Simd>(
         }
     }
     let start = out.len();
+    if row(s, e, boxes, w, i) {
+        for (j, p) in w.rows[i].iter().enumerate() {
+            if j == i {
+                continue;
+            }
+            for r in Relation::ALL {
+                let pr = p[r.index()];
+                if mask & (1 << r.index()) != 0 && pr > threshold {
+                    out.push(Candidate {
+                        relation: r,
+                        reference: j,
+                        presence: pr,
+                        informativeness: f32::NAN,
+                    });
+                }
+            }
+        }
+        if scored {
+            score_packed(s, e, w, &mut out[start..]);
+        }
+        return;
+    }
     // Blocks of consecutive references j0..j0 + LANES (the pair (i, i) and the padding are
     // computed and dropped): the first layer is one vector add per unit.
     let mut j0 = 0;
@@ -170,9 +192,35 @@ fn row_block<'a, S: Simd>(s: S, e: &Engine, w: &'a mut Work, j0: usize) -> &'a [
     }
 }
 
+/// Subject `i`'s row of presences in `w.rows[i]`, computed by blocks of consecutive
+/// references (as [`candidates`] computes them) unless it was before; false when the scene is
+/// too big for rows to be kept ([`super::ROW_OBJECTS`]).
+#[inline(always)]
+fn row<S: Simd>(s: S, e: &Engine, boxes: &[BoxXywh], w: &mut Work, i: usize) -> bool {
+    if i >= w.rows.len() {
+        return false;
+    }
+    if w.rows[i].is_empty() {
+        let (n, lanes) = (boxes.len(), S::LANES);
+        e.rpn.target_with(s, &boxes[i], 0, &mut w.rpn_target);
+        let mut row = std::mem::take(&mut w.rows[i]);
+        row.resize(n, [0.0; COUNT]);
+        for j0 in (0..n).step_by(lanes) {
+            let p = row_block(s, e, w, j0);
+            for (l, dst) in row[j0..].iter_mut().take(lanes).enumerate() {
+                *dst = std::array::from_fn(|r| p[r * lanes + l]);
+            }
+        }
+        w.rows[i] = row;
+    }
+    true
+}
+
 /// RPN on `pairs`. A run of at least `LANES` consecutive pairs with one subject (as the
-/// checked speaker asks: a class member against every other object) is evaluated by blocks
-/// of consecutive references, as [`candidates`] does; other pairs are gathered into blocks.
+/// checked speaker asks: a class member against every other object) is read from the
+/// subject's row, computed by blocks of consecutive references as [`candidates`] does and
+/// kept ([`row`]); so is any pair of a subject whose row is kept; other pairs are gathered
+/// into blocks.
 /// Both give the same bits (the first layer's sum is the same two numbers either way).
 #[inline(always)]
 pub fn presence_of<S: Simd>(
@@ -191,6 +239,14 @@ pub fn presence_of<S: Simd>(
     while k < pairs.len() {
         let i = pairs[k].0;
         let end = k + pairs[k..].iter().take_while(|p| p.0 == i).count();
+        let kept = w.rows.get(i).is_some_and(|r| !r.is_empty());
+        if kept || (end - k >= lanes && row(s, e, boxes, w, i)) {
+            for (slot, &(_, j)) in out[base + k..base + end].iter_mut().zip(&pairs[k..end]) {
+                *slot = w.rows[i][j];
+            }
+            k = end;
+            continue;
+        }
         if end - k < lanes {
             rest.extend(k..end);
             k = end;

@@ -58,6 +58,10 @@ pub const MAX_LANES: usize = 16;
 /// Outputs computed together in the dense kernel (padded with zero weights).
 const OUT_BLOCK: usize = 8;
 
+/// The largest scene whose RPN rows a working memory keeps once computed ([`Work`]): at most
+/// 128 x 128 x 24 bytes, 393 KB per thread.
+pub const ROW_OBJECTS: usize = 128;
+
 /// An instruction-set path of the kernels.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Isa {
@@ -186,6 +190,11 @@ pub struct Work {
     engine: u64,
     /// Whether `rin_ref` holds this scene's RIN parts (they are computed on first use).
     rin_ready: bool,
+    /// RPN's presences of subject i against every object, `rows[i][j]` (j = i unused), kept
+    /// once computed for as long as this memory holds the scene (empty until then): a
+    /// subject's row is computed once however many calls ask for it, with the bits a fresh
+    /// computation gives. Only for scenes of at most [`ROW_OBJECTS`] objects (else no rows).
+    rows: Vec<Vec<[f32; COUNT]>>,
     /// The boxes this memory was prepared for: every entry point checks them and the engine,
     /// so a stale or foreign `Work` is prepared again instead of giving wrong numbers.
     boxes: Vec<BoxXywh>,
@@ -193,7 +202,8 @@ pub struct Work {
 
 impl Work {
     /// The bytes this working memory holds (docs/performance.md quotes the part that grows
-    /// with the scene: 528 bytes per object with the paper's layer sizes).
+    /// with the scene: 528 bytes per object with the paper's layer sizes, and the RPN rows
+    /// kept, 24 bytes per pair).
     pub fn bytes(&self) -> usize {
         let floats = self.rpn_ref.len()
             + self.rpn_ref_t.len()
@@ -202,7 +212,10 @@ impl Work {
             + self.rin_target.len()
             + self.lane_targets.len()
             + self.scratch.len();
-        floats * std::mem::size_of::<f32>() + self.boxes.len() * std::mem::size_of::<BoxXywh>()
+        let rows: usize = self.rows.iter().map(|r| r.capacity()).sum();
+        floats * std::mem::size_of::<f32>()
+            + rows * std::mem::size_of::<[f32; COUNT]>()
+            + self.boxes.len() * std::mem::size_of::<BoxXywh>()
     }
 }
 
@@ -256,6 +269,13 @@ impl Engine {
         let need = self.rpn.scratch_len().max(self.rin.scratch_len());
         w.scratch.resize(need, 0.0);
         w.rin_ready = false;
+        w.rows.iter_mut().for_each(Vec::clear);
+        let rows = if boxes.len() <= ROW_OBJECTS {
+            boxes.len()
+        } else {
+            0
+        };
+        w.rows.resize_with(rows, Vec::new);
         dispatch!(isa, references(self, boxes, w));
     }
 
@@ -562,6 +582,43 @@ mod tests {
         // The same engine and boxes: kept, with the same numbers.
         b.engine().ensure(Isa::current(), &boxes, &mut w);
         assert_eq!(answer(b.engine(), &mut w), fresh);
+    }
+
+    #[test]
+    fn kept_rows_give_the_bits_of_a_fresh_computation() {
+        let m = crate::nets::model::tests::toy_model();
+        let e = m.engine();
+        for (n, kept) in [(20, true), (ROW_OBJECTS + 1, false)] {
+            let boxes = crate::nets::model::tests::random_boxes(n, 5);
+            // Every pair of subject 4 (one run), then single pairs of 4 and of others.
+            let row: Vec<(usize, usize)> = (0..n).filter(|&j| j != 4).map(|j| (4, j)).collect();
+            let singles = [(4, 1), (7, 4), (0, 2), (4, n - 1)];
+            for isa in Isa::available() {
+                let fresh = |pairs: &[(usize, usize)]| {
+                    let mut p = Vec::new();
+                    e.presence_of(&boxes, &mut e.work_on(isa, &boxes), pairs, &mut p);
+                    p
+                };
+                let mut w = e.work_on(isa, &boxes);
+                let mut first = Vec::new();
+                e.candidates(&boxes, &mut w, Query::all(4, 0.0, true), &mut first);
+                assert_eq!(!w.rows[..].is_empty() && !w.rows[4].is_empty(), kept);
+                for _ in 0..2 {
+                    for pairs in [&row[..], &singles[..]] {
+                        let mut p = Vec::new();
+                        e.presence_of(&boxes, &mut w, pairs, &mut p);
+                        assert_eq!(p, fresh(pairs), "{} objects on {}", n, isa.name());
+                    }
+                    let mut again = Vec::new();
+                    e.candidates(&boxes, &mut w, Query::all(4, 0.0, true), &mut again);
+                    assert_eq!(again, first);
+                }
+                // Prepared for other boxes: the rows go with the scene.
+                let other = crate::nets::model::tests::random_boxes(n, 6);
+                e.ensure(isa, &other, &mut w);
+                assert!(w.rows.iter().all(Vec::is_empty));
+            }
+        }
     }
 
     #[test]
