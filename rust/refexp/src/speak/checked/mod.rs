@@ -203,18 +203,30 @@ impl<'a, N: Networks> Speech<'a, N> {
         out.push(e.rendered(self.scene));
     }
 
-    /// The rendered candidate `e`, heard: by the strict listener first; by the soft one
-    /// too when the strict one picks the target alone (else the words cannot pass).
+    /// The rendered candidate `e`, heard. Words with a relation (whose soft hearing needs
+    /// presences) are heard by the strict listener first, and by the soft one too only when
+    /// the strict one picks the target alone (else the words cannot pass); other words by
+    /// both at once.
     fn hear(&self, t: usize, e: Expression) -> Said {
         let phrase = e.phrase(self.scene);
-        let strict = self.ear.hear_strict(&phrase);
-        let fits = strict.iter().any(|&(o, s)| o == t && s > 0.0);
-        let (passes, lead) = if referent(&strict, 0.0) == Some(t) {
-            let scores: Scores = self.ear.hear(&phrase);
-            let (passes, lead) = scores.verdict(t, self.opts.min_lead);
-            (passes, Some(lead))
+        let relational = phrase
+            .qualifiers
+            .iter()
+            .any(|q| matches!(q, Qualifier::Relations { .. }));
+        let (strict, verdict) = if relational {
+            let strict = self.ear.hear_strict(&phrase);
+            let verdict = (referent(&strict, 0.0) == Some(t))
+                .then(|| self.ear.hear(&phrase).verdict(t, self.opts.min_lead));
+            (strict, verdict)
         } else {
-            (false, None)
+            let scores: Scores = self.ear.hear(&phrase);
+            let verdict = scores.verdict(t, self.opts.min_lead);
+            (scores.strict, Some(verdict))
+        };
+        let fits = strict.iter().any(|&(o, s)| o == t && s > 0.0);
+        let (passes, lead) = match verdict {
+            Some((passes, lead)) => (passes, Some(lead)),
+            None => (false, None),
         };
         let same_class = e
             .references
