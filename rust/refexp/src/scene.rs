@@ -97,7 +97,16 @@ impl Scene {
         let mut spelling_class: Vec<u32> = Vec::new();
         let mut spelling = Vec::with_capacity(n);
         let mut classes = Vec::with_capacity(n);
+        // The labels as given, with their spelling: a label given again (the usual case: a
+        // few classes, many objects) is not put in display form again (the same text has the
+        // same form). A small scan; past LINEAR_CLASSES distinct texts, none is remembered.
+        let mut given: Vec<(&str, u32)> = Vec::new();
         for (i, l) in labels.iter().enumerate() {
+            if let Some(&(_, s)) = given.iter().find(|g| g.0 == l.as_ref()) {
+                spelling.push(s);
+                classes.push(spelling_class[s as usize]);
+                continue;
+            }
             let shown = label::display_form(l.as_ref());
             if shown.is_empty() {
                 return Err(input_err!("label {i} ({:?}) is empty", l.as_ref()));
@@ -117,6 +126,9 @@ impl Scene {
                     spellings.push(shown.into_owned())
                 }
             };
+            if given.len() < LINEAR_CLASSES {
+                given.push((l.as_ref(), s));
+            }
             spelling.push(s);
             classes.push(spelling_class[s as usize]);
         }

@@ -52,18 +52,10 @@ fn main() {
                         layout,
                         voice,
                     };
-                    let soft = Ear {
-                        nets: Some(&model),
-                        scene: &scene,
-                        hearing,
-                    };
+                    let soft = Ear::new(Some(&model), &scene, hearing);
                     let a = soft.answer(&parsed, false);
                     assert_eq!(a.resolution.referent.is_none(), a.reason.is_some());
-                    let strict = Ear::<Model> {
-                        nets: None,
-                        scene: &scene,
-                        hearing,
-                    };
+                    let strict = Ear::<Model>::new(None, &scene, hearing);
                     let b = strict.answer(&parsed, true);
                     assert_eq!(b.resolution.referent.is_none(), b.reason.is_some());
                 }

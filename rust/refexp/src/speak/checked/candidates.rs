@@ -251,7 +251,8 @@ impl<N: Networks> Speech<'_, N> {
     }
 
     /// Two-relation candidates from the one-relation ones (indices into `ones`, with their
-    /// fit) that fit the target best.
+    /// fit) that fit the target best; only those the strict listener takes for the target
+    /// alone (no other can pass).
     pub(super) fn pairs(
         &self,
         t: usize,
@@ -271,6 +272,11 @@ impl<N: Networks> Speech<'_, N> {
                     self.scene.class(y.references[0]),
                 );
                 if cx == cy && opposite(rx, ry) {
+                    continue;
+                }
+                // Only those that pass count: not even made when the strict listener cannot
+                // take them for the target alone.
+                if !self.rules_alone(t, &[(rx, x.references[0]), (ry, y.references[0])]) {
                     continue;
                 }
                 let mut e = self.base(t, Form::Relations);

@@ -44,9 +44,9 @@ use std::collections::HashMap;
 use crate::error::Result;
 use crate::expression::Expression;
 use crate::grammar::{Axis, Form, Layout, Phrase, Position, Qualifier, Style};
-use crate::listen::proximity::{between, distance};
+use crate::listen::proximity::{between, distance, to_objects};
 use crate::listen::{
-    fitted, heard_presence, referent, signed_lead, Ear, Hearing, Presences, Scores,
+    fitted, heard_presence, heard_rule, referent, signed_lead, Ear, Hearing, Presences, Scores,
 };
 use crate::nets::{Candidate, Networks};
 use crate::options::{Method, Options};
@@ -138,6 +138,10 @@ enum Slot {
     /// heard) is found only once a length it could have is reached: `least` words, with
     /// every reference said without a qualifier.
     Pending { least: usize, spec: Spec },
+    /// A candidate the strict listener cannot take for the target alone
+    /// ([`Speech::strict_alone`]): it cannot pass, so it is made and heard only if nothing
+    /// passes (when every candidate counts).
+    Deferred(Spec),
 }
 
 /// What a pending candidate says.
@@ -150,6 +154,31 @@ enum Spec {
     },
     NextTo(usize),
     Between(usize, usize),
+}
+
+impl Spec {
+    /// What a made candidate says, for the forms a spec makes.
+    fn of(e: &Expression) -> Option<Spec> {
+        match (e.form, &e.relations[..], &e.references[..]) {
+            (Form::Relation, [r], [v]) => Some(Spec::Relation {
+                r: *r,
+                v: *v,
+                presence: e.presence.unwrap_or(0.0),
+            }),
+            (Form::NextTo, _, [v]) => Some(Spec::NextTo(*v)),
+            (Form::Between, _, [a, b]) => Some(Spec::Between(*a, *b)),
+            _ => None,
+        }
+    }
+}
+
+/// The relations of a two-relation candidate, each with its reference.
+fn two(e: &Expression) -> Vec<(Relation, usize)> {
+    e.relations
+        .iter()
+        .copied()
+        .zip(e.references.iter().copied())
+        .collect()
 }
 
 /// The words in `text` (one more than its spaces: the words are joined by one space).
@@ -224,6 +253,17 @@ impl<'a, N: Networks> Speech<'a, N> {
             (scores.strict, Some(verdict))
         };
         let fits = strict.iter().any(|&(o, s)| o == t && s > 0.0);
+        if cfg!(debug_assertions) {
+            let alone = match (e.form, Spec::of(&e)) {
+                (Form::Relations, _) => Some(self.rules_alone(t, &two(&e))),
+                (_, Some(spec)) => Some(self.strict_alone(t, spec)),
+                _ => None,
+            };
+            if let Some(alone) = alone {
+                let heard = referent(&strict, 0.0) == Some(t);
+                assert_eq!(alone, heard, "the strict verdict on {:?}", e.text);
+            }
+        }
         let (passes, lead) = match verdict {
             Some((passes, lead)) => (passes, Some(lead)),
             None => (false, None),
@@ -275,6 +315,14 @@ impl<'a, N: Networks> Speech<'a, N> {
         if self.hear_by_length(t, &mut slots, &mut words, &mut heard, usize::MAX) {
             return self.choose(t, heard.into_iter().flatten().collect());
         }
+        // Nothing passes: every candidate counts, those deferred too.
+        for (slot, h) in slots.iter_mut().zip(heard.iter_mut()) {
+            if let Slot::Deferred(spec) = *slot {
+                let e = self.make(t, spec);
+                *h = e.clone().map(|e| self.hear(t, e));
+                *slot = Slot::Made(e);
+            }
+        }
         // Everything made and heard, nothing passes: `fits` by position among those heard.
         let mut at = vec![None; heard.len()];
         let mut k = 0;
@@ -312,7 +360,7 @@ impl<'a, N: Networks> Speech<'a, N> {
         for slot in &slots[words.len()..] {
             words.push(match slot {
                 Slot::Made(e) => words_of(e),
-                Slot::Pending { .. } => None,
+                Slot::Pending { .. } | Slot::Deferred(_) => None,
             });
         }
         heard.resize_with(slots.len(), || None);
@@ -324,18 +372,23 @@ impl<'a, N: Networks> Speech<'a, N> {
                 .filter_map(|((s, h), w)| match s {
                     Slot::Made(Some(_)) if h.is_none() => *w,
                     Slot::Pending { least, .. } => Some(*least),
-                    Slot::Made(_) => None,
+                    Slot::Made(_) | Slot::Deferred(_) => None,
                 })
                 .min()
                 .filter(|&n| n < below);
             let Some(n) = next else { return false };
             for (slot, w) in slots.iter_mut().zip(words.iter_mut()) {
                 if let Slot::Pending { least, spec } = *slot {
-                    if least <= n {
-                        let e = self.make(t, spec);
-                        *w = words_of(&e);
-                        *slot = Slot::Made(e);
+                    if least > n {
+                        continue;
                     }
+                    if !self.strict_alone(t, spec) {
+                        *slot = Slot::Deferred(spec);
+                        continue;
+                    }
+                    let e = self.make(t, spec);
+                    *w = words_of(&e);
+                    *slot = Slot::Made(e);
                 }
             }
             for (k, slot) in slots.iter().enumerate() {
@@ -349,6 +402,36 @@ impl<'a, N: Networks> Speech<'a, N> {
                 return true;
             }
         }
+    }
+
+    /// Whether the strict listener takes the words of `spec` ("the <K> to the left of the
+    /// <v>", "next to the <v>", "between the <a> and the <b>"; K the target's class) to mean
+    /// `t` alone, with the listener's own rules. A clear reference means its object alone to
+    /// the strict listener, so this is its verdict on those words however the references are
+    /// said (asserted where they are heard).
+    fn strict_alone(&self, t: usize, spec: Spec) -> bool {
+        let (scene, members) = (self.scene, &self.members);
+        let alone = |strict: Vec<f32>| {
+            let scores: Vec<(usize, f32)> = members.iter().copied().zip(strict).collect();
+            referent(&scores, 0.0) == Some(t)
+        };
+        match spec {
+            Spec::Relation { r, v, .. } => self.rules_alone(t, &[(r, v)]),
+            Spec::NextTo(v) => alone(to_objects(scene, members, &[v], false).1),
+            Spec::Between(a, b) => alone(between(scene, members, &[a], &[b]).1),
+        }
+    }
+
+    /// Whether the strict listener takes "the <K> r1 the <v1> (and r2 the <v2>)", each
+    /// reference said clearly, to mean `t` alone: every rule holds of `t` to its reference,
+    /// and not all of them of any other object of K (one's own reference never counts).
+    fn rules_alone(&self, t: usize, said: &[(Relation, usize)]) -> bool {
+        let (scene, layout) = (self.scene, self.opts.view.layout);
+        let fits = |o: usize| {
+            said.iter()
+                .all(|&(r, v)| v != o && heard_rule(scene, layout, r, o, v))
+        };
+        fits(t) && self.members.iter().all(|&o| o == t || !fits(o))
     }
 
     /// The soft lead of a candidate heard (the soft listener asked now if it was not yet).
