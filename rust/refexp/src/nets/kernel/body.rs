@@ -60,7 +60,7 @@ pub fn candidates<S: Simd>(
     q: Query,
     out: &mut Vec<Candidate>,
 ) {
-    let (i, threshold, mask, scored) = (q.subject, q.threshold, q.mask, q.scored);
+    let (i, mask, scored) = (q.subject, q.mask, q.scored);
     let n = boxes.len();
     let lanes = S::LANES;
     let b = e.rin.width;
@@ -72,54 +72,44 @@ pub fn candidates<S: Simd>(
         }
     }
     let start = out.len();
+    let block = COUNT * lanes;
     if row(s, e, boxes, w, i) {
-        for (j, p) in w.rows[i].iter().enumerate() {
-            if j == i {
-                continue;
-            }
-            for r in Relation::ALL {
-                let pr = p[r.index()];
-                if mask & (1 << r.index()) != 0 && pr > threshold {
-                    out.push(Candidate {
-                        relation: r,
-                        reference: j,
-                        presence: pr,
-                        informativeness: f32::NAN,
-                    });
-                }
-            }
+        for (k, p) in w.rows[i].chunks_exact(block).enumerate() {
+            push_block(p, lanes, k * lanes, n, q, out);
         }
-        if scored {
-            score_packed(s, e, w, &mut out[start..]);
+    } else {
+        // Blocks of consecutive references j0..j0 + LANES (the pair (i, i) and the padding
+        // are computed and dropped): the first layer is one vector add per unit.
+        for j0 in (0..n).step_by(lanes) {
+            let p = row_block(s, e, w, j0);
+            push_block(p, lanes, j0, n, q, out);
         }
-        return;
-    }
-    // Blocks of consecutive references j0..j0 + LANES (the pair (i, i) and the padding are
-    // computed and dropped): the first layer is one vector add per unit.
-    let mut j0 = 0;
-    while j0 < n {
-        let p = row_block(s, e, w, j0);
-        for l in 0..lanes.min(n - j0) {
-            let ref_j = j0 + l;
-            if ref_j == i {
-                continue;
-            }
-            for r in Relation::ALL {
-                let pr = p[r.index() * lanes + l];
-                if mask & (1 << r.index()) != 0 && pr > threshold {
-                    out.push(Candidate {
-                        relation: r,
-                        reference: ref_j,
-                        presence: pr,
-                        informativeness: f32::NAN,
-                    });
-                }
-            }
-        }
-        j0 += lanes;
     }
     if scored {
         score_packed(s, e, w, &mut out[start..]);
+    }
+}
+
+/// The candidates of `q.subject` among references `j0..j0 + lanes` (below `n`), from their
+/// presences `p` (`[relation][lane]`, as [`row_block`] gives them).
+#[inline(always)]
+fn push_block(p: &[f32], lanes: usize, j0: usize, n: usize, q: Query, out: &mut Vec<Candidate>) {
+    for l in 0..lanes.min(n - j0) {
+        let ref_j = j0 + l;
+        if ref_j == q.subject {
+            continue;
+        }
+        for r in Relation::ALL {
+            let pr = p[r.index() * lanes + l];
+            if q.mask & (1 << r.index()) != 0 && pr > q.threshold {
+                out.push(Candidate {
+                    relation: r,
+                    reference: ref_j,
+                    presence: pr,
+                    informativeness: f32::NAN,
+                });
+            }
+        }
     }
 }
 
@@ -193,8 +183,9 @@ fn row_block<'a, S: Simd>(s: S, e: &Engine, w: &'a mut Work, j0: usize) -> &'a [
 }
 
 /// Subject `i`'s row of presences in `w.rows[i]`, computed by blocks of consecutive
-/// references (as [`candidates`] computes them) unless it was before; false when the scene is
-/// too big for rows to be kept ([`super::ROW_OBJECTS`]).
+/// references (as [`candidates`] computes them) unless it was before, and kept as the blocks
+/// are (`[block][relation][lane]`); false when the scene is too big for rows to be kept
+/// ([`super::ROW_OBJECTS`]).
 #[inline(always)]
 fn row<S: Simd>(s: S, e: &Engine, boxes: &[BoxXywh], w: &mut Work, i: usize) -> bool {
     if i >= w.rows.len() {
@@ -204,16 +195,19 @@ fn row<S: Simd>(s: S, e: &Engine, boxes: &[BoxXywh], w: &mut Work, i: usize) -> 
         let (n, lanes) = (boxes.len(), S::LANES);
         e.rpn.target_with(s, &boxes[i], 0, &mut w.rpn_target);
         let mut row = std::mem::take(&mut w.rows[i]);
-        row.resize(n, [0.0; COUNT]);
         for j0 in (0..n).step_by(lanes) {
-            let p = row_block(s, e, w, j0);
-            for (l, dst) in row[j0..].iter_mut().take(lanes).enumerate() {
-                *dst = std::array::from_fn(|r| p[r * lanes + l]);
-            }
+            row.extend_from_slice(&row_block(s, e, w, j0)[..COUNT * lanes]);
         }
         w.rows[i] = row;
     }
     true
+}
+
+/// p(r | i, j) for every relation from subject i's kept row ([`row`]).
+#[inline(always)]
+fn from_row(row: &[f32], lanes: usize, j: usize) -> [f32; COUNT] {
+    let p = &row[(j / lanes) * COUNT * lanes..];
+    std::array::from_fn(|r| p[r * lanes + j % lanes])
 }
 
 /// RPN on `pairs`. A run of at least `LANES` consecutive pairs with one subject (as the
@@ -242,7 +236,7 @@ pub fn presence_of<S: Simd>(
         let kept = w.rows.get(i).is_some_and(|r| !r.is_empty());
         if kept || (end - k >= lanes && row(s, e, boxes, w, i)) {
             for (slot, &(_, j)) in out[base + k..base + end].iter_mut().zip(&pairs[k..end]) {
-                *slot = w.rows[i][j];
+                *slot = from_row(&w.rows[i], lanes, j);
             }
             k = end;
             continue;

@@ -190,11 +190,12 @@ pub struct Work {
     engine: u64,
     /// Whether `rin_ref` holds this scene's RIN parts (they are computed on first use).
     rin_ready: bool,
-    /// RPN's presences of subject i against every object, `rows[i][j]` (j = i unused), kept
-    /// once computed for as long as this memory holds the scene (empty until then): a
-    /// subject's row is computed once however many calls ask for it, with the bits a fresh
-    /// computation gives. Only for scenes of at most [`ROW_OBJECTS`] objects (else no rows).
-    rows: Vec<Vec<[f32; COUNT]>>,
+    /// RPN's presences of subject i against every object (j = i unused), kept once computed
+    /// for as long as this memory holds the scene (empty until then), as the kernel's blocks
+    /// give them: `[block of LANES references][relation][lane]`. A subject's row is computed
+    /// once however many calls ask for it, with the bits a fresh computation gives. Only for
+    /// scenes of at most [`ROW_OBJECTS`] objects (else no rows).
+    rows: Vec<Vec<f32>>,
     /// The boxes this memory was prepared for: every entry point checks them and the engine,
     /// so a stale or foreign `Work` is prepared again instead of giving wrong numbers.
     boxes: Vec<BoxXywh>,
@@ -213,8 +214,7 @@ impl Work {
             + self.lane_targets.len()
             + self.scratch.len();
         let rows: usize = self.rows.iter().map(|r| r.capacity()).sum();
-        floats * std::mem::size_of::<f32>()
-            + rows * std::mem::size_of::<[f32; COUNT]>()
+        (floats + rows) * std::mem::size_of::<f32>()
             + self.boxes.len() * std::mem::size_of::<BoxXywh>()
     }
 }
