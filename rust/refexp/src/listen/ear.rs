@@ -161,6 +161,11 @@ impl<N: Presences> Ear<'_, N> {
         }
     }
 
+    /// The objects of class `c` (by id).
+    pub fn class_members(&self, c: u32) -> Rc<[usize]> {
+        self.members_of(Some(c))
+    }
+
     fn members_of(&self, class: Class) -> Rc<[usize]> {
         if let Some((_, m)) = self.memo.members.borrow().iter().find(|e| e.0 == class) {
             return m.clone();

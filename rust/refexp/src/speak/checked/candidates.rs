@@ -2,6 +2,7 @@
 //! relations, and how each reference is said so that it is clear on its own.
 
 use super::*;
+use crate::listen::position::{middle_in, position_in};
 
 impl<N: Networks> Speech<'_, N> {
     /// The axes positions are said along in this layout.
@@ -57,7 +58,19 @@ impl<N: Networks> Speech<'_, N> {
                 } else {
                     continue;
                 };
+                // The strict listener first, on the class's order (the ear's): unless it takes
+                // `v` alone, the words cannot pass.
+                let order = self.ear.order(Some(self.scene.class(v)), axis);
+                let strict = match q {
+                    Qualifier::Middle(_) => middle_in(&class, &order).1,
+                    _ => position_in(&class, &order, Position { axis, from_end, rank }).1,
+                };
+                let scores: Vec<(usize, f32)> = class.iter().copied().zip(strict).collect();
+                if referent(&scores, 0.0) != Some(v) {
+                    continue;
+                }
                 let s = self.ear.hear(&Phrase::of(&self.key(v), vec![q]));
+                debug_assert_eq!(s.strict, scores, "the strict verdict on a reference");
                 if s.verdict(v, self.opts.min_lead).0 {
                     return Some(Some((
                         Position {
@@ -116,7 +129,7 @@ impl<N: Networks> Speech<'_, N> {
 
     /// Words in object `o`'s label.
     fn label_words(&self, o: usize) -> usize {
-        self.scene.label(o).split(' ').count()
+        word_count(self.scene.label(o))
     }
 
     /// The pending candidate `spec` made: its references said clearly, or None when one
@@ -164,12 +177,17 @@ impl<N: Networks> Speech<'_, N> {
         let near: Vec<f32> = (0..scene.len())
             .map(|v| (-distance(scene, t, v) / opts.sigma).exp())
             .collect();
+        // The relations some reference has at all: the others are skipped class by class.
+        let some = heard.iter().fold(0u8, |m, p| {
+            (0..COUNT).fold(m, |m, r| m | (u8::from(p[r] > opts.threshold) << r))
+        });
         for c in 0..scene.names().len() as u32 {
-            let class: Vec<usize> = (0..scene.len())
-                .filter(|&v| v != t && scene.class(v) == c)
-                .collect();
+            let members = self.ear.class_members(c);
+            let class: Vec<usize> = members.iter().copied().filter(|&v| v != t).collect();
             for r in Relation::ALL {
-                if table && matches!(r, Relation::OnTopOf | Relation::AtBottomOf) {
+                if some & (1 << r.index()) == 0
+                    || (table && matches!(r, Relation::OnTopOf | Relation::AtBottomOf))
+                {
                     continue;
                 }
                 if !class.iter().any(|&v| heard[v][r.index()] > opts.threshold) {
@@ -186,7 +204,7 @@ impl<N: Networks> Speech<'_, N> {
                 };
                 // "the <t> <relation> the <v>"
                 let least =
-                    2 + self.label_words(t) + r.phrase().split(' ').count() + self.label_words(v);
+                    2 + self.label_words(t) + word_count(r.phrase()) + self.label_words(v);
                 fits.push((out.len(), fit));
                 let presence = heard[v][r.index()];
                 out.push(Slot::Pending {

@@ -303,7 +303,7 @@ impl<'a, N: Networks> Speech<'a, N> {
         // Every other form has at least "the <label> behind the X" or "the <label> nearest to
         // you": three words more than the label. Positions shorter than that are heard first;
         // when one passes, nothing else can be chosen (nor need be made).
-        let short = 3 + self.scene.label(t).split(' ').count();
+        let short = 3 + word_count(self.scene.label(t));
         if self.hear_by_length(t, &mut slots, &mut words, &mut heard, short) {
             return self.choose(t, heard.into_iter().flatten().collect());
         }
