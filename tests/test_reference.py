@@ -118,3 +118,33 @@ def test_same_input_same_output(toy_model: refexp.Model, seed: int) -> None:
         refexp.describe_all(boxes, labels, box_format="xywh", model=toy_model) for _ in range(5)
     ]
     assert all(r == runs[0] for r in runs)
+
+
+@pytest.mark.parametrize("method", ["checked", "learned", "krreg"])
+def test_work_kept_between_calls_never_changes_an_answer(
+    method: str, toy_model: refexp.Model
+) -> None:
+    # A thread keeps a scene's RPN rows (and per-object parts) from call to call while the
+    # boxes stay the same: a target described after others of its scene, after the same
+    # boxes with other labels, or after another model, says what it says alone.
+    model, other = refexp.Model.default(), toy_model
+    rng = np.random.default_rng(5)
+    for _ in range(12):
+        n = int(rng.integers(2, 30))
+        xy = rng.uniform(0, 0.8, (n, 2))
+        boxes = np.concatenate([xy, xy + rng.uniform(0.02, 0.2, (n, 2))], 1).astype(np.float32)
+        labels = [["cup", "book", "plate", "bowl"][int(k)] for k in rng.integers(0, 4, n)]
+        relabelled = [labels[(i + 1) % n] for i in range(n)]
+        fresh = []
+        for t in range(n):
+            # Another scene in between: every call finds nothing of this one kept.
+            refexp.describe(boxes[::-1].copy(), labels[::-1], 0, model=other, method=method)
+            fresh.append(refexp.describe(boxes, labels, t, model=model, method=method))
+        scene = refexp.Scene(boxes, labels)
+        in_turn = [scene.describe(t, model=model, method=method) for t in range(n)]
+        assert in_turn == fresh
+        refexp.describe(boxes, relabelled, 0, model=model, method=method)
+        assert [
+            refexp.describe(boxes, labels, t, model=model, method=method) for t in range(n)
+        ] == fresh
+        assert scene.describe_all(model=model, method=method) == fresh
