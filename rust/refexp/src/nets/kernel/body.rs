@@ -86,7 +86,7 @@ pub fn candidates<S: Simd>(
         }
     }
     if scored {
-        score_packed(s, e, w, &mut out[start..]);
+        score_packed(s, e, w, i, n, &mut out[start..]);
     }
 }
 
@@ -113,34 +113,81 @@ fn push_block(p: &[f32], lanes: usize, j0: usize, n: usize, q: Query, out: &mut 
     }
 }
 
-/// RIN for `cands` of the subject whose `rin_target` rows `w` holds, in packed blocks.
+/// RIN for `cands` of subject `i` (of `n` objects), whose `rin_target` rows `w` holds, in
+/// packed blocks. Up to [`super::ROW_OBJECTS`] objects each score is kept in `w.scores` once
+/// computed, and only those not yet known are computed (a lane's number does not depend on
+/// the block it is computed in).
 #[inline(always)]
-fn score_packed<S: Simd>(s: S, e: &Engine, w: &mut Work, cands: &mut [Candidate]) {
+fn score_packed<S: Simd>(
+    s: S,
+    e: &Engine,
+    w: &mut Work,
+    i: usize,
+    n: usize,
+    cands: &mut [Candidate],
+) {
     let lanes = S::LANES;
-    for block in cands.chunks_mut(lanes) {
-        let used = block.len();
-        let mut rel = [0usize; MAX_LANES];
-        let mut refs = [0usize; MAX_LANES];
-        for l in 0..lanes {
-            let c = &block[if l < used { l } else { 0 }];
-            rel[l] = c.relation.index();
-            refs[l] = c.reference;
+    let at = |c: &Candidate| c.reference * COUNT + c.relation.index();
+    let first = w.scores.get(i).map(Vec::is_empty);
+    if first != Some(false) {
+        // Nothing of this subject known (or nothing kept): every candidate in place.
+        for block in cands.chunks_mut(lanes) {
+            let v = rin_block(s, e, w, block);
+            for (cand, v) in block.iter_mut().zip(v) {
+                cand.informativeness = v;
+            }
         }
-        let pre = &mut w.scratch[..e.rin.width * lanes];
-        fill_pairs(
-            pre,
-            lanes,
-            e.rin.width,
-            &rel,
-            &w.rin_target,
-            &refs,
-            &w.rin_ref,
-        );
-        let c = e.rin.eval_filled(s, &mut w.scratch);
-        for (cand, v) in block.iter_mut().zip(c) {
-            cand.informativeness = *v;
+        if let Some(row) = w.scores.get_mut(i) {
+            row.resize(n * COUNT, f32::NAN);
+            for c in cands.iter() {
+                row[at(c)] = c.informativeness;
+            }
+        }
+        return;
+    }
+    let mut todo: Vec<Candidate> = Vec::new();
+    for c in cands.iter_mut() {
+        c.informativeness = w.scores[i][at(c)];
+        if c.informativeness.is_nan() {
+            todo.push(*c);
         }
     }
+    for block in todo.chunks(lanes) {
+        let v = rin_block(s, e, w, block);
+        for (c, v) in block.iter().zip(v) {
+            w.scores[i][at(c)] = v;
+        }
+    }
+    if !todo.is_empty() {
+        for c in cands.iter_mut() {
+            c.informativeness = w.scores[i][at(c)];
+        }
+    }
+}
+
+/// RIN for up to `LANES` candidates of the subject whose `rin_target` rows `w` holds.
+#[inline(always)]
+fn rin_block<S: Simd>(s: S, e: &Engine, w: &mut Work, block: &[Candidate]) -> [f32; MAX_LANES] {
+    let (lanes, used) = (S::LANES, block.len());
+    let mut rel = [0usize; MAX_LANES];
+    let mut refs = [0usize; MAX_LANES];
+    for l in 0..lanes {
+        let c = &block[if l < used { l } else { 0 }];
+        rel[l] = c.relation.index();
+        refs[l] = c.reference;
+    }
+    let pre = &mut w.scratch[..e.rin.width * lanes];
+    fill_pairs(
+        pre,
+        lanes,
+        e.rin.width,
+        &rel,
+        &w.rin_target,
+        &refs,
+        &w.rin_ref,
+    );
+    let c = e.rin.eval_filled(s, &mut w.scratch);
+    std::array::from_fn(|l| if l < used { c[l] } else { 0.0 })
 }
 
 /// RIN for candidates of subject `i` listed earlier without scores.
@@ -161,7 +208,7 @@ pub fn score<S: Simd>(
             e.rin.target_with(s, &boxes[i], r.index(), dst);
         }
     }
-    score_packed(s, e, w, cands);
+    score_packed(s, e, w, i, boxes.len(), cands);
 }
 
 /// Writes `w.rpn_target`'s presences with references `j0..j0 + LANES` into `p` as

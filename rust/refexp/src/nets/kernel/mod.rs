@@ -58,8 +58,8 @@ pub const MAX_LANES: usize = 16;
 /// Outputs computed together in the dense kernel (padded with zero weights).
 const OUT_BLOCK: usize = 8;
 
-/// The largest scene whose RPN rows a working memory keeps once computed ([`Work`]): at most
-/// 128 x 128 x 24 bytes, 393 KB per thread.
+/// The largest scene whose RPN rows and RIN scores a working memory keeps once computed
+/// ([`Work`]): at most 128 x 128 x 24 bytes each, 786 KB per thread together.
 pub const ROW_OBJECTS: usize = 128;
 
 /// An instruction-set path of the kernels.
@@ -196,6 +196,9 @@ pub struct Work {
     /// once however many calls ask for it, with the bits a fresh computation gives. Only for
     /// scenes of at most [`ROW_OBJECTS`] objects (else no rows).
     rows: Vec<Vec<f32>>,
+    /// RIN's informativeness of subject i with relation r and reference j at `[j * COUNT +
+    /// r]` (NaN until computed), kept as [`Work::rows`] are, for the same scenes.
+    scores: Vec<Vec<f32>>,
     /// The boxes this memory was prepared for: every entry point checks them and the engine,
     /// so a stale or foreign `Work` is prepared again instead of giving wrong numbers.
     boxes: Vec<BoxXywh>,
@@ -204,7 +207,7 @@ pub struct Work {
 impl Work {
     /// The bytes this working memory holds (docs/performance.md quotes the part that grows
     /// with the scene: 528 bytes per object with the paper's layer sizes, and the RPN rows
-    /// kept, 24 bytes per pair).
+    /// and RIN scores kept, 24 bytes per pair each).
     pub fn bytes(&self) -> usize {
         let floats = self.rpn_ref.len()
             + self.rpn_ref_t.len()
@@ -213,7 +216,12 @@ impl Work {
             + self.rin_target.len()
             + self.lane_targets.len()
             + self.scratch.len();
-        let rows: usize = self.rows.iter().map(|r| r.capacity()).sum();
+        let rows: usize = self
+            .rows
+            .iter()
+            .chain(&self.scores)
+            .map(|r| r.capacity())
+            .sum();
         (floats + rows) * std::mem::size_of::<f32>()
             + self.boxes.len() * std::mem::size_of::<BoxXywh>()
     }
@@ -269,13 +277,14 @@ impl Engine {
         let need = self.rpn.scratch_len().max(self.rin.scratch_len());
         w.scratch.resize(need, 0.0);
         w.rin_ready = false;
-        w.rows.iter_mut().for_each(Vec::clear);
+        w.rows.iter_mut().chain(&mut w.scores).for_each(Vec::clear);
         let rows = if boxes.len() <= ROW_OBJECTS {
             boxes.len()
         } else {
             0
         };
         w.rows.resize_with(rows, Vec::new);
+        w.scores.resize_with(rows, Vec::new);
         dispatch!(isa, references(self, boxes, w));
     }
 
@@ -612,11 +621,20 @@ mod tests {
                     let mut again = Vec::new();
                     e.candidates(&boxes, &mut w, Query::all(4, 0.0, true), &mut again);
                     assert_eq!(again, first);
+                    // Scores asked in another order and in other blocks, kept or fresh.
+                    let mut some: Vec<Candidate> = first.iter().rev().step_by(3).copied().collect();
+                    let want = some.clone();
+                    some.iter_mut().for_each(|c| c.informativeness = f32::NAN);
+                    let mut fresh_some = some.clone();
+                    e.score(&boxes, &mut w, 4, &mut some);
+                    e.score(&boxes, &mut e.work_on(isa, &boxes), 4, &mut fresh_some);
+                    assert_eq!(some, want);
+                    assert_eq!(fresh_some, want);
                 }
                 // Prepared for other boxes: the rows go with the scene.
                 let other = crate::nets::model::tests::random_boxes(n, 6);
                 e.ensure(isa, &other, &mut w);
-                assert!(w.rows.iter().all(Vec::is_empty));
+                assert!(w.rows.iter().chain(&w.scores).all(Vec::is_empty));
             }
         }
     }

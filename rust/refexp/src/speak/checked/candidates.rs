@@ -63,7 +63,18 @@ impl<N: Networks> Speech<'_, N> {
                 let order = self.ear.order(Some(self.scene.class(v)), axis);
                 let strict = match q {
                     Qualifier::Middle(_) => middle_in(&class, &order).1,
-                    _ => position_in(&class, &order, Position { axis, from_end, rank }).1,
+                    _ => {
+                        position_in(
+                            &class,
+                            &order,
+                            Position {
+                                axis,
+                                from_end,
+                                rank,
+                            },
+                        )
+                        .1
+                    }
                 };
                 let scores: Vec<(usize, f32)> = class.iter().copied().zip(strict).collect();
                 if referent(&scores, 0.0) != Some(v) {
@@ -203,8 +214,7 @@ impl<N: Networks> Speech<'_, N> {
                     continue;
                 };
                 // "the <t> <relation> the <v>"
-                let least =
-                    2 + self.label_words(t) + word_count(r.phrase()) + self.label_words(v);
+                let least = 2 + self.label_words(t) + word_count(r.phrase()) + self.label_words(v);
                 fits.push((out.len(), fit));
                 let presence = heard[v][r.index()];
                 out.push(Slot::Pending {
