@@ -1,0 +1,133 @@
+"""Call-level timings of one install, for comparing two installs of refexp (an engine before
+and after a change) run in turn on one machine.
+
+Each row is the median and the mean of many calls from Python: ``describe`` (a new scene at
+every call), ``Scene.describe`` on scenes prepared once (a new scene at every call), the same
+with every target of a scene in turn before the next (the thread's memory then keeps the
+scene's work from call to call), for the checked and the learned method at N = 5, 20 and
+100 objects, and ``describe_batch`` throughput on one thread.
+
+    python benches/calls.py --json new_1.json          # with the install to measure
+    python benches/calls.py --compare base_*.json -- new_*.json
+
+Several runs of each, taken in turn (base, new, base, new, ...), are compared by the fastest
+of them per row: a shared machine's slow spells only ever add time.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import time
+import warnings
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+import refexp
+
+CLASSES = ["cup", "book", "bottle", "apple", "fork", "knife", "plate", "bowl", "mouse"]
+
+
+def scene(n: int, seed: int) -> tuple[np.ndarray, list[str]]:
+    """n boxes (xyxy, normalised) and labels from about n/3 classes (as benches/peers.py)."""
+    rng = np.random.default_rng(seed)
+    xy = rng.random((n, 2)) * 0.9
+    wh = 0.02 + rng.random((n, 2)) * (0.98 - xy) * 0.5
+    boxes = np.hstack([xy, xy + wh]).astype(np.float32)
+    k = min(max(n // 3, 1), len(CLASSES))
+    return boxes, [CLASSES[(i * 7 + i // 3) % k] for i in range(n)]
+
+
+def timed(f: Callable[[int], Any], calls: int) -> tuple[float, float]:
+    """Median and mean microseconds of f(0), ..., f(calls - 1)."""
+    ts = []
+    for k in range(calls):
+        t0 = time.perf_counter_ns()
+        f(k)
+        ts.append(time.perf_counter_ns() - t0)
+    return statistics.median(ts) / 1e3, statistics.fmean(ts) / 1e3
+
+
+def measure_size(n: int, calls: int, out: dict[str, Any]) -> None:
+    """The rows of scenes of n objects."""
+    scenes = [scene(n, s) for s in range(20)]
+    prepared = [refexp.Scene(b, lab) for b, lab in scenes]
+    for method in ("learned", "checked"):
+        kw = {} if method == "checked" else {"method": method}
+
+        def fresh(k: int, kw: dict[str, str] = kw) -> Any:
+            b, lab = scenes[k % 20]
+            return refexp.describe(b, lab, k % n, **kw)
+
+        def on_scene(k: int, kw: dict[str, str] = kw) -> Any:
+            return prepared[k % 20].describe(k % n, **kw)
+
+        def in_turn(k: int, kw: dict[str, str] = kw) -> Any:
+            return prepared[(k // n) % 20].describe(k % n, **kw)
+
+        out[f"{method} N={n}"] = timed(fresh, calls)
+        out[f"Scene {method} N={n}"] = timed(on_scene, calls)
+        out[f"Scene in turn {method} N={n}"] = timed(in_turn, calls)
+
+
+def measure(quick: bool) -> dict[str, Any]:
+    warnings.simplefilter("ignore")  # the learned method's warning on the bundled model
+    refexp.set_parallel(False)
+    out: dict[str, Any] = {}
+    for n in (5, 20, 100):
+        measure_size(n, (2000 if n < 100 else 300) // (4 if quick else 1), out)
+    items = [(*scene(20, s), s % 20) for s in range(250 if quick else 1000)]
+    for method in ("learned", "checked"):
+        kw = {} if method == "checked" else {"method": method}
+        t0 = time.perf_counter()
+        refexp.describe_batch(items, **kw)
+        out[f"describe_batch {method} N=20 (scenes/s)"] = len(items) / (time.perf_counter() - t0)
+    return out
+
+
+def compare(base: list[dict[str, Any]], new: list[dict[str, Any]]) -> None:
+    print("| call | median before | now | speed-up | mean before | now | speed-up |")
+    print("|---|---|---|---|---|---|---|")
+    for key, first in base[0].items():
+        if isinstance(first, list):
+            bm, nm = (min(r[key][0] for r in runs) for runs in (base, new))
+            ba, na = (min(r[key][1] for r in runs) for runs in (base, new))
+            print(
+                f"| {key} | {bm:.1f} µs | {nm:.1f} µs | {bm / nm:.2f}x "
+                f"| {ba:.1f} µs | {na:.1f} µs | {ba / na:.2f}x |"
+            )
+        else:
+            b, m = (max(r[key] for r in runs) for runs in (base, new))
+            print(f"| {key} | {b:,.0f} | {m:,.0f} | {m / b:.2f}x | | | |")
+
+
+def main() -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--json", help="write this install's timings here")
+    p.add_argument("--quick", action="store_true", help="a quarter of the calls")
+    p.add_argument(
+        "--compare",
+        nargs="+",
+        metavar="FILE",
+        help="the runs before, then '--', then the runs after: prints the table",
+    )
+    p.add_argument("after", nargs="*", help=argparse.SUPPRESS)
+    args = p.parse_args()
+    if args.compare:
+        load = lambda files: [json.load(open(f)) for f in files]  # noqa: E731
+        compare(load(args.compare), load(args.after))
+        return 0
+    result = measure(args.quick)
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump(result, f, indent=1)
+    else:
+        print(json.dumps(result, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
