@@ -114,7 +114,7 @@ fn push_block(p: &[f32], lanes: usize, j0: usize, n: usize, q: Query, out: &mut 
 }
 
 /// RIN for `cands` of subject `i` (of `n` objects), whose `rin_target` rows `w` holds, in
-/// packed blocks. Up to [`super::ROW_OBJECTS`] objects each score is kept in `w.scores` once
+/// packed blocks. Where rows are kept ([`row`]) each score is kept in `w.scores` once
 /// computed, and only those not yet known are computed (a lane's number does not depend on
 /// the block it is computed in).
 #[inline(always)]
@@ -128,7 +128,7 @@ fn score_packed<S: Simd>(
 ) {
     let lanes = S::LANES;
     let at = |c: &Candidate| c.reference * COUNT + c.relation.index();
-    let first = w.scores.get(i).map(Vec::is_empty);
+    let first = w.scores.get(i).map(Vec::is_empty).filter(|_| w.again);
     if first != Some(false) {
         // Nothing of this subject known (or nothing kept): every candidate in place.
         for block in cands.chunks_mut(lanes) {
@@ -137,7 +137,7 @@ fn score_packed<S: Simd>(
                 cand.informativeness = v;
             }
         }
-        if let Some(row) = w.scores.get_mut(i) {
+        if let Some(row) = w.scores.get_mut(i).filter(|_| w.again) {
             row.resize(n * COUNT, f32::NAN);
             for c in cands.iter() {
                 row[at(c)] = c.informativeness;
@@ -231,11 +231,11 @@ fn row_block<'a, S: Simd>(s: S, e: &Engine, w: &'a mut Work, j0: usize) -> &'a [
 
 /// Subject `i`'s row of presences in `w.rows[i]`, computed by blocks of consecutive
 /// references (as [`candidates`] computes them) unless it was before, and kept as the blocks
-/// are (`[block][relation][lane]`); false when the scene is too big for rows to be kept
-/// ([`super::ROW_OBJECTS`]).
+/// are (`[block][relation][lane]`); false when rows are not kept: a scene too big
+/// ([`super::ROW_OBJECTS`]), or not asked for again since it was prepared.
 #[inline(always)]
 fn row<S: Simd>(s: S, e: &Engine, boxes: &[BoxXywh], w: &mut Work, i: usize) -> bool {
-    if i >= w.rows.len() {
+    if i >= w.rows.len() || !w.again {
         return false;
     }
     if w.rows[i].is_empty() {

@@ -190,8 +190,13 @@ pub struct Work {
     engine: u64,
     /// Whether `rin_ref` holds this scene's RIN parts (they are computed on first use).
     rin_ready: bool,
+    /// Whether these boxes were asked for again after being prepared ([`Engine::ensure`]):
+    /// only then are rows and scores kept (a scene seen once, the common case of a new frame
+    /// per call, pays nothing for keeping them).
+    again: bool,
     /// RPN's presences of subject i against every object (j = i unused), kept once computed
-    /// for as long as this memory holds the scene (empty until then), as the kernel's blocks
+    /// for as long as this memory holds the scene (empty until then; only once the scene is
+    /// asked for again, [`Work::again`]), as the kernel's blocks
     /// give them: `[block of LANES references][relation][lane]`. A subject's row is computed
     /// once however many calls ask for it, with the bits a fresh computation gives. Only for
     /// scenes of at most [`ROW_OBJECTS`] objects (else no rows).
@@ -277,6 +282,7 @@ impl Engine {
         let need = self.rpn.scratch_len().max(self.rin.scratch_len());
         w.scratch.resize(need, 0.0);
         w.rin_ready = false;
+        w.again = false;
         w.rows.iter_mut().chain(&mut w.scores).for_each(Vec::clear);
         let rows = if boxes.len() <= ROW_OBJECTS {
             boxes.len()
@@ -305,7 +311,9 @@ impl Engine {
     /// these boxes, on that path): a scene's parts are computed once, however many calls
     /// ask for them (the numbers are the same: they depend on nothing else).
     pub fn ensure(&self, isa: Isa, boxes: &[BoxXywh], w: &mut Work) {
-        if !(w.requested == Some(isa) && self.holds(boxes, w)) {
+        if w.requested == Some(isa) && self.holds(boxes, w) {
+            w.again = true;
+        } else {
             self.prepare(isa, boxes, w);
         }
     }
@@ -609,8 +617,14 @@ mod tests {
                     p
                 };
                 let mut w = e.work_on(isa, &boxes);
+                let mut once = Vec::new();
+                e.candidates(&boxes, &mut w, Query::all(4, 0.0, true), &mut once);
+                // Seen once: nothing kept. Asked for again: kept from then on.
+                assert!(w.rows.iter().chain(&w.scores).all(Vec::is_empty));
+                e.ensure(isa, &boxes, &mut w);
                 let mut first = Vec::new();
                 e.candidates(&boxes, &mut w, Query::all(4, 0.0, true), &mut first);
+                assert_eq!(first, once);
                 assert_eq!(!w.rows[..].is_empty() && !w.rows[4].is_empty(), kept);
                 for _ in 0..2 {
                     for pairs in [&row[..], &singles[..]] {
