@@ -44,9 +44,9 @@ use std::collections::HashMap;
 use crate::error::Result;
 use crate::expression::Expression;
 use crate::grammar::{Axis, Form, Layout, Phrase, Position, Qualifier, Style};
-use crate::listen::proximity::{between, distance, to_objects};
+use crate::listen::proximity::{between, distance};
 use crate::listen::{
-    fitted, heard_presence, heard_rule, referent, signed_lead, Ear, Hearing, Presences, Scores,
+    fitted, heard_presence, referent, signed_lead, Ear, Hearing, Presences, Scores,
 };
 use crate::nets::{Candidate, Networks};
 use crate::options::{Method, Options};
@@ -156,31 +156,6 @@ enum Spec {
     Between(usize, usize),
 }
 
-impl Spec {
-    /// What a made candidate says, for the forms a spec makes.
-    fn of(e: &Expression) -> Option<Spec> {
-        match (e.form, &e.relations[..], &e.references[..]) {
-            (Form::Relation, [r], [v]) => Some(Spec::Relation {
-                r: *r,
-                v: *v,
-                presence: e.presence.unwrap_or(0.0),
-            }),
-            (Form::NextTo, _, [v]) => Some(Spec::NextTo(*v)),
-            (Form::Between, _, [a, b]) => Some(Spec::Between(*a, *b)),
-            _ => None,
-        }
-    }
-}
-
-/// The relations of a two-relation candidate, each with its reference.
-fn two(e: &Expression) -> Vec<(Relation, usize)> {
-    e.relations
-        .iter()
-        .copied()
-        .zip(e.references.iter().copied())
-        .collect()
-}
-
 /// The words in `text` (one more than its spaces: the words are joined by one space).
 fn word_count(text: &str) -> usize {
     text.bytes().filter(|&b| b == b' ').count() + 1
@@ -254,15 +229,7 @@ impl<'a, N: Networks> Speech<'a, N> {
         };
         let fits = strict.iter().any(|&(o, s)| o == t && s > 0.0);
         if cfg!(debug_assertions) {
-            let alone = match (e.form, Spec::of(&e)) {
-                (Form::Relations, _) => Some(self.rules_alone(t, &two(&e))),
-                (_, Some(spec)) => Some(self.strict_alone(t, spec)),
-                _ => None,
-            };
-            if let Some(alone) = alone {
-                let heard = referent(&strict, 0.0) == Some(t);
-                assert_eq!(alone, heard, "the strict verdict on {:?}", e.text);
-            }
+            self.assert_strict(t, &e, &strict);
         }
         let (passes, lead) = match verdict {
             Some((passes, lead)) => (passes, Some(lead)),
@@ -402,36 +369,6 @@ impl<'a, N: Networks> Speech<'a, N> {
                 return true;
             }
         }
-    }
-
-    /// Whether the strict listener takes the words of `spec` ("the <K> to the left of the
-    /// <v>", "next to the <v>", "between the <a> and the <b>"; K the target's class) to mean
-    /// `t` alone, with the listener's own rules. A clear reference means its object alone to
-    /// the strict listener, so this is its verdict on those words however the references are
-    /// said (asserted where they are heard).
-    fn strict_alone(&self, t: usize, spec: Spec) -> bool {
-        let (scene, members) = (self.scene, &self.members);
-        let alone = |strict: Vec<f32>| {
-            let scores: Vec<(usize, f32)> = members.iter().copied().zip(strict).collect();
-            referent(&scores, 0.0) == Some(t)
-        };
-        match spec {
-            Spec::Relation { r, v, .. } => self.rules_alone(t, &[(r, v)]),
-            Spec::NextTo(v) => alone(to_objects(scene, members, &[v], false).1),
-            Spec::Between(a, b) => alone(between(scene, members, &[a], &[b]).1),
-        }
-    }
-
-    /// Whether the strict listener takes "the <K> r1 the <v1> (and r2 the <v2>)", each
-    /// reference said clearly, to mean `t` alone: every rule holds of `t` to its reference,
-    /// and not all of them of any other object of K (one's own reference never counts).
-    fn rules_alone(&self, t: usize, said: &[(Relation, usize)]) -> bool {
-        let (scene, layout) = (self.scene, self.opts.view.layout);
-        let fits = |o: usize| {
-            said.iter()
-                .all(|&(r, v)| v != o && heard_rule(scene, layout, r, o, v))
-        };
-        fits(t) && self.members.iter().all(|&o| o == t || !fits(o))
     }
 
     /// The soft lead of a candidate heard (the soft listener asked now if it was not yet).
@@ -620,6 +557,7 @@ pub fn describe_all<N: Networks>(nets: &N, scene: &Scene, opts: &Options) -> Vec
 }
 
 mod candidates;
+mod strict;
 
 #[cfg(test)]
 mod tests;

@@ -1,0 +1,167 @@
+//! The kernels' tests: working memory, the paths' numbers, kept rows and scores.
+
+use super::*;
+
+#[test]
+fn working_memory_grows_by_528_bytes_per_object_with_the_papers_sizes() {
+    let m = crate::nets::model::tests::toy_model();
+    let boxes = crate::nets::model::tests::random_boxes(64, 1);
+    let e = m.engine();
+    let small = e.work_on(Isa::Portable, &boxes[..32]).bytes();
+    let large = e.work_on(Isa::Portable, &boxes).bytes();
+    assert_eq!((large - small) / 32, 528);
+}
+use crate::nets::kernel::simd::exp;
+
+fn exp_of<S: Simd>(s: S, x: f32) -> f32 {
+    let mut buf = [0.0f32; MAX_LANES];
+    s.store(exp(s, s.splat(x)), &mut buf);
+    buf[0]
+}
+
+fn check_exp<S: Simd>(s: S) {
+    let mut x = -87.0f32;
+    while x < 88.0 {
+        let want = (x as f64).exp();
+        let got = exp_of(s, x) as f64;
+        let rel = ((got - want) / want).abs();
+        assert!(rel < 3e-7, "exp({x}) = {got}, want {want} (rel {rel})");
+        x += 0.0137;
+    }
+    assert!((0.0..1e-37).contains(&exp_of(s, -1000.0)));
+    assert!(exp_of(s, 1000.0).is_finite());
+    assert!(exp_of(s, f32::NAN).is_finite());
+}
+
+#[test]
+fn exp_is_accurate_on_every_path() {
+    check_exp(Portable);
+    #[cfg(target_arch = "x86_64")]
+    {
+        if let Some(t) = isa::avx2::Avx2::new() {
+            check_exp(t);
+        }
+        if let Some(t) = isa::avx512::Avx512::new() {
+            check_exp(t);
+        }
+    }
+}
+
+#[test]
+fn memory_of_another_scene_gives_this_scenes_numbers() {
+    let model = crate::nets::model::tests::toy_model();
+    let e = model.engine();
+    let a: Vec<BoxXywh> = (0..7)
+        .map(|k| [0.1 * k as f32, 0.3, 0.08, 0.1 + 0.02 * k as f32])
+        .collect();
+    let b: Vec<BoxXywh> = (0..7)
+        .map(|k| [0.05 + 0.11 * k as f32, 0.5, 0.09, 0.2])
+        .collect();
+    let q = Query::all(2, 0.0, true);
+    let fresh = |boxes: &[BoxXywh]| {
+        let mut w = e.work(boxes);
+        let mut out = Vec::new();
+        e.candidates(boxes, &mut w, q, &mut out);
+        let mut p = Vec::new();
+        e.presence_of(boxes, &mut w, &[(0, 1), (3, 2)], &mut p);
+        (out, p)
+    };
+    // Memory prepared for `a`, asked about `b` (same size) and about a smaller scene.
+    for other in [&b[..], &b[..4]] {
+        let mut w = e.work(&a);
+        let mut out = Vec::new();
+        e.candidates(other, &mut w, q, &mut out);
+        let mut p = Vec::new();
+        e.presence_of(other, &mut w, &[(0, 1), (3, 2)], &mut p);
+        assert_eq!((out, p), fresh(other));
+    }
+}
+
+#[test]
+fn memory_of_another_model_gives_this_models_numbers() {
+    let (a, b) = (
+        crate::nets::model::tests::toy_model(),
+        crate::nets::model::tests::toy_model_seeded(777),
+    );
+    let boxes = crate::nets::model::tests::random_boxes(12, 3);
+    let q = Query::all(2, 0.0, true);
+    let answer = |e: &Engine, w: &mut Work| {
+        let mut out = Vec::new();
+        e.candidates(&boxes, w, q, &mut out);
+        let mut p = Vec::new();
+        e.presence_of(&boxes, w, &[(0, 1), (3, 2)], &mut p);
+        (out, p)
+    };
+    let fresh = answer(b.engine(), &mut b.engine().work(&boxes));
+    // Memory prepared by `a` for the same boxes, used by `b`: directly, and through
+    // `ensure` (what each call's per-thread memory goes through).
+    let mut w = a.engine().work(&boxes);
+    assert_eq!(answer(b.engine(), &mut w), fresh);
+    let mut w = a.engine().work(&boxes);
+    b.engine().ensure(Isa::current(), &boxes, &mut w);
+    assert_eq!(answer(b.engine(), &mut w), fresh);
+    // The same engine and boxes: kept, with the same numbers.
+    b.engine().ensure(Isa::current(), &boxes, &mut w);
+    assert_eq!(answer(b.engine(), &mut w), fresh);
+}
+
+#[test]
+fn kept_rows_give_the_bits_of_a_fresh_computation() {
+    let m = crate::nets::model::tests::toy_model();
+    let e = m.engine();
+    for (n, kept) in [(20, true), (ROW_OBJECTS + 1, false)] {
+        let boxes = crate::nets::model::tests::random_boxes(n, 5);
+        // Every pair of subject 4 (one run), then single pairs of 4 and of others.
+        let row: Vec<(usize, usize)> = (0..n).filter(|&j| j != 4).map(|j| (4, j)).collect();
+        let singles = [(4, 1), (7, 4), (0, 2), (4, n - 1)];
+        for isa in Isa::available() {
+            let fresh = |pairs: &[(usize, usize)]| {
+                let mut p = Vec::new();
+                e.presence_of(&boxes, &mut e.work_on(isa, &boxes), pairs, &mut p);
+                p
+            };
+            let mut w = e.work_on(isa, &boxes);
+            let mut once = Vec::new();
+            e.candidates(&boxes, &mut w, Query::all(4, 0.0, true), &mut once);
+            // Seen once: nothing kept. Asked for again: kept from then on.
+            assert!(w.rows.iter().chain(&w.scores).all(Vec::is_empty));
+            e.ensure(isa, &boxes, &mut w);
+            let mut first = Vec::new();
+            e.candidates(&boxes, &mut w, Query::all(4, 0.0, true), &mut first);
+            assert_eq!(first, once);
+            assert_eq!(!w.rows[..].is_empty() && !w.rows[4].is_empty(), kept);
+            for _ in 0..2 {
+                for pairs in [&row[..], &singles[..]] {
+                    let mut p = Vec::new();
+                    e.presence_of(&boxes, &mut w, pairs, &mut p);
+                    assert_eq!(p, fresh(pairs), "{} objects on {}", n, isa.name());
+                }
+                let mut again = Vec::new();
+                e.candidates(&boxes, &mut w, Query::all(4, 0.0, true), &mut again);
+                assert_eq!(again, first);
+                // Scores asked in another order and in other blocks, kept or fresh.
+                let mut some: Vec<Candidate> = first.iter().rev().step_by(3).copied().collect();
+                let want = some.clone();
+                some.iter_mut().for_each(|c| c.informativeness = f32::NAN);
+                let mut fresh_some = some.clone();
+                e.score(&boxes, &mut w, 4, &mut some);
+                e.score(&boxes, &mut e.work_on(isa, &boxes), 4, &mut fresh_some);
+                assert_eq!(some, want);
+                assert_eq!(fresh_some, want);
+            }
+            // Prepared for other boxes: the rows go with the scene.
+            let other = crate::nets::model::tests::random_boxes(n, 6);
+            e.ensure(isa, &other, &mut w);
+            assert!(w.rows.iter().chain(&w.scores).all(Vec::is_empty));
+        }
+    }
+}
+
+#[test]
+fn isa_names_round_trip() {
+    for i in Isa::ALL {
+        assert_eq!(Isa::parse(i.name()), Some(i));
+    }
+    assert!(Isa::available().contains(&Isa::Portable));
+    assert!(Isa::current().supported());
+}
