@@ -143,8 +143,9 @@ impl<'a, N: Presences> Ear<'a, N> {
 }
 
 impl<N: Presences> Ear<'_, N> {
-    /// The candidates of a phrase naming class `key`: None for every object ("the one
-    /// ..."), Some(None) for a class the scene does not have.
+    /// The candidates of a phrase naming class `key`: Some(None) for every object (no key:
+    /// "the one ..."), Some(Some(c)) for the objects of class c, None for a class the scene
+    /// does not have (no candidates).
     fn class(&self, key: Option<&str>) -> Option<Class> {
         match key {
             None => Some(None),
