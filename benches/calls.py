@@ -24,21 +24,9 @@ import warnings
 from collections.abc import Callable
 from typing import Any
 
-import numpy as np
+from peers import scene  # the peers' scenes: about N/3 classes
 
 import refexp
-
-CLASSES = ["cup", "book", "bottle", "apple", "fork", "knife", "plate", "bowl", "mouse"]
-
-
-def scene(n: int, seed: int) -> tuple[np.ndarray, list[str]]:
-    """n boxes (xyxy, normalised) and labels from about n/3 classes (as benches/peers.py)."""
-    rng = np.random.default_rng(seed)
-    xy = rng.random((n, 2)) * 0.9
-    wh = 0.02 + rng.random((n, 2)) * (0.98 - xy) * 0.5
-    boxes = np.hstack([xy, xy + wh]).astype(np.float32)
-    k = min(max(n // 3, 1), len(CLASSES))
-    return boxes, [CLASSES[(i * 7 + i // 3) % k] for i in range(n)]
 
 
 def timed(f: Callable[[int], Any], calls: int) -> tuple[float, float]:
