@@ -304,18 +304,18 @@ impl<N: Presences> Ear<'_, N> {
                 reference,
             } => {
                 let (soft_refs, strict_refs) = self.references(reference);
-                let camera: Vec<Relation> = relations
-                    .iter()
-                    .map(|r| r.in_frame(self.hearing.frame))
-                    .collect();
                 let soft = if soft {
+                    let camera: Vec<Relation> = relations
+                        .iter()
+                        .map(|r| r.in_frame(self.hearing.frame))
+                        .collect();
                     self.soft_relations(candidates, &camera, &soft_refs)
                 } else {
                     Vec::new()
                 };
                 (
                     soft,
-                    self.strict_relations(candidates, &camera, &strict_refs),
+                    self.strict_relations(candidates, relations, &strict_refs),
                 )
             }
             Qualifier::Nearest(l) | Qualifier::Farthest(l) => {
@@ -373,19 +373,25 @@ impl<N: Presences> Ear<'_, N> {
         out
     }
 
-    fn strict_relations(
+    /// The strict listener's scores of `candidates` for relations `rels` (as said, in the
+    /// hearing's frame) to one of the objects `refs` (a candidate is never its own
+    /// reference): 1 where every rule holds to one of them, else 0.
+    pub fn strict_relations(
         &self,
         candidates: &[usize],
         rels: &[Relation],
         refs: &[usize],
     ) -> Vec<f32> {
-        let (scene, layout) = (self.scene, self.hearing.layout);
+        let (scene, layout, frame) = (self.scene, self.hearing.layout, self.hearing.frame);
         candidates
             .iter()
             .map(|&o| {
-                let holds = refs
-                    .iter()
-                    .any(|&v| v != o && rels.iter().all(|&r| heard_rule(scene, layout, r, o, v)));
+                let holds = refs.iter().any(|&v| {
+                    v != o
+                        && rels
+                            .iter()
+                            .all(|&r| heard_rule(scene, layout, r.in_frame(frame), o, v))
+                });
                 f32::from(u8::from(holds))
             })
             .collect()

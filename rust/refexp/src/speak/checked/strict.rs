@@ -3,7 +3,6 @@
 //! candidates that cannot pass unmade until nothing else passes.
 
 use super::*;
-use crate::listen::heard_rule;
 use crate::listen::proximity::to_objects;
 
 impl Spec {
@@ -39,27 +38,28 @@ impl<N: Networks> Speech<'_, N> {
     /// said (asserted where they are heard).
     pub(super) fn strict_alone(&self, t: usize, spec: Spec) -> bool {
         let (scene, members) = (self.scene, &self.members);
-        let alone = |strict: Vec<f32>| {
-            let scores: Vec<(usize, f32)> = members.iter().copied().zip(strict).collect();
-            referent(&scores, 0.0) == Some(t)
-        };
         match spec {
             Spec::Relation { r, v, .. } => self.rules_alone(t, &[(r, v)]),
-            Spec::NextTo(v) => alone(to_objects(scene, members, &[v], false).1),
-            Spec::Between(a, b) => alone(between(scene, members, &[a], &[b]).1),
+            Spec::NextTo(v) => self.alone(t, to_objects(scene, members, &[v], false).1),
+            Spec::Between(a, b) => self.alone(t, between(scene, members, &[a], &[b]).1),
         }
     }
 
     /// Whether the strict listener takes "the <K> r1 the <v1> (and r2 the <v2>)", each
-    /// reference said clearly, to mean `t` alone: every rule holds of `t` to its reference,
-    /// and not all of them of any other object of K (one's own reference never counts).
+    /// reference said clearly, to mean `t` alone (its relation rule, to each reference).
     pub(super) fn rules_alone(&self, t: usize, said: &[(Relation, usize)]) -> bool {
-        let (scene, layout) = (self.scene, self.opts.view.layout);
-        let fits = |o: usize| {
-            said.iter()
-                .all(|&(r, v)| v != o && heard_rule(scene, layout, r, o, v))
-        };
-        fits(t) && self.members.iter().all(|&o| o == t || !fits(o))
+        let mut strict = vec![1.0f32; self.members.len()];
+        for &(r, v) in said {
+            let s = self.ear.strict_relations(&self.members, &[r], &[v]);
+            strict.iter_mut().zip(s).for_each(|(a, b)| *a *= b);
+        }
+        self.alone(t, strict)
+    }
+
+    /// Whether the strict scores of the class's objects single out `t`.
+    fn alone(&self, t: usize, strict: Vec<f32>) -> bool {
+        let scores: Vec<(usize, f32)> = self.members.iter().copied().zip(strict).collect();
+        referent(&scores, 0.0) == Some(t)
     }
 
     /// Panics unless [`Speech::strict_alone`] (or, for two relations,
