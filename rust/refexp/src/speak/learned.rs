@@ -28,6 +28,9 @@
 //! `unique = true` although B is left of a book too. KRREG's `unique` checks every
 //! distractor against every relation said (`krreg.rs`).
 
+use std::cmp::Ordering;
+use std::collections::BinaryHeap;
+
 use rayon::prelude::*;
 
 use crate::error::Result;
@@ -149,17 +152,18 @@ pub fn describe<N: Networks>(
                 theirs.push(c);
             }
         }
-        let mut order: Vec<usize> = (0..cands.len()).collect();
-        order.sort_by(|&a, &b| {
-            cands[b]
-                .informativeness
-                .total_cmp(&cands[a].informativeness)
-                .then(a.cmp(&b))
-        });
+        // Best first, one at a time: usually the first survives, so a heap (built in linear
+        // time) rather than a sort.
+        let mut order: BinaryHeap<Rank> = cands
+            .iter()
+            .enumerate()
+            .map(|(k, c)| Rank(c.informativeness, k))
+            .collect();
+        let best = order.peek().map(|r| r.1);
         let mut blocked = vec![0u8; scene.names().len()];
         let mut decided = 0u8;
         let mut tmp = Vec::new();
-        for &k in &order {
+        while let Some(Rank(_, k)) = order.pop() {
             let c = cands[k];
             let bit = 1u8 << c.relation.index();
             if decided & bit == 0 {
@@ -192,8 +196,8 @@ pub fn describe<N: Networks>(
                 return said(scene, t, c, true);
             }
         }
-        match order.first() {
-            Some(&k) => said(scene, t, cands[k], false),
+        match best {
+            Some(k) => said(scene, t, cands[k], false),
             None => {
                 let unique = (0..scene.len()).all(|u| u == t || scene.class(u) != ct);
                 Expression::bare(scene, t, unique, Method::Learned)
@@ -201,6 +205,31 @@ pub fn describe<N: Networks>(
         }
     }))
 }
+
+/// A target candidate's place in step 5's order (its informativeness, then its index `.1`):
+/// the greater is tried first, so a higher informativeness, and on a tie the lower index.
+#[derive(Clone, Copy)]
+struct Rank(f32, usize);
+
+impl Ord for Rank {
+    fn cmp(&self, other: &Rank) -> Ordering {
+        self.0.total_cmp(&other.0).then(other.1.cmp(&self.1))
+    }
+}
+
+impl PartialOrd for Rank {
+    fn partial_cmp(&self, other: &Rank) -> Option<Ordering> {
+        Some(self.cmp(other))
+    }
+}
+
+impl PartialEq for Rank {
+    fn eq(&self, other: &Rank) -> bool {
+        self.cmp(other) == Ordering::Equal
+    }
+}
+
+impl Eq for Rank {}
 
 fn said(scene: &Scene, t: usize, c: Candidate, unique: bool) -> Expression {
     Expression::relational(
@@ -313,6 +342,34 @@ mod tests {
         assert_eq!(e.text, "the cup");
         assert!(e.unique && e.relations.is_empty());
         assert!(describe(&RuleNet, &same, 2, &Options::default()).is_err());
+    }
+
+    #[test]
+    fn ranks_pop_in_step_5s_order() {
+        // Ties (and a NaN) among few values: popped best first, the lower index on a tie, as
+        // a stable sort by informativeness (descending) gives them.
+        let mut state = 11u32;
+        for round in 0..200 {
+            let len = 1 + round % 30;
+            let values: Vec<f32> = (0..len)
+                .map(|_| {
+                    state = state.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+                    match state >> 29 {
+                        0 => f32::NAN,
+                        v => v as f32 / 8.0,
+                    }
+                })
+                .collect();
+            let mut sorted: Vec<usize> = (0..len).collect();
+            sorted.sort_by(|&a, &b| values[b].total_cmp(&values[a]));
+            let mut heap: BinaryHeap<Rank> = values
+                .iter()
+                .enumerate()
+                .map(|(k, &v)| Rank(v, k))
+                .collect();
+            let popped: Vec<usize> = std::iter::from_fn(|| heap.pop().map(|r| r.1)).collect();
+            assert_eq!(popped, sorted, "{values:?}");
+        }
     }
 
     #[test]

@@ -94,6 +94,9 @@ pub fn candidates<S: Simd>(
 /// presences `p` (`[relation][lane]`, as [`row_block`] gives them).
 #[inline(always)]
 fn push_block(p: &[f32], lanes: usize, j0: usize, n: usize, q: Query, out: &mut Vec<Candidate>) {
+    // Room for the most a block can give: one growth per block at most, not one per doubling
+    // from empty.
+    out.reserve(lanes.min(n - j0) * COUNT);
     for l in 0..lanes.min(n - j0) {
         let ref_j = j0 + l;
         if ref_j == q.subject {
