@@ -4,8 +4,10 @@ and the networks' numbers, written once and compared later.
 A speed change must not change what refexp says. This writes, for ``--scenes`` seeded scenes
 per method (3 to 24 objects, image and table views, with and without depth, both frames,
 personal sides), every object's words with ``unique``, ``form``, ``presence`` and
-``informativeness``, and RPN and RIN on 20,000 seeded box pairs; ``--against`` compares a run
-with a file written before: words byte for byte, the numbers to ``--tol`` (1e-6).
+``informativeness``, both from ``describe_all`` and from ``describe`` of each target (two
+paths through the engine), and RPN and RIN on 20,000 seeded box pairs; ``--against``
+compares a run with a file written before: words byte for byte, the numbers to ``--tol``
+(1e-6).
 
     python benches/identity.py --write before.json            # on the engine before a change
     python benches/identity.py --against before.json          # after it: exits 1 on any change
@@ -55,14 +57,23 @@ def number(x: float | None) -> float | None:
     return None if x is None or math.isnan(x) else float(x)
 
 
+#: The two ways a scene is described: every object at once (which shares the all-pairs work)
+#: and one target per call (the robot's call, which computes only what its answer needs).
+KINDS = ("describe_all", "describe")
+
+
 def words(scenes: int) -> dict[str, list[list[Any]]]:
-    out: dict[str, list[list[Any]]] = {m: [] for m in METHODS}
+    out: dict[str, list[list[Any]]] = {f"{m}, {k}": [] for m in METHODS for k in KINDS}
     for seed in range(scenes):
         boxes, labels, depth, settings = scene(seed)
         s = refexp.Scene(boxes, labels, depth=depth)
         for m in METHODS:
-            for e in s.describe_all(method=m, **settings):
-                out[m].append(
+            said = {
+                "describe_all": s.describe_all(method=m, **settings),
+                "describe": [s.describe(t, method=m, **settings) for t in range(len(s))],
+            }
+            for k in KINDS:
+                out[f"{m}, {k}"].extend(
                     [
                         seed,
                         e.target,
@@ -72,6 +83,7 @@ def words(scenes: int) -> dict[str, list[list[Any]]]:
                         number(e.presence),
                         number(e.informativeness),
                     ]
+                    for e in said[k]
                 )
     return out
 
@@ -92,7 +104,11 @@ def networks(pairs: int) -> dict[str, list[Any]]:
 
 def compare(old: dict[str, Any], new: dict[str, Any], tol: float) -> int:
     bad = 0
-    for m in METHODS:
+    for m in new["words"]:
+        if m not in old["words"]:
+            print(f"{m}: not in the file written before (by an older version of this script)")
+            bad += 1
+            continue
         a, b = old["words"][m], new["words"][m]
         if len(a) != len(b):
             print(f"{m}: {len(a)} expressions before, {len(b)} now")

@@ -120,8 +120,10 @@ fn choose(scene: &Scene, t: usize, cands: &[Candidate], blocked: &[u8]) -> Expre
 /// * whether a candidate (t, r, j) is ambiguous depends only on the distractors' most
 ///   informative candidates for relation r;
 /// * so RIN scores a distractor's candidates of relation r only when a candidate of the
-///   target with relation r is reached. Usually the first one survives, and one relation is
-///   scored.
+///   target with relation r is reached, and only when some but not all of their references
+///   are of the candidate's reference class (and not the target), while no distractor is
+///   known to make the candidate ambiguous; each distractor's kept reference for r is worked
+///   out once. Usually the first candidate survives, and few distractors are scored.
 ///
 /// The result equals steps 1-5 done in full, which [`describe_all`] does (tested).
 pub fn describe<N: Networks>(
@@ -140,16 +142,19 @@ pub fn describe<N: Networks>(
         let distractors: Vec<usize> = (0..scene.len())
             .filter(|&u| u != t && scene.class(u) == ct)
             .collect();
-        let mut theirs: Vec<Vec<Candidate>> = Vec::with_capacity(distractors.len());
+        // Each distractor's candidates of the target's relations, by relation (each relation's
+        // in reference order, as `kept` reads them).
+        let mut theirs: Vec<ByRelation> = Vec::with_capacity(distractors.len());
         if mask != 0 {
+            let mut c = Vec::new();
             for &u in &distractors {
-                let mut c = Vec::new();
+                c.clear();
                 let q = Query {
                     mask,
                     ..Query::all(u, th, false)
                 };
                 net.candidates(w, scene, q, &mut c);
-                theirs.push(c);
+                theirs.push(ByRelation::new(&c));
             }
         }
         // Best first, one at a time: usually the first survives, so a heap (built in linear
@@ -160,39 +165,49 @@ pub fn describe<N: Networks>(
             .map(|(k, c)| Rank(c.informativeness, k))
             .collect();
         let best = order.peek().map(|r| r.1);
-        let mut blocked = vec![0u8; scene.names().len()];
-        let mut decided = 0u8;
-        let mut tmp = Vec::new();
+        // Per distractor and relation, the reference it keeps (Eq. 2; None when it has no
+        // candidate of the relation), once RIN has been asked for it.
+        let mut kept_by: Vec<[Option<Option<usize>>; COUNT]> =
+            vec![[None; COUNT]; distractors.len()];
+        let (mut tmp, mut open) = (Vec::new(), Vec::new());
         while let Some(Rank(_, k)) = order.pop() {
             let c = cands[k];
-            let bit = 1u8 << c.relation.index();
-            if decided & bit == 0 {
-                for (&u, list) in distractors.iter().zip(&theirs) {
-                    tmp.clear();
-                    tmp.extend(list.iter().filter(|x| x.relation == c.relation).copied());
-                    let Some(first) = tmp.first() else {
-                        continue;
-                    };
-                    // Whichever is kept blocks one class when every reference is of that
-                    // class and none is the target: RIN cannot change the answer.
-                    let class = scene.class(first.reference);
-                    if tmp
-                        .iter()
-                        .all(|x| x.reference != t && scene.class(x.reference) == class)
-                    {
-                        blocked[class as usize] |= bit;
-                        continue;
-                    }
-                    net.score(w, scene, u, &mut tmp);
-                    if let Some(best) = kept(&tmp)[c.relation.index()] {
-                        if best.reference != t {
-                            blocked[scene.class(best.reference) as usize] |= bit;
-                        }
-                    }
+            let (r, class) = (c.relation.index(), scene.class(c.reference));
+            // c is ambiguous when a distractor keeps, for c's relation, a reference of c's
+            // reference class other than the target. A distractor none of whose references
+            // for the relation is such cannot keep one, and one all of whose references are
+            // such keeps one: RIN is asked only for the others, and only while no distractor
+            // is known to make c ambiguous.
+            let fits = |v: usize| v != t && scene.class(v) == class;
+            open.clear();
+            let mut ambiguous = false;
+            for (d, theirs) in theirs.iter().enumerate() {
+                let (mut any, mut all) = (false, true);
+                for x in theirs.of(r) {
+                    let f = fits(x.reference);
+                    (any, all) = (any || f, all && f);
                 }
-                decided |= bit;
+                if all && any {
+                    ambiguous = true;
+                    break;
+                }
+                if any {
+                    open.push(d);
+                }
             }
-            if blocked[scene.class(c.reference) as usize] & bit == 0 {
+            for &d in &open {
+                if ambiguous {
+                    break;
+                }
+                let keeps = *kept_by[d][r].get_or_insert_with(|| {
+                    tmp.clear();
+                    tmp.extend_from_slice(theirs[d].of(r));
+                    net.score(w, scene, distractors[d], &mut tmp);
+                    kept(&tmp)[r].map(|b| b.reference)
+                });
+                ambiguous = keeps.is_some_and(fits);
+            }
+            if !ambiguous {
                 return said(scene, t, c, true);
             }
         }
@@ -204,6 +219,37 @@ pub fn describe<N: Networks>(
             }
         }
     }))
+}
+
+/// Candidates grouped by relation, each relation's in the order given.
+struct ByRelation {
+    cands: Vec<Candidate>,
+    /// Relation r's are `cands[start[r]..start[r + 1]]`.
+    start: [usize; COUNT + 1],
+}
+
+impl ByRelation {
+    fn new(given: &[Candidate]) -> ByRelation {
+        let mut start = [0usize; COUNT + 1];
+        for c in given {
+            start[c.relation.index() + 1] += 1;
+        }
+        for r in 0..COUNT {
+            start[r + 1] += start[r];
+        }
+        let mut next = start;
+        let mut cands = given.to_vec();
+        for c in given {
+            let slot = &mut next[c.relation.index()];
+            cands[*slot] = *c;
+            *slot += 1;
+        }
+        ByRelation { cands, start }
+    }
+
+    fn of(&self, r: usize) -> &[Candidate] {
+        &self.cands[self.start[r]..self.start[r + 1]]
+    }
 }
 
 /// A target candidate's place in step 5's order (its informativeness, then its index `.1`):
@@ -342,6 +388,28 @@ mod tests {
         assert_eq!(e.text, "the cup");
         assert!(e.unique && e.relations.is_empty());
         assert!(describe(&RuleNet, &same, 2, &Options::default()).is_err());
+    }
+
+    #[test]
+    fn by_relation_keeps_each_relations_candidates_in_order() {
+        let given: Vec<Candidate> = (0..40)
+            .map(|k| Candidate {
+                relation: Relation::ALL[(k * 7 + k / 5) % COUNT],
+                reference: k,
+                presence: 0.9,
+                informativeness: f32::NAN,
+            })
+            .collect();
+        let grouped = ByRelation::new(&given);
+        for r in Relation::ALL {
+            let want: Vec<usize> = given
+                .iter()
+                .filter(|c| c.relation == r)
+                .map(|c| c.reference)
+                .collect();
+            let got: Vec<usize> = grouped.of(r.index()).iter().map(|c| c.reference).collect();
+            assert_eq!(got, want, "{r:?}");
+        }
     }
 
     #[test]
