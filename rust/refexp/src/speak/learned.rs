@@ -181,9 +181,9 @@ pub fn describe<N: Networks>(
             let fits = |v: usize| v != t && scene.class(v) == class;
             open.clear();
             let mut ambiguous = false;
-            for (d, theirs) in theirs.iter().enumerate() {
+            for (d, list) in theirs.iter().enumerate() {
                 let (mut any, mut all) = (false, true);
-                for x in theirs.of(r) {
+                for x in list.of(r) {
                     let f = fits(x.reference);
                     (any, all) = (any || f, all && f);
                 }
@@ -195,17 +195,16 @@ pub fn describe<N: Networks>(
                     open.push(d);
                 }
             }
-            for &d in &open {
-                if ambiguous {
-                    break;
-                }
-                let keeps = *kept_by[d][r].get_or_insert_with(|| {
-                    tmp.clear();
-                    tmp.extend_from_slice(theirs[d].of(r));
-                    net.score(w, scene, distractors[d], &mut tmp);
-                    kept(&tmp)[r].map(|b| b.reference)
+            if !ambiguous {
+                ambiguous = open.iter().any(|&d| {
+                    let keeps = *kept_by[d][r].get_or_insert_with(|| {
+                        tmp.clear();
+                        tmp.extend_from_slice(theirs[d].of(r));
+                        net.score(w, scene, distractors[d], &mut tmp);
+                        kept(&tmp)[r].map(|b| b.reference)
+                    });
+                    keeps.is_some_and(fits)
                 });
-                ambiguous = keeps.is_some_and(fits);
             }
             if !ambiguous {
                 return said(scene, t, c, true);
