@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -298,3 +299,33 @@ def test_a_prepared_scene_answers_as_the_functions_do() -> None:
         refexp.Scene([[0, 0, math.nan, 1]], ["cup"])
     with pytest.raises(InputError, match="out of range"):
         refexp.Scene([[0, 0, 0.5, 0.5]], ["cup"]).describe(3)
+
+
+def test_label_objects_kept_between_calls_say_what_labels_read_afresh_say() -> None:
+    """The labels of recent calls are kept by their ``str`` object: the words are those of
+    labels read afresh (given by id with ``names=``), an object's text is never taken for
+    another's (the objects here are made anew, so addresses come back with other texts), and
+    the objects kept are let go again (memory stays bounded)."""
+    rng = np.random.default_rng(7)
+    kinds = ["cup", "Coffee_Mug", " sports  ball ", "Straße", "STRASSE", "book"]
+    probe = "".join(["pro", "be"])  # made here: no other reference to it
+    base = sys.getrefcount(probe)
+    two = [[0.1, 0.1, 0.2, 0.2], [0.5, 0.5, 0.6, 0.6]]
+    assert refexp.describe(two, [probe, probe], 0).target_label == "probe"
+    assert sys.getrefcount(probe) == base + 1
+    for k in range(400):
+        n = int(rng.integers(2, 9))
+        xy = rng.random((n, 2)) * 0.8
+        boxes = np.hstack([xy, xy + 0.05 + rng.random((n, 2)) * 0.1])
+        texts = [
+            f"thing {k % 300}" if i % 3 == 0 else kinds[int(rng.integers(0, len(kinds)))]
+            for i in range(n)
+        ]
+        made = ["".join(list(s)) for s in texts]
+        vocab = sorted(set(texts))
+        ids = [vocab.index(s) for s in texts]
+        for t in range(n):
+            e = refexp.describe(boxes, made, t)
+            assert e == refexp.describe(boxes, ids, t, names=vocab)
+            assert e.target_label == " ".join(texts[t].replace("_", " ").split())
+    assert sys.getrefcount(probe) == base

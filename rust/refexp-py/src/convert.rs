@@ -6,9 +6,11 @@ use numpy::{AllowTypeChange, PyArrayLikeDyn, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
 use refexp::geom::BoxFormat;
+use refexp::grammar::label::Label;
 use refexp::scene::{Scene, MAX_OBJECTS};
 
 use crate::errors::{input, to_py};
+use crate::labels::label_of;
 
 /// The Python type name of `v`, for messages.
 fn type_name(v: &Bound<'_, PyAny>) -> String {
@@ -137,17 +139,17 @@ pub fn fmt_shape(shape: &[usize]) -> String {
     }
 }
 
-/// Distinct label objects up to which [`distinct_labels`] converts each once.
+/// Distinct label objects up to which [`distinct_labels`] looks each up once.
 const DISTINCT_LABELS: usize = 32;
 
-/// The labels of a list or tuple of `str` (no `names`), each distinct string object
-/// converted once: the texts, and each label's index into them. A detector's labels repeat
-/// the same few `str` objects. None for anything else ([`extract_labels`] then converts, or
-/// says what is wrong).
+/// The labels of a list or tuple of `str` (no `names`): each distinct string object looked up
+/// once ([`label_of`]), and each object's index into them. A detector's labels repeat the
+/// same few `str` objects. None for anything else ([`extract_labels`] then converts, or says
+/// what is wrong).
 fn distinct_labels(
     obj: &Bound<'_, PyAny>,
     names: Option<&Bound<'_, PyAny>>,
-) -> Option<(Vec<String>, Vec<usize>)> {
+) -> Option<(Vec<Label>, Vec<usize>)> {
     if names.is_some_and(|n| !n.is_none()) {
         return None;
     }
@@ -161,15 +163,15 @@ fn distinct_labels(
     // `items` holds every object for the whole call, so no address is reused meanwhile.
     // Looked up by a scan: with more distinct objects than [`DISTINCT_LABELS`], None (and the
     // plain conversion).
-    let mut seen: Vec<*mut pyo3::ffi::PyObject> = Vec::new();
-    let mut texts: Vec<String> = Vec::new();
+    let mut seen: Vec<*mut pyo3::ffi::PyObject> = Vec::with_capacity(8);
+    let mut labels: Vec<Label> = Vec::with_capacity(8);
     let mut of = Vec::with_capacity(items.len());
     for item in &items {
         let p = item.as_ptr();
         let k = match seen.iter().position(|&q| q == p) {
             Some(k) => k,
             None if seen.len() < DISTINCT_LABELS => {
-                texts.push(item.cast::<PyString>().ok()?.to_cow().ok()?.into_owned());
+                labels.push(label_of(item.cast::<PyString>().ok()?)?);
                 seen.push(p);
                 seen.len() - 1
             }
@@ -177,7 +179,7 @@ fn distinct_labels(
         };
         of.push(k);
     }
-    Some((texts, of))
+    Some((labels, of))
 }
 
 /// N strings, or N integers looked up in `names` (a dict or a sequence).
@@ -317,9 +319,9 @@ pub fn build_scene(args: &SceneArgs<'_, '_>) -> PyResult<Scene> {
         )));
     }
     let scene = match distinct_labels(args.labels, args.names) {
-        Some((texts, of)) => {
-            let labels: Vec<&str> = of.iter().map(|&k| texts[k].as_str()).collect();
-            Scene::new(&raw, format, size, &labels)
+        Some((labels, of)) => {
+            let labels: Vec<&Label> = of.iter().map(|&k| &labels[k]).collect();
+            Scene::from_labels(&raw, format, size, &labels)
         }
         None => Scene::new(
             &raw,

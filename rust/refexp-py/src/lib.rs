@@ -7,6 +7,7 @@ mod convert;
 mod data;
 mod errors;
 mod expression;
+mod labels;
 mod model;
 mod options;
 mod pairs;

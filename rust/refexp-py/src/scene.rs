@@ -249,7 +249,7 @@ impl PyScene {
                 None => "one".to_string(),
                 Some(k) => scene
                     .class_of_key(k)
-                    .map_or_else(|| k.to_string(), |c| scene.names()[c as usize].clone()),
+                    .map_or_else(|| k.to_string(), |c| scene.names()[c as usize].to_string()),
             };
             let said = render::phrase(&parsed.phrase, &display, opts.view.layout);
             (parsed, answer, suggestion, said)

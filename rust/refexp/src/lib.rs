@@ -53,28 +53,29 @@ pub const MAX_PAIRS: usize = 2_000_000;
 /// `describe_all`.
 pub fn check_budget(scene: &Scene, target: Option<usize>) -> Result<()> {
     let n = scene.len();
-    let (subjects, what) = match target {
+    let subjects = match target {
         Some(t) => {
             let c = scene.class(t);
-            let m = scene.classes().iter().filter(|&&k| k == c).count();
-            (
-                m,
-                format!(
-                    "describing object {t} ({m} objects of its class x {} others)",
-                    n - 1
-                ),
-            )
+            scene.classes().iter().filter(|&&k| k == c).count()
         }
-        None => (n, format!("describing all {n} objects ({n} x {})", n - 1)),
+        None => n,
     };
     let pairs = subjects.saturating_mul(n - 1);
-    if pairs > MAX_PAIRS {
-        return Err(error::input_err!(
-            "{what} needs {pairs} box pairs, more than refexp's budget of {MAX_PAIRS} per call \
-             (refexp.MAX_PAIRS): pass fewer objects (e.g. those near the target)"
-        ));
+    if pairs <= MAX_PAIRS {
+        return Ok(());
     }
-    Ok(())
+    // The message is made only for a call refused.
+    let what = match target {
+        Some(t) => format!(
+            "describing object {t} ({subjects} objects of its class x {} others)",
+            n - 1
+        ),
+        None => format!("describing all {n} objects ({n} x {})", n - 1),
+    };
+    Err(error::input_err!(
+        "{what} needs {pairs} box pairs, more than refexp's budget of {MAX_PAIRS} per call \
+         (refexp.MAX_PAIRS): pass fewer objects (e.g. those near the target)"
+    ))
 }
 
 /// Describes `target` in `scene` with `opts.method`, in the camera's frame.

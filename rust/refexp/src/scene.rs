@@ -3,10 +3,11 @@
 
 use nalgebra::Point2;
 use std::collections::HashMap;
+use std::sync::Arc;
 
 use crate::error::{input_err, Result};
 use crate::geom::{encode_boxes, BoxFormat, BoxXywh};
-use crate::grammar::label;
+use crate::grammar::label::Label;
 use crate::relation::{Relation, COUNT};
 
 /// The largest scene accepted. `describe_all` is quadratic in N; beyond this a call is refused.
@@ -16,31 +17,39 @@ pub const MAX_OBJECTS: usize = 10_000;
 const LINEAR_CLASSES: usize = 32;
 
 /// Distinct strings in order of first appearance, looked up by a linear scan while they are
-/// few and by hashing beyond [`LINEAR_CLASSES`].
+/// few and by hashing beyond [`LINEAR_CLASSES`]. The strings are shared with the labels they
+/// came from.
 #[derive(Clone, Debug, Default, PartialEq)]
 struct Interner {
-    items: Vec<String>,
-    map: HashMap<String, u32>,
+    items: Vec<Arc<str>>,
+    map: HashMap<Arc<str>, u32>,
 }
 
 impl Interner {
+    fn with_capacity(n: usize) -> Interner {
+        Interner {
+            items: Vec::with_capacity(n),
+            map: HashMap::new(),
+        }
+    }
+
     fn find(&self, s: &str) -> Option<u32> {
         if self.items.len() < LINEAR_CLASSES {
-            self.items.iter().position(|v| v == s).map(|k| k as u32)
+            self.items.iter().position(|v| **v == *s).map(|k| k as u32)
         } else {
             self.map.get(s).copied()
         }
     }
 
-    fn push(&mut self, s: String) -> u32 {
+    fn push(&mut self, s: &Arc<str>) -> u32 {
         let k = self.items.len() as u32;
         if self.items.len() + 1 >= LINEAR_CLASSES {
             if self.map.is_empty() {
                 self.map.extend(self.items.iter().cloned().zip(0u32..));
             }
-            self.map.insert(s.clone(), k);
+            self.map.insert(Arc::clone(s), k);
         }
-        self.items.push(s);
+        self.items.push(Arc::clone(s));
         k
     }
 }
@@ -55,13 +64,34 @@ pub struct Scene {
     /// The class keys, by class id.
     keys: Interner,
     /// The first spelling (display form) seen of each class, by class id.
-    names: Vec<String>,
+    names: Vec<Arc<str>>,
     /// Distinct spellings (display forms), each object's spelling, and each spelling's class.
     spellings: Interner,
     spelling: Vec<u32>,
     spelling_class: Vec<u32>,
     /// Measured depth per object (metres from the camera), when given.
     depth: Option<Vec<f32>>,
+}
+
+/// Refuses a scene of `n` boxes and `labels` labels: empty, too large, or the two counts
+/// apart.
+fn check_counts(n: usize, labels: usize) -> Result<()> {
+    if n == 0 {
+        return Err(input_err!(
+            "the scene is empty: boxes must have shape (N, 4) with N >= 1"
+        ));
+    }
+    if n > MAX_OBJECTS {
+        return Err(input_err!(
+            "the scene has {n} objects; at most {MAX_OBJECTS} are supported"
+        ));
+    }
+    if labels != n {
+        return Err(input_err!(
+            "got {n} boxes but {labels} labels: boxes and labels must have the same length"
+        ));
+    }
+    Ok(())
 }
 
 impl Scene {
@@ -73,61 +103,71 @@ impl Scene {
         image_size: Option<(f32, f32)>,
         labels: &[S],
     ) -> Result<Scene> {
+        check_counts(raw.len(), labels.len())?;
+        // A text given again (the usual case: a few classes, many objects) is made into a
+        // label once. A small scan; past LINEAR_CLASSES distinct texts, each is made anew.
+        let mut made: Vec<Label> = Vec::new();
+        let mut of = Vec::with_capacity(labels.len());
+        for l in labels {
+            let text = l.as_ref();
+            let seen = made
+                .iter()
+                .take(LINEAR_CLASSES)
+                .position(|m| m.given() == text);
+            of.push(seen.unwrap_or_else(|| {
+                made.push(Label::new(text));
+                made.len() - 1
+            }));
+        }
+        let labels: Vec<&Label> = of.iter().map(|&k| &made[k]).collect();
+        Scene::from_labels(raw, format, image_size, &labels)
+    }
+
+    /// [`Scene::new`] from labels made before ([`Label::new`]), one per object: no text is put
+    /// in display form or keyed again. The same `&Label` given for several objects is looked
+    /// at once.
+    pub fn from_labels(
+        raw: &[[f32; 4]],
+        format: BoxFormat,
+        image_size: Option<(f32, f32)>,
+        labels: &[&Label],
+    ) -> Result<Scene> {
         let n = raw.len();
-        if n == 0 {
-            return Err(input_err!(
-                "the scene is empty: boxes must have shape (N, 4) with N >= 1"
-            ));
-        }
-        if n > MAX_OBJECTS {
-            return Err(input_err!(
-                "the scene has {n} objects; at most {MAX_OBJECTS} are supported"
-            ));
-        }
-        if labels.len() != n {
-            return Err(input_err!(
-                "got {n} boxes but {} labels: boxes and labels must have the same length",
-                labels.len()
-            ));
-        }
+        check_counts(n, labels.len())?;
         let boxes = encode_boxes(raw, format, image_size, "box")?;
-        let mut keys = Interner::default();
-        let mut names: Vec<String> = Vec::new();
-        let mut spellings = Interner::default();
-        let mut spelling_class: Vec<u32> = Vec::new();
+        let mut keys = Interner::with_capacity(4);
+        let mut names: Vec<Arc<str>> = Vec::with_capacity(4);
+        let mut spellings = Interner::with_capacity(4);
+        let mut spelling_class: Vec<u32> = Vec::with_capacity(4);
         let mut spelling = Vec::with_capacity(n);
         let mut classes = Vec::with_capacity(n);
-        // The labels as given, with their spelling: a label given again (the usual case: a
-        // few classes, many objects) is not put in display form again (the same text has the
-        // same form). A small scan; past LINEAR_CLASSES distinct texts, none is remembered.
-        let mut given: Vec<(&str, u32)> = Vec::new();
-        for (i, l) in labels.iter().enumerate() {
-            if let Some(&(_, s)) = given.iter().find(|g| g.0 == l.as_ref()) {
+        // The labels seen, with their spelling (a small scan by address).
+        let mut given: Vec<(&Label, u32)> = Vec::with_capacity(8);
+        for (i, &l) in labels.iter().enumerate() {
+            if let Some(&(_, s)) = given.iter().find(|g| std::ptr::eq(g.0, l)) {
                 spelling.push(s);
                 classes.push(spelling_class[s as usize]);
                 continue;
             }
-            let shown = label::display_form(l.as_ref());
-            if shown.is_empty() {
-                return Err(input_err!("label {i} ({:?}) is empty", l.as_ref()));
+            if l.shown().is_empty() {
+                return Err(input_err!("label {i} ({:?}) is empty", l.given()));
             }
-            let s = match spellings.find(&shown) {
+            let s = match spellings.find(l.shown()) {
                 Some(s) => s,
                 None => {
-                    let key = label::key(&shown);
-                    let class = match keys.find(&key) {
+                    let class = match keys.find(l.key()) {
                         Some(c) => c,
                         None => {
-                            names.push(shown.to_string());
-                            keys.push(key.into_owned())
+                            names.push(Arc::clone(l.shown()));
+                            keys.push(l.key())
                         }
                     };
                     spelling_class.push(class);
-                    spellings.push(shown.into_owned())
+                    spellings.push(l.shown())
                 }
             };
             if given.len() < LINEAR_CLASSES {
-                given.push((l.as_ref(), s));
+                given.push((l, s));
             }
             spelling.push(s);
             classes.push(spelling_class[s as usize]);
@@ -227,7 +267,7 @@ impl Scene {
 
     /// Distinct class names (each class's first spelling), in order of first appearance;
     /// class id `c` is `names()[c]`.
-    pub fn names(&self) -> &[String] {
+    pub fn names(&self) -> &[Arc<str>] {
         &self.names
     }
 
@@ -277,6 +317,7 @@ impl crate::grammar::render::Labels for Scene {
 mod tests {
     use super::*;
     use crate::error::Error;
+    use crate::grammar::label;
 
     fn err(r: Result<Scene>) -> String {
         match r {
@@ -317,7 +358,8 @@ mod tests {
         assert_eq!(s.label(2), "sports ball");
         assert_eq!(s.label(3), "Cup");
         assert_eq!(s.label(1), "cup");
-        assert_eq!(s.names(), &["sports ball", "cup", "STRASSE"]);
+        let names: Vec<&str> = s.names().iter().map(|n| &**n).collect();
+        assert_eq!(names, ["sports ball", "cup", "STRASSE"]);
         assert_eq!(s.class_of_key(&label::key("straße")), Some(2));
         assert_eq!(s.class_key(1), "cup");
     }

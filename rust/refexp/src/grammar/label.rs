@@ -10,8 +10,51 @@
 //!   "e" plus a combining accent is one letter.
 
 use std::borrow::Cow;
+use std::sync::Arc;
 
 use unicode_normalization::UnicodeNormalization;
+
+/// A label in the forms a scene keeps: the text as given, its display form and its key. It is
+/// made once per text and shared: a scene built from labels made before
+/// ([`crate::scene::Scene::from_labels`]) puts no text in either form again, and keeps each
+/// form by reference (a clone is three reference counts, not three strings).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Label {
+    given: Arc<str>,
+    shown: Arc<str>,
+    key: Arc<str>,
+}
+
+impl Label {
+    /// The label of `text`; a form equal to the one before it is the same string.
+    pub fn new(text: &str) -> Label {
+        let given: Arc<str> = Arc::from(text);
+        let shown: Arc<str> = match display_form(text) {
+            Cow::Borrowed(_) => Arc::clone(&given),
+            Cow::Owned(s) => Arc::from(s),
+        };
+        let key: Arc<str> = match key(&shown) {
+            Cow::Borrowed(_) => Arc::clone(&shown),
+            Cow::Owned(k) => Arc::from(k),
+        };
+        Label { given, shown, key }
+    }
+
+    /// The text as given.
+    pub fn given(&self) -> &str {
+        &self.given
+    }
+
+    /// The display form: the words said.
+    pub fn shown(&self) -> &Arc<str> {
+        &self.shown
+    }
+
+    /// The key: the class.
+    pub fn key(&self) -> &Arc<str> {
+        &self.key
+    }
+}
 
 /// Whether `label` is already in display form (no underscores, no runs or other kinds of
 /// white space, no white space at the ends).
@@ -109,6 +152,21 @@ mod tests {
         for l in &all {
             assert_eq!(is_display_form(l), is_display_form_by_chars(l), "{l:?}");
         }
+    }
+
+    #[test]
+    fn a_label_holds_both_forms_and_shares_equal_ones() {
+        let l = Label::new(" Coffee_Mug ");
+        assert_eq!(
+            (l.given(), &**l.shown(), &**l.key()),
+            (" Coffee_Mug ", "Coffee Mug", &*key("Coffee Mug"))
+        );
+        let cup = Label::new("cup");
+        assert!(Arc::ptr_eq(cup.shown(), cup.key()));
+        assert_eq!(&**cup.key(), "cup");
+        let upper = Label::new("Cup");
+        assert_eq!(&**upper.shown(), "Cup");
+        assert_eq!(upper.key(), cup.key());
     }
 
     #[test]

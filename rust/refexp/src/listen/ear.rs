@@ -500,7 +500,7 @@ mod tests {
     }
 
     fn heard(s: &Scene, text: &str, frame: Frame) -> Answer {
-        let keys: Vec<&str> = s.names().iter().map(String::as_str).collect();
+        let keys: Vec<&str> = s.names().iter().map(|n| &**n).collect();
         let e = ear(s, frame);
         e.answer(&parse(text, &keys), false)
     }
