@@ -68,6 +68,8 @@ class Scene:
         **settings: Unpack[Settings],
     ) -> Expression:
         """`refexp.describe` of object ``target``."""
+        if not settings and options is None and model is None:
+            return self._core.describe(default_core(), target, DEFAULT)
         opts = quick(options, settings)
         if opts is DEFAULT and model is None:
             return self._core.describe(default_core(), target, opts)

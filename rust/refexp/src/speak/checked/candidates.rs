@@ -6,11 +6,11 @@ use crate::listen::position::{middle_in, position_in};
 
 impl<N: Networks> Speech<'_, N> {
     /// The axes positions are said along in this layout.
-    pub(super) fn axes(&self) -> Vec<Axis> {
+    pub(super) fn axes(&self) -> &'static [Axis] {
         match (self.opts.view.layout, self.scene.depth().is_some()) {
-            (Layout::Table, _) => vec![Axis::X, Axis::Depth, Axis::Size],
-            (Layout::Image, true) => vec![Axis::X, Axis::Y, Axis::Depth, Axis::Size],
-            (Layout::Image, false) => vec![Axis::X, Axis::Y, Axis::Size],
+            (Layout::Table, _) => &[Axis::X, Axis::Depth, Axis::Size],
+            (Layout::Image, true) => &[Axis::X, Axis::Y, Axis::Depth, Axis::Size],
+            (Layout::Image, false) => &[Axis::X, Axis::Y, Axis::Size],
         }
     }
 
@@ -31,7 +31,7 @@ impl<N: Networks> Speech<'_, N> {
         if class.len() == 1 {
             return Some(None);
         }
-        for axis in self.axes() {
+        for &axis in self.axes() {
             for from_end in [false, true] {
                 let rank = self.rank(v, axis, from_end);
                 let (q, style) = if rank == 0 {
@@ -111,7 +111,7 @@ impl<N: Networks> Speech<'_, N> {
 
     pub(super) fn positions(&self, t: usize, out: &mut Vec<Expression>) {
         let n = self.members.len();
-        for axis in self.axes() {
+        for &axis in self.axes() {
             // Counted from the start; from the end it is the mirror place of the same order.
             let first = self.rank(t, axis, false);
             for from_end in [false, true] {

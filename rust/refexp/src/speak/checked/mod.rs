@@ -142,6 +142,8 @@ enum Slot {
     /// ([`Speech::strict_alone`]): it cannot pass, so it is made and heard only if nothing
     /// passes (when every candidate counts).
     Deferred(Spec),
+    /// Heard: its expression moved into its [`Said`].
+    Heard,
 }
 
 /// What a pending candidate says.
@@ -327,7 +329,7 @@ impl<'a, N: Networks> Speech<'a, N> {
         for slot in &slots[words.len()..] {
             words.push(match slot {
                 Slot::Made(e) => words_of(e),
-                Slot::Pending { .. } | Slot::Deferred(_) => None,
+                Slot::Pending { .. } | Slot::Deferred(_) | Slot::Heard => None,
             });
         }
         heard.resize_with(slots.len(), || None);
@@ -339,7 +341,7 @@ impl<'a, N: Networks> Speech<'a, N> {
                 .filter_map(|((s, h), w)| match s {
                     Slot::Made(Some(_)) if h.is_none() => *w,
                     Slot::Pending { least, .. } => Some(*least),
-                    Slot::Made(_) | Slot::Deferred(_) => None,
+                    Slot::Made(_) | Slot::Deferred(_) | Slot::Heard => None,
                 })
                 .min()
                 .filter(|&n| n < below);
@@ -358,10 +360,11 @@ impl<'a, N: Networks> Speech<'a, N> {
                     *slot = Slot::Made(e);
                 }
             }
-            for (k, slot) in slots.iter().enumerate() {
-                if let Slot::Made(Some(e)) = slot {
-                    if heard[k].is_none() && words[k] == Some(n) {
-                        heard[k] = Some(self.hear(t, e.clone()));
+            for (k, slot) in slots.iter_mut().enumerate() {
+                let ready = matches!(slot, Slot::Made(Some(_))) && words[k] == Some(n);
+                if ready && heard[k].is_none() {
+                    if let Slot::Made(Some(e)) = std::mem::replace(slot, Slot::Heard) {
+                        heard[k] = Some(self.hear(t, e));
                     }
                 }
             }
