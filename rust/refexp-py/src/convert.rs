@@ -96,6 +96,16 @@ pub fn repr(v: &Bound<'_, PyAny>) -> String {
 
 /// Any array-like of shape (N, 4) → rows. An empty input gives no rows.
 pub fn extract_boxes(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Vec<[f32; 4]>> {
+    with_boxes(obj, what, |rows| Ok(rows.to_vec()))
+}
+
+/// `f` of the rows of an array-like of shape (N, 4) (none when it is empty): a C-ordered
+/// float32 array's own memory, without a copy; any other input converted first.
+pub fn with_boxes<R>(
+    obj: &Bound<'_, PyAny>,
+    what: &str,
+    f: impl FnOnce(&[[f32; 4]]) -> PyResult<R>,
+) -> PyResult<R> {
     let arr: PyArrayLikeDyn<'_, f32, AllowTypeChange> = obj.extract().map_err(|e: PyErr| {
         input(format!(
             "{what} must be an array-like of numbers with shape (N, 4): {}",
@@ -104,7 +114,7 @@ pub fn extract_boxes(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Vec<[f32; 4
     })?;
     let shape = arr.shape().to_vec();
     if arr.len() == 0 {
-        return Ok(Vec::new());
+        return f(&[]);
     }
     if shape.len() != 2 || shape[1] != 4 {
         return Err(input(format!(
@@ -114,15 +124,13 @@ pub fn extract_boxes(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Vec<[f32; 4
     }
     // as_slice accepts Fortran order too: only take the flat path for C order.
     if let (true, Ok(flat)) = (arr.is_c_contiguous(), arr.as_slice()) {
-        return Ok(flat
-            .chunks_exact(4)
-            .map(|c| [c[0], c[1], c[2], c[3]])
-            .collect());
+        return f(flat.as_chunks::<4>().0);
     }
     let view = arr.as_array();
-    Ok((0..shape[0])
+    let rows: Vec<[f32; 4]> = (0..shape[0])
         .map(|i| [view[[i, 0]], view[[i, 1]], view[[i, 2]], view[[i, 3]]])
-        .collect())
+        .collect();
+    f(&rows)
 }
 
 pub fn fmt_shape(shape: &[usize]) -> String {
@@ -311,26 +319,33 @@ pub struct SceneArgs<'a, 'py> {
 pub fn build_scene(args: &SceneArgs<'_, '_>) -> PyResult<Scene> {
     let format = parse_format(args.box_format)?;
     let size = extract_image_size(args.image_size)?;
-    let raw = extract_boxes(args.boxes, "boxes")?;
-    if raw.len() > MAX_OBJECTS {
-        return Err(input(format!(
-            "the scene has {} objects; at most {MAX_OBJECTS} are supported",
-            raw.len()
-        )));
-    }
+    let too_many = |n: usize| {
+        input(format!(
+            "the scene has {n} objects; at most {MAX_OBJECTS} are supported"
+        ))
+    };
+    // Labels that are a list or tuple of `str`: the boxes read in place. Nothing else runs
+    // while they are (no Python code, so the array cannot change under the scene's build).
     let scene = match distinct_labels(args.labels, args.names) {
         Some((labels, of)) => {
             let labels: Vec<&Label> = of.iter().map(|&k| &labels[k]).collect();
-            Scene::from_labels(&raw, format, size, &labels)
+            with_boxes(args.boxes, "boxes", |raw| {
+                if raw.len() > MAX_OBJECTS {
+                    return Err(too_many(raw.len()));
+                }
+                Scene::from_labels(raw, format, size, &labels).map_err(to_py)
+            })?
         }
-        None => Scene::new(
-            &raw,
-            format,
-            size,
-            &extract_labels(args.labels, args.names)?,
-        ),
-    }
-    .map_err(to_py)?;
+        // Any other labels may run Python code to be read: the boxes are copied first.
+        None => {
+            let raw = extract_boxes(args.boxes, "boxes")?;
+            if raw.len() > MAX_OBJECTS {
+                return Err(too_many(raw.len()));
+            }
+            let labels = extract_labels(args.labels, args.names)?;
+            Scene::new(&raw, format, size, &labels).map_err(to_py)?
+        }
+    };
     match args.depth.filter(|d| !d.is_none()) {
         None => Ok(scene),
         Some(d) => scene.with_depth(&extract_depth(d)?).map_err(to_py),

@@ -265,7 +265,8 @@ impl<'a, N: Networks> Speech<'a, N> {
     /// length at a time: once one passes, no longer one can be chosen, so the rest are not
     /// heard (the choice is the one hearing them all would make).
     fn speak(&self, t: usize) -> Expression {
-        let mut cands: Vec<Expression> = Vec::new();
+        // Two ends of each axis; each slot may be heard.
+        let mut cands: Vec<Expression> = Vec::with_capacity(2 * self.axes().len());
         self.positions(t, &mut cands);
         let mut slots: Vec<Slot> = cands.into_iter().map(|e| Slot::Made(Some(e))).collect();
         let (mut words, mut heard) = (Vec::new(), Vec::new());
@@ -326,6 +327,7 @@ impl<'a, N: Networks> Speech<'a, N> {
         below: usize,
     ) -> bool {
         let words_of = |e: &Option<Expression>| e.as_ref().map(|e| word_count(&e.text));
+        words.reserve(slots.len() - words.len());
         for slot in &slots[words.len()..] {
             words.push(match slot {
                 Slot::Made(e) => words_of(e),
