@@ -50,6 +50,8 @@ def test_inputs_numpy_lists_tuples_float64_int_and_torch(toy_model: refexp.Model
         arr.astype(np.int64),
         tuple(map(tuple, B)),
         np.asfortranarray(arr),
+        np.asfortranarray(arr.astype(np.float32)),
+        np.repeat(arr.astype(np.float32), 2, axis=0)[::2],  # float32, not contiguous
         arr[::1, :],
     ):
         assert refexp.describe(boxes, L, 1, image_size=SIZE, model=toy_model) == base
