@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import json
 import math
+import sys
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -88,7 +89,9 @@ def frame_of(msg: Any, labels: Mapping[str, str] | None = None, min_score: float
             out.dropped.append(("bad box", f"detection {k}: centre {cx}, {cy}, size {sx} x {sy}"))
             continue
         out.boxes.append([cx - sx / 2, cy - sy / 2, cx + sx / 2, cy + sy / 2])
-        out.labels.append(labels[class_id] if labels is not None else class_id)
+        # The same class id as the same `str` object every frame (interned): refexp then
+        # reads each label once, not once per message.
+        out.labels.append(labels[class_id] if labels is not None else sys.intern(class_id))
         out.ids.append(str(d.id))
         out.scores.append(score)
         out.source.append(k)
