@@ -4,7 +4,7 @@
 use std::cell::RefCell;
 use std::rc::Rc;
 
-use super::position::{along, middle_in, position_in, Entry};
+use super::position::{along_shared, middle_in, position_in, Entry};
 use super::proximity::{between, distance, to_objects, to_person};
 use super::{decide, fitted, heard_presence, heard_rule, referent, Resolution, Scores};
 use crate::grammar::parse::Parsed;
@@ -123,7 +123,7 @@ struct Memo {
 
 type Pair = (Vec<f32>, Vec<f32>);
 
-/// Objects along an axis ([`along`]).
+/// Objects along an axis ([`super::position::along`]).
 type Order = Rc<[Entry]>;
 
 /// The objects a reference phrase means for the soft and the strict listener.
@@ -180,7 +180,7 @@ impl<N: Presences> Ear<'_, N> {
         m
     }
 
-    /// The objects of `class` along `axis` ([`along`]).
+    /// The objects of `class` along `axis` ([`super::position::along`]).
     pub fn order(&self, class: Class, axis: Axis) -> Rc<[Entry]> {
         let found = self
             .memo
@@ -191,7 +191,7 @@ impl<N: Presences> Ear<'_, N> {
         if let Some(o) = found {
             return o;
         }
-        let o: Rc<[Entry]> = along(self.scene, &self.members_of(class), axis).into();
+        let o = along_shared(self.scene, &self.members_of(class), axis);
         self.memo.orders.borrow_mut().push((class, axis, o.clone()));
         o
     }

@@ -20,6 +20,7 @@ pub const SIZE_RATIO: f32 = 2.0;
 use crate::grammar::{Axis, Position};
 use crate::relation::DEPTH_GAP;
 use crate::scene::Scene;
+use std::rc::Rc;
 
 /// One candidate along an axis: the object, its key, its extent.
 pub type Entry = (usize, f32, f32);
@@ -27,28 +28,44 @@ pub type Entry = (usize, f32, f32);
 /// The candidates along `axis`, in increasing key (ties: the lower index first); for depth,
 /// nearest first.
 pub fn along(scene: &Scene, candidates: &[usize], axis: Axis) -> Vec<Entry> {
-    let b = scene.boxes();
-    let mut v: Vec<Entry> = candidates
-        .iter()
-        .map(|&o| {
-            let c = scene.centre(o);
-            match axis {
-                Axis::X => (o, c.x, b[o][2]),
-                Axis::Y => (o, c.y, b[o][3]),
-                Axis::Depth => match scene.depth() {
-                    Some(d) => (o, d[o], 2.0 * DEPTH_GAP),
-                    None => (o, -(b[o][1] + b[o][3]), b[o][3]),
-                },
-                Axis::Size => (
-                    o,
-                    (b[o][2] * b[o][3]).max(1e-12).ln(),
-                    SIZE_RATIO.ln() / POSITION_GAP,
-                ),
-            }
-        })
-        .collect();
-    v.sort_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)));
+    let mut v: Vec<Entry> = candidates.iter().map(|&o| entry(scene, o, axis)).collect();
+    sort_along(&mut v);
     v
+}
+
+/// [`along`] as a shared list, made in place (one allocation).
+pub fn along_shared(scene: &Scene, candidates: &[usize], axis: Axis) -> Rc<[Entry]> {
+    let mut v: Rc<[Entry]> = candidates.iter().map(|&o| entry(scene, o, axis)).collect();
+    match Rc::get_mut(&mut v) {
+        Some(v) => sort_along(v),
+        // Never: the list was just made, so nothing else holds it.
+        None => return along(scene, candidates, axis).into(),
+    }
+    v
+}
+
+/// Object `o`'s entry along `axis`.
+fn entry(scene: &Scene, o: usize, axis: Axis) -> Entry {
+    let b = scene.boxes();
+    let c = scene.centre(o);
+    match axis {
+        Axis::X => (o, c.x, b[o][2]),
+        Axis::Y => (o, c.y, b[o][3]),
+        Axis::Depth => match scene.depth() {
+            Some(d) => (o, d[o], 2.0 * DEPTH_GAP),
+            None => (o, -(b[o][1] + b[o][3]), b[o][3]),
+        },
+        Axis::Size => (
+            o,
+            (b[o][2] * b[o][3]).max(1e-12).ln(),
+            SIZE_RATIO.ln() / POSITION_GAP,
+        ),
+    }
+}
+
+/// Entries in order along their axis (ties by object).
+fn sort_along(v: &mut [Entry]) {
+    v.sort_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)));
 }
 
 /// Gap between two entries in mean extents (a zero extent counts as a tiny one).

@@ -27,7 +27,7 @@ impl<N: Networks> Speech<'_, N> {
     }
 
     pub(super) fn find_clear_reference(&self, v: usize) -> ClearReference {
-        let class = self.ear.members(Some(&self.key(v)));
+        let class = self.ear.members(Some(self.key(v)));
         if class.len() == 1 {
             return Some(None);
         }
@@ -80,7 +80,7 @@ impl<N: Networks> Speech<'_, N> {
                 if referent(&scores, 0.0) != Some(v) {
                     continue;
                 }
-                let s = self.ear.hear(&Phrase::of(&self.key(v), vec![q]));
+                let s = self.ear.hear(&Phrase::of(self.key(v), vec![q]));
                 debug_assert_eq!(s.strict, scores, "the strict verdict on a reference");
                 if s.verdict(v, self.opts.min_lead).0 {
                     return Some(Some((

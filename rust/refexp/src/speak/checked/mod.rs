@@ -70,7 +70,7 @@ pub const BETWEEN_POOL: usize = 5;
 struct Cache<'a, N: Networks> {
     nets: &'a N,
     scene: &'a Scene,
-    members: Vec<usize>,
+    members: &'a [usize],
     rows: Vec<OnceCell<Vec<[f32; COUNT]>>>,
 }
 
@@ -186,14 +186,14 @@ struct Speech<'a, N: Networks> {
     scene: &'a Scene,
     opts: &'a Options,
     ear: Ear<'a, Cache<'a, N>>,
-    members: Vec<usize>,
+    members: &'a [usize],
     /// How each reference is said clearly, once found ([`Speech::clear_reference`]).
     clear: RefCell<HashMap<usize, ClearReference>>,
 }
 
 impl<'a, N: Networks> Speech<'a, N> {
-    fn key(&self, o: usize) -> String {
-        self.scene.class_key(self.scene.class(o)).to_string()
+    fn key(&self, o: usize) -> &'a str {
+        self.scene.class_key(self.scene.class(o))
     }
 
     /// Presence as the listeners hear it, of "o r v".
@@ -393,14 +393,14 @@ impl<'a, N: Networks> Speech<'a, N> {
                 .then(b.lead.unwrap_or(0.0).total_cmp(&a.lead.unwrap_or(0.0)))
                 .then(form_order(a.e.form).cmp(&form_order(b.e.form)))
         };
-        let passing: Vec<&Said> = said.iter().filter(|s| s.passes).collect();
-        if let Some(&first) = passing.iter().min_by(|a, b| order(a, b)) {
-            let tied: Vec<&Said> = passing
-                .iter()
-                .copied()
-                .filter(|s| order(s, first).is_eq())
-                .collect();
-            let mut e = self.informative(t, &tied);
+        if let Some(first) = said.iter().filter(|s| s.passes).min_by(|a, b| order(a, b)) {
+            let tied = |s: &&Said| s.passes && order(s, first).is_eq();
+            // Usually the first is the only one (no list made then).
+            let mut e = if said.iter().filter(tied).count() == 1 {
+                self.informative(t, &[first])
+            } else {
+                self.informative(t, &said.iter().filter(tied).collect::<Vec<_>>())
+            };
             e.unique = true;
             return e;
         }
@@ -493,7 +493,7 @@ fn speech<'a, N: Networks>(
     nets: &'a N,
     scene: &'a Scene,
     opts: &'a Options,
-    members: Vec<usize>,
+    members: &'a [usize],
     cache: &'a Cache<'a, N>,
 ) -> Speech<'a, N> {
     Speech {
@@ -506,11 +506,11 @@ fn speech<'a, N: Networks>(
     }
 }
 
-fn cache<'a, N: Networks>(nets: &'a N, scene: &'a Scene, members: &[usize]) -> Cache<'a, N> {
+fn cache<'a, N: Networks>(nets: &'a N, scene: &'a Scene, members: &'a [usize]) -> Cache<'a, N> {
     Cache {
         nets,
         scene,
-        members: members.to_vec(),
+        members,
         rows: members.iter().map(|_| OnceCell::new()).collect(),
     }
 }
@@ -536,7 +536,7 @@ pub fn describe<N: Networks>(
         return Ok(alone(scene, t));
     }
     let c = cache(nets, scene, &members);
-    Ok(speech(nets, scene, opts, members, &c).speak(t))
+    Ok(speech(nets, scene, opts, &members, &c).speak(t))
 }
 
 /// Every object described by the checked speaker: the presences are computed once per class;
@@ -550,7 +550,7 @@ pub fn describe_all<N: Networks>(nets: &N, scene: &Scene, opts: &Options) -> Vec
             continue;
         }
         let cached = cache(nets, scene, &members);
-        let s = speech(nets, scene, opts, members.clone(), &cached);
+        let s = speech(nets, scene, opts, &members, &cached);
         for &t in &members {
             out[t] = Some(s.speak(t));
         }

@@ -50,7 +50,7 @@ impl<N: Networks> Speech<'_, N> {
     pub(super) fn rules_alone(&self, t: usize, said: &[(Relation, usize)]) -> bool {
         let mut strict = vec![1.0f32; self.members.len()];
         for &(r, v) in said {
-            let s = self.ear.strict_relations(&self.members, &[r], &[v]);
+            let s = self.ear.strict_relations(self.members, &[r], &[v]);
             strict.iter_mut().zip(s).for_each(|(a, b)| *a *= b);
         }
         self.alone(t, strict)
