@@ -319,28 +319,25 @@ pub struct SceneArgs<'a, 'py> {
 pub fn build_scene(args: &SceneArgs<'_, '_>) -> PyResult<Scene> {
     let format = parse_format(args.box_format)?;
     let size = extract_image_size(args.image_size)?;
-    let too_many = |n: usize| {
-        input(format!(
-            "the scene has {n} objects; at most {MAX_OBJECTS} are supported"
-        ))
-    };
     // Labels that are a list or tuple of `str`: the boxes read in place. Nothing else runs
     // while they are (no Python code, so the array cannot change under the scene's build).
+    // `Scene::from_labels` refuses too many objects.
     let scene = match distinct_labels(args.labels, args.names) {
         Some((labels, of)) => {
             let labels: Vec<&Label> = of.iter().map(|&k| &labels[k]).collect();
             with_boxes(args.boxes, "boxes", |raw| {
-                if raw.len() > MAX_OBJECTS {
-                    return Err(too_many(raw.len()));
-                }
                 Scene::from_labels(raw, format, size, &labels).map_err(to_py)
             })?
         }
-        // Any other labels may run Python code to be read: the boxes are copied first.
+        // Any other labels may run Python code to be read: the boxes are copied first, and
+        // too many refused before the labels are read.
         None => {
             let raw = extract_boxes(args.boxes, "boxes")?;
             if raw.len() > MAX_OBJECTS {
-                return Err(too_many(raw.len()));
+                return Err(input(format!(
+                    "the scene has {} objects; at most {MAX_OBJECTS} are supported",
+                    raw.len()
+                )));
             }
             let labels = extract_labels(args.labels, args.names)?;
             Scene::new(&raw, format, size, &labels).map_err(to_py)?
