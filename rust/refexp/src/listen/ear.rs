@@ -1,9 +1,10 @@
 //! Hearing a phrase in a scene: both listeners' scores of every candidate ([`Ear::hear`]),
 //! and the answer to an utterance ([`Ear::answer`]): a referent, or why there is none.
 
-use std::cell::RefCell;
+use std::cell::{OnceCell, RefCell};
 use std::rc::Rc;
 
+use super::by_class::ByClass;
 use super::position::{along_shared, middle_in, position_in, Entry};
 use super::proximity::{between, distance, to_objects, to_person};
 use super::{decide, fitted, heard_presence, heard_rule, referent, Resolution, Scores};
@@ -116,7 +117,10 @@ type Class = Option<u32>;
 /// share them).
 #[derive(Default)]
 struct Memo {
-    members: RefCell<Vec<(Class, Rc<[usize]>)>>,
+    /// Every object ("the one ...").
+    all: OnceCell<Vec<usize>>,
+    /// Every class's objects, found in one pass when a class is first asked for.
+    classes: OnceCell<ByClass>,
     orders: RefCell<Vec<(Class, Axis, Order)>>,
     references: RefCell<Vec<(Phrase, Rc<Meant>)>>,
 }
@@ -155,29 +159,30 @@ impl<N: Presences> Ear<'_, N> {
 
     /// The objects of class `key`; every object for None ("the one ..."); none for a class
     /// the scene does not have.
-    pub fn members(&self, key: Option<&str>) -> Rc<[usize]> {
+    pub fn members(&self, key: Option<&str>) -> &[usize] {
         match self.class(key) {
             Some(c) => self.members_of(c),
-            None => Rc::from(Vec::new()),
+            None => &[],
         }
     }
 
     /// The objects of class `c` (by id).
-    pub fn class_members(&self, c: u32) -> Rc<[usize]> {
+    pub fn class_members(&self, c: u32) -> &[usize] {
         self.members_of(Some(c))
     }
 
-    fn members_of(&self, class: Class) -> Rc<[usize]> {
-        if let Some((_, m)) = self.memo.members.borrow().iter().find(|e| e.0 == class) {
-            return m.clone();
+    fn members_of(&self, class: Class) -> &[usize] {
+        match class {
+            None => self
+                .memo
+                .all
+                .get_or_init(|| (0..self.scene.len()).collect()),
+            Some(c) => self
+                .memo
+                .classes
+                .get_or_init(|| ByClass::of(self.scene))
+                .class(c),
         }
-        let n = self.scene.len();
-        let m: Rc<[usize]> = match class {
-            None => (0..n).collect(),
-            Some(c) => (0..n).filter(|&o| self.scene.class(o) == c).collect(),
-        };
-        self.memo.members.borrow_mut().push((class, m.clone()));
-        m
     }
 
     /// The objects of `class` along `axis` ([`super::position::along`]).
@@ -191,7 +196,7 @@ impl<N: Presences> Ear<'_, N> {
         if let Some(o) = found {
             return o;
         }
-        let o = along_shared(self.scene, &self.members_of(class), axis);
+        let o = along_shared(self.scene, self.members_of(class), axis);
         self.memo.orders.borrow_mut().push((class, axis, o.clone()));
         o
     }
@@ -210,12 +215,12 @@ impl<N: Presences> Ear<'_, N> {
     /// Both listeners' scores; the soft ones all 0 unless `soft`.
     fn scores(&self, phrase: &Phrase, soft_too: bool) -> Scores {
         let class = self.class(phrase.class.as_deref());
-        let candidates = class.map_or_else(|| Rc::from(Vec::new()), |c| self.members_of(c));
+        let candidates = class.map_or(&[][..], |c| self.members_of(c));
         let start = f32::from(u8::from(soft_too));
         let mut soft: Vec<(usize, f32)> = candidates.iter().map(|&o| (o, start)).collect();
         let mut strict: Vec<(usize, f32)> = candidates.iter().map(|&o| (o, 1.0)).collect();
         for q in &phrase.qualifiers {
-            let (s, t) = self.qualifier(q, class, &candidates, soft_too);
+            let (s, t) = self.qualifier(q, class, candidates, soft_too);
             for (e, b) in strict.iter_mut().zip(&t) {
                 e.1 *= b;
             }
@@ -382,19 +387,23 @@ impl<N: Presences> Ear<'_, N> {
         rels: &[Relation],
         refs: &[usize],
     ) -> Vec<f32> {
-        let (scene, layout, frame) = (self.scene, self.hearing.layout, self.hearing.frame);
         candidates
             .iter()
             .map(|&o| {
-                let holds = refs.iter().any(|&v| {
-                    v != o
-                        && rels
-                            .iter()
-                            .all(|&r| heard_rule(scene, layout, r.in_frame(frame), o, v))
-                });
+                let holds = refs.iter().any(|&v| self.rules_hold(o, rels, v));
                 f32::from(u8::from(holds))
             })
             .collect()
+    }
+
+    /// Whether every rule of `rels` (as said, in the hearing's frame) holds for `o` to `v`,
+    /// as the strict listener hears them (an object is never its own reference).
+    pub fn rules_hold(&self, o: usize, rels: &[Relation], v: usize) -> bool {
+        let (scene, layout, frame) = (self.scene, self.hearing.layout, self.hearing.frame);
+        v != o
+            && rels
+                .iter()
+                .all(|&r| heard_rule(scene, layout, r.in_frame(frame), o, v))
     }
 
     /// The answer to what a person said (`strict`: by the rules alone).

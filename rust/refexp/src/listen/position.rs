@@ -64,8 +64,23 @@ fn entry(scene: &Scene, o: usize, axis: Axis) -> Entry {
 }
 
 /// Entries in order along their axis (ties by object).
-fn sort_along(v: &mut [Entry]) {
-    v.sort_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)));
+pub fn sort_along(v: &mut [Entry]) {
+    v.sort_by(order_of);
+}
+
+/// The order of two entries along their axis: by key, ties by object.
+pub fn order_of(a: &Entry, b: &Entry) -> std::cmp::Ordering {
+    a.1.total_cmp(&b.1).then(a.0.cmp(&b.0))
+}
+
+/// Whether the strict listener takes `meant` apart from its neighbours in an order (the one
+/// before it and the one after, where there are such): each at least [`POSITION_GAP`]
+/// extents away.
+pub fn clear_of(meant: Entry, neighbours: [Option<&Entry>; 2]) -> bool {
+    neighbours
+        .into_iter()
+        .flatten()
+        .all(|&n| gap(n, meant) >= POSITION_GAP)
 }
 
 /// Gap between two entries in mean extents (a zero extent counts as a tiny one).
@@ -81,10 +96,7 @@ pub fn ranked(candidates: &[usize], order: &[Entry], rank: usize) -> (Vec<f32>, 
     };
     let prev = rank.checked_sub(1).and_then(|k| order.get(k));
     let next = order.get(rank + 1);
-    let clear = [prev, next]
-        .into_iter()
-        .flatten()
-        .all(|&n| gap(n, meant) >= POSITION_GAP);
+    let clear = clear_of(meant, [prev, next]);
     let soft = candidates
         .iter()
         .map(|&o| match order.iter().find(|e| e.0 == o) {

@@ -15,7 +15,7 @@
 //!   L))` for 0 <= t <= 1 and p <= 0.5 L, else 0 (not between at all). The best pair of A and
 //!   B counts.
 
-use super::position::{along, ranked, Entry};
+use super::position::{along, clear_of, order_of, ranked, sort_along, Entry};
 use crate::scene::Scene;
 
 /// The distance between two objects' box centres.
@@ -35,19 +35,51 @@ pub fn to_objects(
     landmarks: &[usize],
     farthest: bool,
 ) -> (Vec<f32>, Vec<f32>) {
-    let mut order: Vec<Entry> = candidates
-        .iter()
-        .filter_map(|&o| {
-            let d = landmarks
-                .iter()
-                .filter(|&&v| v != o)
-                .map(|&v| distance(scene, o, v))
-                .reduce(f32::min)?;
-            Some((o, if farthest { -d } else { d }, size(scene, o)))
-        })
-        .collect();
-    order.sort_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)));
+    let mut order: Vec<Entry> = Vec::with_capacity(candidates.len());
+    order.extend(
+        candidates
+            .iter()
+            .filter_map(|&o| to_landmark(scene, o, landmarks, farthest)),
+    );
+    sort_along(&mut order);
     ranked(candidates, &order, 0)
+}
+
+/// Whether the strict listener of [`to_objects`] takes `t` alone (its strict score is 1 for
+/// `t` and 0 for every other candidate): the first two candidates in its order are all it
+/// needs, so none is sorted and no soft score is made.
+pub fn to_objects_alone(
+    scene: &Scene,
+    candidates: &[usize],
+    landmarks: &[usize],
+    farthest: bool,
+    t: usize,
+) -> bool {
+    let (mut first, mut second): (Option<Entry>, Option<Entry>) = (None, None);
+    for e in candidates
+        .iter()
+        .filter_map(|&o| to_landmark(scene, o, landmarks, farthest))
+    {
+        if first.is_none_or(|f| order_of(&e, &f).is_lt()) {
+            second = first;
+            first = Some(e);
+        } else if second.is_none_or(|s| order_of(&e, &s).is_lt()) {
+            second = Some(e);
+        }
+    }
+    first.is_some_and(|f| f.0 == t && clear_of(f, [None, second.as_ref()]))
+}
+
+/// Candidate `o`'s entry in the order of "nearest to (`farthest`: from) an object of
+/// `landmarks`": its distance to the nearest of them but itself (negated for farthest) and
+/// its size; None with no landmark but itself.
+fn to_landmark(scene: &Scene, o: usize, landmarks: &[usize], farthest: bool) -> Option<Entry> {
+    let d = landmarks
+        .iter()
+        .filter(|&&v| v != o)
+        .map(|&v| distance(scene, o, v))
+        .reduce(f32::min)?;
+    Some((o, if farthest { -d } else { d }, size(scene, o)))
 }
 
 /// Soft and strict scores of "the candidate nearest (`farthest`) to a person": `facing` for
@@ -75,30 +107,66 @@ pub fn between(
     let mut soft = Vec::with_capacity(candidates.len());
     let mut strict = Vec::with_capacity(candidates.len());
     for &o in candidates {
-        let c = scene.centre(o);
         let (mut best, mut holds) = (0.0f32, false);
-        for &u in a.iter().filter(|&&u| u != o) {
-            for &v in b.iter().filter(|&&v| v != o && v != u) {
-                let (pu, pv) = (scene.centre(u), scene.centre(v));
-                let seg = pv - pu;
-                let len = seg.norm();
-                if len <= 1e-6 {
-                    continue;
-                }
-                let t = (c - pu).dot(&seg) / (len * len);
-                // Off the line by p. Beyond either end, or farther off the line than half
-                // the segment, it is not between at all.
-                let p = (c - (pu + seg * t)).norm();
-                if (0.0..=1.0).contains(&t) && p <= 0.5 * len {
-                    best = best.max((-p / (0.5 * len)).exp());
-                }
-                holds |= (0.1..=0.9).contains(&t) && p <= 0.5 * len;
+        for_segments(scene, o, a, b, |t, p, len| {
+            // Beyond either end, or farther off the line than half the segment, it is not
+            // between at all.
+            if (0.0..=1.0).contains(&t) && p <= 0.5 * len {
+                best = best.max((-p / (0.5 * len)).exp());
             }
-        }
+            holds |= strictly_between(t, p, len);
+            false
+        });
         soft.push(best);
         strict.push(f32::from(u8::from(holds)));
     }
     (soft, strict)
+}
+
+/// Whether the strict rule of [`between`] holds for candidate `o` (its strict score is 1),
+/// without the soft score.
+pub fn between_holds(scene: &Scene, o: usize, a: &[usize], b: &[usize]) -> bool {
+    let mut holds = false;
+    for_segments(scene, o, a, b, |t, p, len| {
+        holds = strictly_between(t, p, len);
+        holds
+    });
+    holds
+}
+
+/// The strict rule of "between" for a centre a share `t` along a segment of length `len`
+/// and `p` off it.
+fn strictly_between(t: f32, p: f32, len: f32) -> bool {
+    (0.1..=0.9).contains(&t) && p <= 0.5 * len
+}
+
+/// Calls `each(t, p, len)` for `o`'s centre against every segment from an object of `a` to
+/// one of `b` (neither `o`, nor the same object twice, nor of no length): the share `t` of
+/// the segment its projection lies along, its distance `p` off the line, the segment's
+/// length. Stops once `each` returns true.
+fn for_segments(
+    scene: &Scene,
+    o: usize,
+    a: &[usize],
+    b: &[usize],
+    mut each: impl FnMut(f32, f32, f32) -> bool,
+) {
+    let c = scene.centre(o);
+    for &u in a.iter().filter(|&&u| u != o) {
+        for &v in b.iter().filter(|&&v| v != o && v != u) {
+            let (pu, pv) = (scene.centre(u), scene.centre(v));
+            let seg = pv - pu;
+            let len = seg.norm();
+            if len <= 1e-6 {
+                continue;
+            }
+            let t = (c - pu).dot(&seg) / (len * len);
+            let p = (c - (pu + seg * t)).norm();
+            if each(t, p, len) {
+                return;
+            }
+        }
+    }
 }
 
 #[cfg(test)]

@@ -3,6 +3,7 @@
 
 use super::*;
 use crate::listen::position::{middle_in, position_in};
+use crate::listen::proximity::between_holds;
 
 impl<N: Networks> Speech<'_, N> {
     /// The axes positions are said along in this layout.
@@ -62,10 +63,10 @@ impl<N: Networks> Speech<'_, N> {
                 // `v` alone, the words cannot pass.
                 let order = self.ear.order(Some(self.scene.class(v)), axis);
                 let strict = match q {
-                    Qualifier::Middle(_) => middle_in(&class, &order).1,
+                    Qualifier::Middle(_) => middle_in(class, &order).1,
                     _ => {
                         position_in(
-                            &class,
+                            class,
                             &order,
                             Position {
                                 axis,
@@ -179,35 +180,37 @@ impl<N: Networks> Speech<'_, N> {
 
     /// One-relation candidates, and for each its slot and the target's soft fit (for
     /// pairing).
-    pub(super) fn relations(&self, t: usize, out: &mut Vec<Slot>) -> Vec<(usize, f32)> {
+    pub(super) fn relations(
+        &self,
+        t: usize,
+        dist: &[f32],
+        out: &mut Vec<Slot>,
+    ) -> Vec<(usize, f32)> {
         let (scene, opts) = (self.scene, self.opts);
         let table = opts.view.layout == Layout::Table;
         let mut fits = Vec::new();
         // The target's row of presences and nearness, once (each is read per relation).
         let heard: Vec<[f32; COUNT]> = (0..scene.len()).map(|v| self.heard(t, v)).collect();
-        let near: Vec<f32> = (0..scene.len())
-            .map(|v| (-distance(scene, t, v) / opts.sigma).exp())
-            .collect();
+        let near: Vec<f32> = dist.iter().map(|d| (-d / opts.sigma).exp()).collect();
         // The relations some reference has at all: the others are skipped class by class.
         let some = heard.iter().fold(0u8, |m, p| {
             (0..COUNT).fold(m, |m, r| m | (u8::from(p[r] > opts.threshold) << r))
         });
         for c in 0..scene.names().len() as u32 {
-            let members = self.ear.class_members(c);
-            let class: Vec<usize> = members.iter().copied().filter(|&v| v != t).collect();
+            let class = self.ear.class_members(c);
+            let others = || class.iter().copied().filter(|&v| v != t);
             for r in Relation::ALL {
                 if some & (1 << r.index()) == 0
                     || (table && matches!(r, Relation::OnTopOf | Relation::AtBottomOf))
                 {
                     continue;
                 }
-                if !class.iter().any(|&v| heard[v][r.index()] > opts.threshold) {
+                if !others().any(|v| heard[v][r.index()] > opts.threshold) {
                     continue;
                 }
                 // The reference that grounds the target best.
-                let Some((v, fit)) = class
-                    .iter()
-                    .map(|&v| (v, fitted(heard[v][r.index()]) * near[v]))
+                let Some((v, fit)) = others()
+                    .map(|v| (v, fitted(heard[v][r.index()]) * near[v]))
                     .filter(|x| x.1 > 0.0)
                     .max_by(|a, b| a.1.total_cmp(&b.1).then(b.0.cmp(&a.0)))
                 else {
@@ -226,16 +229,22 @@ impl<N: Networks> Speech<'_, N> {
         fits
     }
 
-    pub(super) fn next_to(&self, t: usize, out: &mut Vec<Slot>) {
+    /// "next to" the object of each other class nearest `t` (`dist`: each object's distance
+    /// to `t`), by class; the first of equally near ones.
+    pub(super) fn next_to(&self, t: usize, dist: &[f32], out: &mut Vec<Slot>) {
         let scene = self.scene;
-        for c in 0..scene.names().len() as u32 {
-            if c == scene.class(t) {
-                continue;
+        let mut nearest: Vec<Option<usize>> = vec![None; scene.names().len()];
+        for (v, &c) in scene.classes().iter().enumerate() {
+            let n = &mut nearest[c as usize];
+            if n.is_none_or(|u| dist[v].total_cmp(&dist[u]).is_lt()) {
+                *n = Some(v);
             }
-            let nearest = (0..scene.len())
-                .filter(|&v| scene.class(v) == c)
-                .min_by(|&a, &b| distance(scene, t, a).total_cmp(&distance(scene, t, b)));
-            let Some(v) = nearest else { continue };
+        }
+        let own = scene.class(t) as usize;
+        for (c, v) in nearest.into_iter().enumerate() {
+            let Some(v) = v.filter(|_| c != own) else {
+                continue;
+            };
             // "the <t> next to the <v>"
             let least = 4 + self.label_words(t) + self.label_words(v);
             out.push(Slot::Pending {
@@ -245,16 +254,23 @@ impl<N: Networks> Speech<'_, N> {
         }
     }
 
-    pub(super) fn betweens(&self, t: usize, out: &mut Vec<Slot>) {
+    /// "between" pairs of the [`BETWEEN_POOL`] objects of other classes nearest `t`
+    /// (`dist`: each object's distance to `t`; the first of equally near ones) that `t` lies
+    /// between by the rule.
+    pub(super) fn betweens(&self, t: usize, dist: &[f32], out: &mut Vec<Slot>) {
         let scene = self.scene;
         let mut near: Vec<usize> = (0..scene.len())
             .filter(|&v| scene.class(v) != scene.class(t))
             .collect();
-        near.sort_by(|&a, &b| distance(scene, t, a).total_cmp(&distance(scene, t, b)));
-        near.truncate(BETWEEN_POOL);
+        let closer = |a: &usize, b: &usize| dist[*a].total_cmp(&dist[*b]).then(a.cmp(b));
+        if near.len() > BETWEEN_POOL {
+            near.select_nth_unstable_by(BETWEEN_POOL - 1, closer);
+            near.truncate(BETWEEN_POOL);
+        }
+        near.sort_unstable_by(closer);
         for (i, &a) in near.iter().enumerate() {
             for &b in &near[i + 1..] {
-                if between(scene, &[t], &[a], &[b]).1[0] == 0.0 {
+                if !between_holds(scene, t, &[a], &[b]) {
                     continue;
                 }
                 // "the <t> between the <a> and the <b>"

@@ -44,7 +44,7 @@ use std::collections::HashMap;
 use crate::error::Result;
 use crate::expression::Expression;
 use crate::grammar::{Axis, Form, Layout, Phrase, Position, Qualifier, Style};
-use crate::listen::proximity::{between, distance};
+use crate::listen::proximity::distance;
 use crate::listen::{
     fitted, heard_presence, referent, signed_lead, Ear, Hearing, Presences, Scores,
 };
@@ -278,9 +278,17 @@ impl<'a, N: Networks> Speech<'a, N> {
             return self.choose(t, heard.into_iter().flatten().collect());
         }
         // The longer forms, made as their length is reached.
-        let fits = self.relations(t, &mut slots);
-        self.next_to(t, &mut slots);
-        self.betweens(t, &mut slots);
+        // Every object's distance to the target, once (each of these forms reads it).
+        let dist: Vec<f32> = (0..self.scene.len())
+            .map(|v| distance(self.scene, t, v))
+            .collect();
+        // At most one candidate per relation and class, one next to per class, a between
+        // per pair of its pool, two to you.
+        let classes = self.scene.names().len();
+        slots.reserve((COUNT + 1) * classes + BETWEEN_POOL * (BETWEEN_POOL - 1) / 2 + 2);
+        let fits = self.relations(t, &dist, &mut slots);
+        self.next_to(t, &dist, &mut slots);
+        self.betweens(t, &dist, &mut slots);
         self.to_you(t, &mut slots);
         if self.hear_by_length(t, &mut slots, &mut words, &mut heard, usize::MAX) {
             return self.choose(t, heard.into_iter().flatten().collect());

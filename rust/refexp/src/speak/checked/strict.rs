@@ -3,7 +3,7 @@
 //! candidates that cannot pass unmade until nothing else passes.
 
 use super::*;
-use crate::listen::proximity::to_objects;
+use crate::listen::proximity::{between_holds, to_objects_alone};
 
 impl Spec {
     /// What a made candidate says, for the forms a spec makes.
@@ -37,29 +37,26 @@ impl<N: Networks> Speech<'_, N> {
     /// the strict listener, so this is its verdict on those words however the references are
     /// said (asserted where they are heard).
     pub(super) fn strict_alone(&self, t: usize, spec: Spec) -> bool {
-        let (scene, members) = (self.scene, &self.members);
+        let (scene, members) = (self.scene, self.members);
         match spec {
             Spec::Relation { r, v, .. } => self.rules_alone(t, &[(r, v)]),
-            Spec::NextTo(v) => self.alone(t, to_objects(scene, members, &[v], false).1),
-            Spec::Between(a, b) => self.alone(t, between(scene, members, &[a], &[b]).1),
+            Spec::NextTo(v) => to_objects_alone(scene, members, &[v], false, t),
+            Spec::Between(a, b) => self.alone(t, |o| between_holds(scene, o, &[a], &[b])),
         }
     }
 
     /// Whether the strict listener takes "the <K> r1 the <v1> (and r2 the <v2>)", each
     /// reference said clearly, to mean `t` alone (its relation rule, to each reference).
     pub(super) fn rules_alone(&self, t: usize, said: &[(Relation, usize)]) -> bool {
-        let mut strict = vec![1.0f32; self.members.len()];
-        for &(r, v) in said {
-            let s = self.ear.strict_relations(self.members, &[r], &[v]);
-            strict.iter_mut().zip(s).for_each(|(a, b)| *a *= b);
-        }
-        self.alone(t, strict)
+        self.alone(t, |o| {
+            said.iter().all(|&(r, v)| self.ear.rules_hold(o, &[r], v))
+        })
     }
 
-    /// Whether the strict scores of the class's objects single out `t`.
-    fn alone(&self, t: usize, strict: Vec<f32>) -> bool {
-        let scores: Vec<(usize, f32)> = self.members.iter().copied().zip(strict).collect();
-        referent(&scores, 0.0) == Some(t)
+    /// Whether the strict listener's scores of the class's objects single out `t`, the
+    /// scores being 1 where `holds` and 0 elsewhere: `t` alone holds.
+    fn alone(&self, t: usize, holds: impl Fn(usize) -> bool) -> bool {
+        holds(t) && self.members.iter().all(|&o| o == t || !holds(o))
     }
 
     /// Panics unless [`Speech::strict_alone`] (or, for two relations,
