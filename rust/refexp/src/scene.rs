@@ -71,6 +71,54 @@ pub struct Scene {
     spelling_class: Vec<u32>,
     /// Measured depth per object (metres from the camera), when given.
     depth: Option<Vec<f32>>,
+    /// Each class's objects.
+    by_class: ByClass,
+}
+
+/// The objects of each class: `objects` grouped by class id, in increasing order within
+/// each; class c's are `objects[ends[c - 1]..ends[c]]` (from 0 for the first class).
+#[derive(Clone, Debug, PartialEq)]
+struct ByClass {
+    objects: Vec<usize>,
+    ends: Vec<usize>,
+}
+
+impl ByClass {
+    fn of(classes: &[u32], count: usize) -> ByClass {
+        let mut ends = vec![0usize; count];
+        for &c in classes {
+            ends[c as usize] += 1;
+        }
+        let mut total = 0;
+        for e in &mut ends {
+            total += *e;
+            *e = total;
+        }
+        // Filled from the last object back: each class's objects end up in increasing
+        // order, and each class's entry of `ends` at its start; moved back to its end
+        // below.
+        let mut objects = vec![0usize; classes.len()];
+        for (o, &c) in classes.iter().enumerate().rev() {
+            let e = &mut ends[c as usize];
+            *e -= 1;
+            objects[*e] = o;
+        }
+        // Now ends[c] is class c's start, so its end is the next class's start.
+        ends.rotate_left(1);
+        if let Some(last) = ends.last_mut() {
+            *last = classes.len();
+        }
+        ByClass { objects, ends }
+    }
+
+    fn class(&self, c: u32) -> &[usize] {
+        let c = c as usize;
+        let Some(&end) = self.ends.get(c) else {
+            return &[];
+        };
+        let start = if c == 0 { 0 } else { self.ends[c - 1] };
+        &self.objects[start..end]
+    }
 }
 
 /// Refuses a scene of `n` boxes and `labels` labels: empty, too large, or the two counts
@@ -173,6 +221,7 @@ impl Scene {
             classes.push(spelling_class[s as usize]);
         }
         Ok(Scene {
+            by_class: ByClass::of(&classes, names.len()),
             boxes,
             classes,
             keys,
@@ -269,6 +318,12 @@ impl Scene {
     /// class id `c` is `names()[c]`.
     pub fn names(&self) -> &[Arc<str>] {
         &self.names
+    }
+
+    /// The objects of class `c`, in increasing order (none for a class the scene does not
+    /// have).
+    pub fn members(&self, c: u32) -> &[usize] {
+        self.by_class.class(c)
     }
 
     /// The key ([`crate::grammar::label::key`]) of class `c`.
@@ -450,5 +505,18 @@ mod tests {
                 assert_eq!(s.class(i) == s.class(j), label::key(a) == label::key(b));
             }
         }
+    }
+
+    #[test]
+    fn each_class_lists_its_objects_in_order() {
+        let b = [0.1, 0.1, 0.1, 0.1];
+        let labels = ["cup", "book", "cup", "plate", "book", "cup", "Book"];
+        let s = Scene::new(&[b; 7], BoxFormat::Xywh, None, &labels).unwrap();
+        assert_eq!(s.members(1), &[1, 4, 6]);
+        for c in 0..s.names().len() as u32 {
+            let want: Vec<usize> = (0..s.len()).filter(|&o| s.class(o) == c).collect();
+            assert_eq!(s.members(c), want.as_slice(), "class {c}");
+        }
+        assert!(s.members(7).is_empty());
     }
 }

@@ -4,7 +4,6 @@
 use std::cell::{OnceCell, RefCell};
 use std::rc::Rc;
 
-use super::by_class::ByClass;
 use super::position::{along_shared, middle_in, position_in, Entry};
 use super::proximity::{between, distance, to_objects, to_person};
 use super::{decide, fitted, heard_presence, heard_rule, referent, Resolution, Scores};
@@ -119,8 +118,6 @@ type Class = Option<u32>;
 struct Memo {
     /// Every object ("the one ...").
     all: OnceCell<Vec<usize>>,
-    /// Every class's objects, found in one pass when a class is first asked for.
-    classes: OnceCell<ByClass>,
     orders: RefCell<Vec<(Class, Axis, Order)>>,
     references: RefCell<Vec<(Phrase, Rc<Meant>)>>,
 }
@@ -177,11 +174,7 @@ impl<N: Presences> Ear<'_, N> {
                 .memo
                 .all
                 .get_or_init(|| (0..self.scene.len()).collect()),
-            Some(c) => self
-                .memo
-                .classes
-                .get_or_init(|| ByClass::of(self.scene))
-                .class(c),
+            Some(c) => self.scene.members(c),
         }
     }
 

@@ -32,7 +32,6 @@
 //! `(1 - min_lead)` of its score (then it is unclear), or nothing scores (nothing fits the
 //! words). The lead `(best - second) / best` is the margin the words win by.
 
-mod by_class;
 pub mod ear;
 pub mod position;
 pub mod proximity;

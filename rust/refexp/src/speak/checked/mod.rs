@@ -38,20 +38,19 @@
 //! `refexp.clarify` can then ask about. It never says two relations then, so it never says
 //! words that contradict themselves.
 
-use std::cell::{OnceCell, RefCell};
+use std::cell::RefCell;
 use std::collections::HashMap;
 
 use crate::error::Result;
 use crate::expression::Expression;
 use crate::grammar::{Axis, Form, Layout, Phrase, Position, Qualifier, Style};
 use crate::listen::proximity::distance;
-use crate::listen::{
-    fitted, heard_presence, referent, signed_lead, Ear, Hearing, Presences, Scores,
-};
+use crate::listen::{fitted, heard_presence, referent, signed_lead, Ear, Hearing, Scores};
 use crate::nets::{Candidate, Networks};
 use crate::options::{Method, Options};
 use crate::relation::{Relation, COUNT};
 use crate::scene::Scene;
+use cache::{cache, Cache};
 
 /// How many of the target's best-fitting one-relation candidates are paired into
 /// two-relation candidates.
@@ -62,57 +61,6 @@ pub const MAX_RANK: usize = 4;
 
 /// How many of the objects nearest the target are tried as the ends of "between".
 pub const BETWEEN_POOL: usize = 5;
-
-/// RPN on the (member of the class, other object) pairs, computed a member's row at a time
-/// when a listener first needs one of its presences (positions need none: most targets are
-/// said without any; the relations the target could be said with need its row alone), and
-/// served to the listeners; other pairs are asked of the networks.
-struct Cache<'a, N: Networks> {
-    nets: &'a N,
-    scene: &'a Scene,
-    members: &'a [usize],
-    rows: Vec<OnceCell<Vec<[f32; COUNT]>>>,
-}
-
-impl<N: Networks> Cache<'_, N> {
-    /// p(r) of "o r v" when `o` is a member (and not `v`), from its row.
-    fn get(&self, o: usize, v: usize) -> Option<[f32; COUNT]> {
-        let m = self.members.iter().position(|&x| x == o)?;
-        if v == o {
-            return None;
-        }
-        let row = self.rows[m].get_or_init(|| {
-            let pairs: Vec<(usize, usize)> = (0..self.scene.len())
-                .filter(|&x| x != o)
-                .map(|x| (o, x))
-                .collect();
-            let mut p = Vec::with_capacity(pairs.len());
-            self.nets.presences(self.scene, &pairs, &mut p);
-            p
-        });
-        Some(row[if v > o { v - 1 } else { v }])
-    }
-}
-
-impl<N: Networks> Presences for Cache<'_, N> {
-    fn presences(&self, scene: &Scene, pairs: &[(usize, usize)], out: &mut Vec<[f32; COUNT]>) {
-        let known: Vec<Option<[f32; COUNT]>> = pairs.iter().map(|&(o, v)| self.get(o, v)).collect();
-        let missing: Vec<(usize, usize)> = pairs
-            .iter()
-            .zip(&known)
-            .filter(|(_, k)| k.is_none())
-            .map(|(p, _)| *p)
-            .collect();
-        let mut extra = Vec::new();
-        if !missing.is_empty() {
-            self.nets.presences(scene, &missing, &mut extra);
-        }
-        let mut rest = extra.into_iter();
-        for k in known {
-            out.push(k.or_else(|| rest.next()).unwrap_or([0.0; COUNT]));
-        }
-    }
-}
 
 /// One candidate expression and how the listeners took it.
 struct Said {
@@ -514,15 +462,6 @@ fn speech<'a, N: Networks>(
     }
 }
 
-fn cache<'a, N: Networks>(nets: &'a N, scene: &'a Scene, members: &'a [usize]) -> Cache<'a, N> {
-    Cache {
-        nets,
-        scene,
-        members,
-        rows: members.iter().map(|_| OnceCell::new()).collect(),
-    }
-}
-
 /// The bare class name for a target alone in its class.
 fn alone(scene: &Scene, t: usize) -> Expression {
     let mut e = Expression::bare(scene, t, true, Method::Checked);
@@ -539,12 +478,12 @@ pub fn describe<N: Networks>(
 ) -> Result<Expression> {
     scene.check_target(t)?;
     let ct = scene.class(t);
-    let members: Vec<usize> = (0..scene.len()).filter(|&o| scene.class(o) == ct).collect();
+    let members = scene.members(ct);
     if members.len() == 1 {
         return Ok(alone(scene, t));
     }
-    let c = cache(nets, scene, &members);
-    Ok(speech(nets, scene, opts, &members, &c).speak(t))
+    let c = cache(nets, scene, members);
+    Ok(speech(nets, scene, opts, members, &c).speak(t))
 }
 
 /// Every object described by the checked speaker: the presences are computed once per class;
@@ -552,14 +491,14 @@ pub fn describe<N: Networks>(
 pub fn describe_all<N: Networks>(nets: &N, scene: &Scene, opts: &Options) -> Vec<Expression> {
     let mut out: Vec<Option<Expression>> = vec![None; scene.len()];
     for c in 0..scene.names().len() as u32 {
-        let members: Vec<usize> = (0..scene.len()).filter(|&o| scene.class(o) == c).collect();
-        if let [only] = members.as_slice() {
+        let members = scene.members(c);
+        if let [only] = members {
             out[*only] = Some(alone(scene, *only));
             continue;
         }
-        let cached = cache(nets, scene, &members);
-        let s = speech(nets, scene, opts, &members, &cached);
-        for &t in &members {
+        let cached = cache(nets, scene, members);
+        let s = speech(nets, scene, opts, members, &cached);
+        for &t in members {
             out[t] = Some(s.speak(t));
         }
     }
@@ -569,6 +508,7 @@ pub fn describe_all<N: Networks>(nets: &N, scene: &Scene, opts: &Options) -> Vec
         .collect()
 }
 
+mod cache;
 mod candidates;
 mod strict;
 
