@@ -45,7 +45,9 @@ use crate::error::Result;
 use crate::expression::Expression;
 use crate::grammar::{Axis, Form, Layout, Phrase, Position, Qualifier, Style};
 use crate::listen::proximity::distance;
-use crate::listen::{fitted, heard_presence, referent, signed_lead, Ear, Hearing, Scores};
+use crate::listen::{
+    fitted, heard_presence, referent, signed_lead, Ear, Hearing, Presences, Scores,
+};
 use crate::nets::{Candidate, Networks};
 use crate::options::{Method, Options};
 use crate::relation::{Relation, COUNT};
@@ -244,11 +246,19 @@ impl<'a, N: Networks> Speech<'a, N> {
         // Nothing passes: every candidate counts, those deferred too.
         for (slot, h) in slots.iter_mut().zip(heard.iter_mut()) {
             if let Slot::Deferred(spec) = *slot {
-                let e = self.make(t, spec);
-                *h = e.clone().map(|e| self.hear(t, e));
-                *slot = Slot::Made(e);
+                *h = self.make(t, spec).map(|e| self.hear(t, e));
+                *slot = Slot::Heard;
             }
         }
+        // The soft listener is now asked about every relation the target fits (its lead, the
+        // two-relation candidates): their presences computed together.
+        let refs: Vec<usize> = heard
+            .iter()
+            .flatten()
+            .filter(|s| s.fits && s.lead.is_none() && s.e.form == Form::Relation)
+            .map(|s| s.e.references[0])
+            .collect();
+        self.prefetch(refs);
         // Everything made and heard, nothing passes: `fits` by position among those heard.
         let mut at = vec![None; heard.len()];
         let mut k = 0;
@@ -330,6 +340,23 @@ impl<'a, N: Networks> Speech<'a, N> {
                 return true;
             }
         }
+    }
+
+    /// Computes together (in full blocks of the networks' lanes) the presences the soft
+    /// listener asks for when it hears words with a relation to one of `refs`: every member
+    /// of the class against each. They are kept in the table, so the hearings read them; the
+    /// numbers are those computed one hearing at a time.
+    fn prefetch(&self, mut refs: Vec<usize>) {
+        let Some(cache) = self.ear.nets else { return };
+        refs.sort_unstable();
+        refs.dedup();
+        let pairs: Vec<(usize, usize)> = self
+            .members
+            .iter()
+            .flat_map(|&o| refs.iter().filter(move |&&v| v != o).map(move |&v| (o, v)))
+            .collect();
+        let mut out = Vec::with_capacity(pairs.len());
+        cache.presences(self.scene, &pairs, &mut out);
     }
 
     /// The soft lead of a candidate heard (the soft listener asked now if it was not yet).
