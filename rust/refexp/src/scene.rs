@@ -2,7 +2,7 @@
 //! keys and each object's own spelling ([`crate::grammar::label`]), and optional depth.
 
 use nalgebra::Point2;
-use std::collections::HashMap;
+use rustc_hash::FxHashMap;
 use std::sync::Arc;
 
 use crate::error::{input_err, Result};
@@ -22,14 +22,14 @@ const LINEAR_CLASSES: usize = 32;
 #[derive(Clone, Debug, Default, PartialEq)]
 struct Interner {
     items: Vec<Arc<str>>,
-    map: HashMap<Arc<str>, u32>,
+    map: FxHashMap<Arc<str>, u32>,
 }
 
 impl Interner {
     fn with_capacity(n: usize) -> Interner {
         Interner {
             items: Vec::with_capacity(n),
-            map: HashMap::new(),
+            map: FxHashMap::default(),
         }
     }
 

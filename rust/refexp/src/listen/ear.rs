@@ -118,11 +118,16 @@ type Class = Option<u32>;
 struct Memo {
     /// Every object ("the one ...").
     all: OnceCell<Vec<usize>>,
-    orders: RefCell<Vec<(Class, Axis, Order)>>,
+    /// By class and axis ([`Ear::order`]).
+    orders: RefCell<Vec<Option<Order>>>,
     references: RefCell<Vec<(Phrase, Rc<Meant>)>>,
 }
 
 type Pair = (Vec<f32>, Vec<f32>);
+
+/// How many axes there are ([`Axis`]).
+const AXES: usize = 4;
+const _: () = assert!(Axis::Size as usize + 1 == AXES);
 
 /// Objects along an axis ([`super::position::along`]).
 type Order = Rc<[Entry]>;
@@ -180,17 +185,19 @@ impl<N: Presences> Ear<'_, N> {
 
     /// The objects of `class` along `axis` ([`super::position::along`]).
     pub fn order(&self, class: Class, axis: Axis) -> Rc<[Entry]> {
-        let found = self
-            .memo
-            .orders
-            .borrow()
-            .iter()
-            .find_map(|e| (e.0 == class && e.1 == axis).then(|| e.2.clone()));
-        if let Some(o) = found {
-            return o;
+        // By class (every object first, then by class id), then axis.
+        let at = class.map_or(0, |c| c as usize + 1) * AXES + axis as usize;
+        if let Some(Some(o)) = self.memo.orders.borrow().get(at) {
+            return o.clone();
         }
         let o = along_shared(self.scene, self.members_of(class), axis);
-        self.memo.orders.borrow_mut().push((class, axis, o.clone()));
+        let mut orders = self.memo.orders.borrow_mut();
+        if orders.len() <= at {
+            orders.resize((self.scene.names().len() + 1) * AXES, None);
+        }
+        if let Some(slot) = orders.get_mut(at) {
+            *slot = Some(o.clone());
+        }
         o
     }
 

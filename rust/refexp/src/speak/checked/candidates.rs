@@ -19,11 +19,15 @@ impl<N: Networks> Speech<'_, N> {
     /// the only object of its class, Some(qualifier) when a position among its class singles
     /// it out for both listeners, None when nothing does.
     pub(super) fn clear_reference(&self, v: usize) -> ClearReference {
-        if let Some(&q) = self.clear.borrow().get(&v) {
+        if let Some(&Some(q)) = self.clear.borrow().get(v) {
             return q;
         }
         let q = self.find_clear_reference(v);
-        self.clear.borrow_mut().insert(v, q);
+        let mut clear = self.clear.borrow_mut();
+        if clear.is_empty() {
+            clear.resize(self.scene.len(), None);
+        }
+        clear[v] = Some(q);
         q
     }
 

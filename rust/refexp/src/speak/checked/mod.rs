@@ -39,7 +39,6 @@
 //! words that contradict themselves.
 
 use std::cell::RefCell;
-use std::collections::HashMap;
 
 use crate::error::Result;
 use crate::expression::Expression;
@@ -137,8 +136,9 @@ struct Speech<'a, N: Networks> {
     opts: &'a Options,
     ear: Ear<'a, Cache<'a, N>>,
     members: &'a [usize],
-    /// How each reference is said clearly, once found ([`Speech::clear_reference`]).
-    clear: RefCell<HashMap<usize, ClearReference>>,
+    /// How each reference is said clearly, by object, once found
+    /// ([`Speech::clear_reference`]); made when first needed.
+    clear: RefCell<Vec<Option<ClearReference>>>,
 }
 
 impl<'a, N: Networks> Speech<'a, N> {
@@ -485,7 +485,7 @@ fn speech<'a, N: Networks>(
         opts,
         ear: Ear::new(Some(cache), scene, Hearing::robot(opts)),
         members,
-        clear: RefCell::new(HashMap::new()),
+        clear: RefCell::new(Vec::new()),
     }
 }
 
