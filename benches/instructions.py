@@ -3,28 +3,53 @@ engines compare on a noisy machine without interleaving).
 
     python benches/instructions.py                 # describe and Scene.describe, N = 20
     python benches/instructions.py --n 100 --calls 1000
+    python benches/instructions.py --targets nothing-passes --n 100 --calls 100
 
-The calls are those of the checked speaker's common path, which sets its median: targets it
-says by a position heard and passed ("the left cup"; 3 words), over the 20 scenes of
-``benches/peers.py`` at size N. Each count is the difference between a run of ``--calls``
-calls and a run of none, divided by ``--calls``, read from the program's main (what the
-interpreter does before and after ``main`` is left out). Needs ``valgrind`` and
-``callgrind_annotate`` on the PATH.
+The calls describe targets of the 20 scenes of ``benches/peers.py`` at size N with the
+checked speaker, chosen by what it says (``--targets``):
+
+* ``position`` (the default): a position heard and passed in 3 words ("the left cup"), the
+  common path that sets its median;
+* ``longer-position``: a position in more words ("the second cup from the top");
+* ``relation``: one relation that passes ("the cup to the left of the bowl");
+* ``next-to``: "next to" that passes;
+* ``nothing-passes``: targets for which nothing passes (``unique`` is False), the tail.
+
+Each count is the difference between a run of ``--calls`` calls and a run of none, divided
+by ``--calls``, read from the program's main (what the interpreter does before and after
+``main`` is left out). String hashing is fixed (``PYTHONHASHSEED=0``) and numpy's threads
+are one, so the counts repeat. Needs ``valgrind`` and ``callgrind_annotate`` on the PATH.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import re
 import subprocess
 import sys
 import tempfile
 from pathlib import Path
+from typing import Any
 
 MODES = ("describe", "Scene.describe")
 
+TARGETS = ("position", "longer-position", "relation", "next-to", "nothing-passes")
 
-def loop(n: int, calls: int, mode: str) -> None:
+
+def chosen(e: Any, targets: str) -> bool:
+    """Whether the expression `e` is of the kind `targets` names."""
+    words = len(e.text.split())
+    return {
+        "position": e.form == "position" and words == 3,
+        "longer-position": e.form == "position" and words > 3 and e.unique,
+        "relation": e.form == "relation" and e.unique,
+        "next-to": e.form == "next_to" and e.unique,
+        "nothing-passes": not e.unique,
+    }[targets]
+
+
+def loop(n: int, calls: int, mode: str, targets: str) -> None:
     """The calls themselves (run under valgrind)."""
     sys.path.insert(0, str(Path(__file__).parent))
     from peers import scene
@@ -37,8 +62,10 @@ def loop(n: int, calls: int, mode: str) -> None:
         (s, b, labels, t)
         for s, (b, labels) in enumerate(scenes)
         for t in range(n)
-        if (e := refexp.describe(b, labels, t)).form == "position" and len(e.text.split()) == 3
+        if chosen(refexp.describe(b, labels, t), targets)
     ]
+    if not jobs:
+        raise SystemExit(f"no target of the kind {targets!r} at N = {n}")
     prepared = [refexp.Scene(b, labels) for b, labels in scenes]
     for k in range(calls):
         s, b, labels, t = jobs[k % len(jobs)]
@@ -48,14 +75,16 @@ def loop(n: int, calls: int, mode: str) -> None:
             prepared[s].describe(t)
 
 
-def counted(n: int, calls: int, mode: str) -> int:
+def counted(n: int, calls: int, mode: str, targets: str) -> int:
     """Instructions of the program's main for `calls` calls."""
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "callgrind.out"
         subprocess.run(
             ["valgrind", "--tool=callgrind", f"--callgrind-out-file={out}", sys.executable,
-             __file__, "--loop", mode, "--n", str(n), "--calls", str(calls)],
+             __file__, "--loop", mode, "--n", str(n), "--calls", str(calls),
+             "--targets", targets],
             check=True, capture_output=True,
+            env={**os.environ, "PYTHONHASHSEED": "0", "OPENBLAS_NUM_THREADS": "1"},
         )  # fmt: skip
         text = subprocess.run(
             ["callgrind_annotate", "--inclusive=yes", str(out)],
@@ -74,14 +103,18 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=20, help="objects per scene")
     ap.add_argument("--calls", type=int, default=3000)
+    ap.add_argument("--targets", choices=TARGETS, default="position",
+                    help="which targets are described (see above)")  # fmt: skip
     ap.add_argument("--loop", choices=MODES, help=argparse.SUPPRESS)
     a = ap.parse_args()
     if a.loop:
-        loop(a.n, a.calls, a.loop)
+        loop(a.n, a.calls, a.loop, a.targets)
         return
     for mode in MODES:
-        per_call = (counted(a.n, a.calls, mode) - counted(a.n, 0, mode)) / a.calls
-        print(f"{mode} N={a.n}: {per_call / 1e3:.1f}k instructions per call", flush=True)
+        counts = [counted(a.n, calls, mode, a.targets) for calls in (a.calls, 0)]
+        per_call = (counts[0] - counts[1]) / a.calls
+        print(f"{mode} N={a.n} {a.targets}: {per_call / 1e3:.1f}k instructions per call",
+              flush=True)  # fmt: skip
 
 
 if __name__ == "__main__":
