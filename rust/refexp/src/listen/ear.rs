@@ -133,7 +133,7 @@ const _: () = assert!(Axis::Size as usize + 1 == AXES);
 type Order = Rc<[Entry]>;
 
 /// The objects a reference phrase means for the soft and the strict listener.
-type Meant = (Vec<usize>, Vec<usize>);
+pub type Meant = (Vec<usize>, Vec<usize>);
 
 impl<'a, N: Presences> Ear<'a, N> {
     /// A listener of `scene` hearing as `hearing`, its soft side with `nets` (None: the
@@ -233,7 +233,7 @@ impl<N: Presences> Ear<'_, N> {
 
     /// The objects a reference phrase means, for the soft and the strict listener: the one
     /// it singles out when it does, else every candidate that fits it at all.
-    pub fn references(&self, phrase: &Phrase) -> (Vec<usize>, Vec<usize>) {
+    pub fn references(&self, phrase: &Phrase) -> Rc<Meant> {
         let found = self
             .memo
             .references
@@ -249,7 +249,7 @@ impl<N: Presences> Ear<'_, N> {
                 m
             }
         };
-        (meant.0.clone(), meant.1.clone())
+        meant
     }
 
     fn find_references(&self, phrase: &Phrase) -> (Vec<usize>, Vec<usize>) {
@@ -308,29 +308,30 @@ impl<N: Presences> Ear<'_, N> {
                 relations,
                 reference,
             } => {
-                let (soft_refs, strict_refs) = self.references(reference);
+                let meant = self.references(reference);
+                let (soft_refs, strict_refs) = (&meant.0, &meant.1);
                 let soft = if soft {
                     let camera: Vec<Relation> = relations
                         .iter()
                         .map(|r| r.in_frame(self.hearing.frame))
                         .collect();
-                    self.soft_relations(candidates, &camera, &soft_refs)
+                    self.soft_relations(candidates, &camera, soft_refs)
                 } else {
                     Vec::new()
                 };
                 (
                     soft,
-                    self.strict_relations(candidates, relations, &strict_refs),
+                    self.strict_relations(candidates, relations, strict_refs),
                 )
             }
             Qualifier::Nearest(l) | Qualifier::Farthest(l) => {
                 let far = matches!(q, Qualifier::Farthest(_));
                 match l {
                     Landmark::Object(ph) => {
-                        let (s, t) = self.references(ph);
+                        let meant = self.references(ph);
                         (
-                            to_objects(scene, candidates, &s, far).0,
-                            to_objects(scene, candidates, &t, far).1,
+                            to_objects(scene, candidates, &meant.0, far).0,
+                            to_objects(scene, candidates, &meant.1, far).1,
                         )
                     }
                     Landmark::Person(p) => {
@@ -341,10 +342,10 @@ impl<N: Presences> Ear<'_, N> {
                 }
             }
             Qualifier::Between(a, b) => {
-                let ((sa, ta), (sb, tb)) = (self.references(a), self.references(b));
+                let (ma, mb) = (self.references(a), self.references(b));
                 (
-                    between(scene, candidates, &sa, &sb).0,
-                    between(scene, candidates, &ta, &tb).1,
+                    between(scene, candidates, &ma.0, &mb.0).0,
+                    between(scene, candidates, &ma.1, &mb.1).1,
                 )
             }
         }

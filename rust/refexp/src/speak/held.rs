@@ -86,7 +86,8 @@ pub fn check<N: Networks>(
         let objects: Vec<usize> = ear
             .references(r)
             .0
-            .into_iter()
+            .iter()
+            .copied()
             .filter(|&v| v != t && !grounded.contains(&v))
             .collect();
         let v = match e.form {
