@@ -54,10 +54,7 @@ pub const MAX_PAIRS: usize = 2_000_000;
 pub fn check_budget(scene: &Scene, target: Option<usize>) -> Result<()> {
     let n = scene.len();
     let subjects = match target {
-        Some(t) => {
-            let c = scene.class(t);
-            scene.classes().iter().filter(|&&k| k == c).count()
-        }
+        Some(t) => scene.members(scene.class(t)).len(),
         None => n,
     };
     let pairs = subjects.saturating_mul(n - 1);

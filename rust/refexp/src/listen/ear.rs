@@ -252,7 +252,7 @@ impl<N: Presences> Ear<'_, N> {
         meant
     }
 
-    fn find_references(&self, phrase: &Phrase) -> (Vec<usize>, Vec<usize>) {
+    fn find_references(&self, phrase: &Phrase) -> Meant {
         let s = self.hear(phrase);
         if phrase.qualifiers.is_empty() {
             let all: Vec<usize> = s.soft.iter().map(|e| e.0).collect();

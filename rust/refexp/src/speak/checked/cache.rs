@@ -39,7 +39,7 @@ impl<N: Networks> Cache<'_, N> {
             self.nets.presences(self.scene, &pairs, &mut p);
             p
         });
-        Some(row[if v > o { v - 1 } else { v }])
+        Some(row[row_at(o, v)])
     }
 
     /// p(r) of "o r v" when `o` is a member (and not `v`) and it is known: its row computed,
@@ -49,13 +49,22 @@ impl<N: Networks> Cache<'_, N> {
             return Known::Other;
         };
         if let Some(row) = self.rows[m].get() {
-            return Known::Is(row[if v > o { v - 1 } else { v }]);
+            return Known::Is(row[row_at(o, v)]);
         }
         let slot = m * self.scene.len() + v;
         match table[slot] {
             Some(p) => Known::Is(p),
             None => Known::Missing(slot),
         }
+    }
+}
+
+/// Where object `v` is in member `o`'s row (every object but `o`, in order).
+fn row_at(o: usize, v: usize) -> usize {
+    if v > o {
+        v - 1
+    } else {
+        v
     }
 }
 
