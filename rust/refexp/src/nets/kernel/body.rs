@@ -60,58 +60,89 @@ pub fn candidates<S: Simd>(
     q: Query,
     out: &mut Vec<Candidate>,
 ) {
-    let (i, mask, scored) = (q.subject, q.mask, q.scored);
+    let i = q.subject;
     let n = boxes.len();
     let lanes = S::LANES;
-    let b = e.rin.width;
-    e.rpn.target_with(s, &boxes[i], 0, &mut w.rpn_target);
-    for r in Relation::ALL {
-        if mask & (1 << r.index()) != 0 {
-            let dst = &mut w.rin_target[r.index() * b..(r.index() + 1) * b];
-            e.rin.target_with(s, &boxes[i], r.index(), dst);
-        }
-    }
     let start = out.len();
     let block = COUNT * lanes;
     if row(s, e, boxes, w, i) {
         for (k, p) in w.rows[i].chunks_exact(block).enumerate() {
-            push_block(p, lanes, k * lanes, n, q, out);
+            push_block(s, p, k * lanes, n, q, out);
         }
     } else {
         // Blocks of consecutive references j0..j0 + LANES (the pair (i, i) and the padding
         // are computed and dropped): the first layer is one vector add per unit.
+        e.rpn.target_with(s, &boxes[i], 0, &mut w.rpn_target);
         for j0 in (0..n).step_by(lanes) {
             let p = row_block(s, e, w, j0);
-            push_block(p, lanes, j0, n, q, out);
+            push_block(s, p, j0, n, q, out);
         }
     }
-    if scored {
+    if q.scored {
+        // RIN's target parts for the relations found only.
+        let found = out[start..]
+            .iter()
+            .fold(0u8, |m, c| m | (1 << c.relation.index()));
+        rin_targets(s, e, &boxes[i], found, w);
         score_packed(s, e, w, i, n, &mut out[start..]);
     }
 }
 
-/// The candidates of `q.subject` among references `j0..j0 + lanes` (below `n`), from their
-/// presences `p` (`[relation][lane]`, as [`row_block`] gives them).
+/// RIN's target parts of subject box `bx` for each relation in `mask`, into `w.rin_target`
+/// (row r for relation r).
 #[inline(always)]
-fn push_block(p: &[f32], lanes: usize, j0: usize, n: usize, q: Query, out: &mut Vec<Candidate>) {
-    // Room for the most a block can give: one growth per block at most, not one per doubling
-    // from empty.
-    out.reserve(lanes.min(n - j0) * COUNT);
-    for l in 0..lanes.min(n - j0) {
-        let ref_j = j0 + l;
-        if ref_j == q.subject {
+fn rin_targets<S: Simd>(s: S, e: &Engine, bx: &BoxXywh, mask: u8, w: &mut Work) {
+    let b = e.rin.width;
+    for r in Relation::ALL {
+        if mask & (1 << r.index()) != 0 {
+            let dst = &mut w.rin_target[r.index() * b..(r.index() + 1) * b];
+            e.rin.target_with(s, bx, r.index(), dst);
+        }
+    }
+}
+
+/// The candidates of `q.subject` among references `j0..j0 + LANES` (below `n`), from their
+/// presences `p` (`[relation][lane]`, as [`row_block`] gives them), in order of reference,
+/// then relation: each relation's lanes above the threshold found by one vector compare.
+#[inline(always)]
+fn push_block<S: Simd>(s: S, p: &[f32], j0: usize, n: usize, q: Query, out: &mut Vec<Candidate>) {
+    let lanes = S::LANES;
+    let used = lanes.min(n - j0);
+    // The lanes that are references: below n, and not the subject.
+    let mut refs = (1u32 << used) - 1;
+    if (j0..j0 + used).contains(&q.subject) {
+        refs &= !(1 << (q.subject - j0));
+    }
+    let th = s.splat(q.threshold);
+    // Bit r of `passing[l]`: relation r is a candidate with reference j0 + l.
+    let mut passing = [0u8; MAX_LANES];
+    let mut any = 0u32;
+    for r in 0..COUNT {
+        if q.mask & (1 << r) == 0 {
             continue;
         }
-        for r in Relation::ALL {
-            let pr = p[r.index() * lanes + l];
-            if q.mask & (1 << r.index()) != 0 && pr > q.threshold {
-                out.push(Candidate {
-                    relation: r,
-                    reference: ref_j,
-                    presence: pr,
-                    informativeness: f32::NAN,
-                });
-            }
+        let mut m = s.gt_mask(s.load(&p[r * lanes..]), th) & refs;
+        any |= m;
+        while m != 0 {
+            passing[m.trailing_zeros() as usize] |= 1 << r;
+            m &= m - 1;
+        }
+    }
+    // Room for the most this block gives: one growth per block at most.
+    out.reserve(any.count_ones() as usize * COUNT);
+    while any != 0 {
+        let l = any.trailing_zeros() as usize;
+        any &= any - 1;
+        let mut rels = passing[l];
+        while rels != 0 {
+            let r = rels.trailing_zeros() as usize;
+            rels &= rels - 1;
+            out.push(Candidate {
+                relation: Relation::ALL[r],
+                reference: j0 + l,
+                presence: p[r * lanes + l],
+                informativeness: f32::NAN,
+            });
         }
     }
 }
@@ -203,14 +234,8 @@ pub fn score<S: Simd>(
     i: usize,
     cands: &mut [Candidate],
 ) {
-    let b = e.rin.width;
     let mask = cands.iter().fold(0u8, |m, c| m | (1 << c.relation.index()));
-    for r in Relation::ALL {
-        if mask & (1 << r.index()) != 0 {
-            let dst = &mut w.rin_target[r.index() * b..(r.index() + 1) * b];
-            e.rin.target_with(s, &boxes[i], r.index(), dst);
-        }
-    }
+    rin_targets(s, e, &boxes[i], mask, w);
     score_packed(s, e, w, i, boxes.len(), cands);
 }
 
@@ -221,8 +246,11 @@ fn row_block<'a, S: Simd>(s: S, e: &Engine, w: &'a mut Work, j0: usize) -> &'a [
     let lanes = S::LANES;
     let pre = &mut w.scratch[..e.rpn.width * lanes];
     let relu = e.rpn.first == Activation::Relu;
-    for (u, (row, t)) in pre.chunks_exact_mut(lanes).zip(&w.rpn_target).enumerate() {
-        let v = s.add(s.splat(*t), s.load(&w.rpn_ref_t[u * w.padded + j0..]));
+    // Unit u's references j0.. start at `u * padded + j0` (a multiple of LANES within each
+    // unit's `padded` objects, so every chunk holds a whole block).
+    let units = w.rpn_ref_t[j0..].chunks(w.padded);
+    for ((row, t), refs) in pre.chunks_exact_mut(lanes).zip(&w.rpn_target).zip(units) {
+        let v = s.add(s.splat(*t), s.load(refs));
         s.store(if relu { s.max(v, s.splat(0.0)) } else { v }, row);
     }
     if relu {

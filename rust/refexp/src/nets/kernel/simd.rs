@@ -25,6 +25,8 @@ pub(in crate::nets::kernel) trait Simd: Copy {
     fn pow2_of_rounded(self, t: Self::V) -> Self::V;
     /// Scalar `a * b + c`, rounded as [`Simd::madd`] is.
     fn madd1(self, a: f32, b: f32, c: f32) -> f32;
+    /// Bit `l` set where lane `l` of `a` is greater than that of `b` (false for NaN).
+    fn gt_mask(self, a: Self::V, b: Self::V) -> u32;
 }
 
 pub(in crate::nets::kernel) const MAGIC: f32 = 12_582_912.0; // 1.5 * 2^23: adding it rounds to an integer

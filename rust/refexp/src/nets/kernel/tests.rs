@@ -47,6 +47,44 @@ fn exp_is_accurate_on_every_path() {
     }
 }
 
+fn check_gt_mask<S: Simd>(s: S) {
+    let vals = [
+        f32::NAN,
+        -1.0,
+        -0.0,
+        0.0,
+        0.5,
+        0.5000001,
+        0.4999999,
+        f32::INFINITY,
+        f32::NEG_INFINITY,
+    ];
+    let mut a = [0.0f32; MAX_LANES];
+    for start in 0..vals.len() {
+        for (l, x) in a.iter_mut().enumerate().take(S::LANES) {
+            *x = vals[(start + l * 5) % vals.len()];
+        }
+        for th in [0.5f32, 0.0, -0.0, f32::NAN] {
+            let want = (0..S::LANES).fold(0u32, |m, l| m | (u32::from(a[l] > th) << l));
+            assert_eq!(s.gt_mask(s.load(&a), s.splat(th)), want, "{a:?} > {th}");
+        }
+    }
+}
+
+#[test]
+fn gt_mask_is_the_scalar_comparison_on_every_path() {
+    check_gt_mask(Portable);
+    #[cfg(target_arch = "x86_64")]
+    {
+        if let Some(t) = isa::avx2::Avx2::new() {
+            check_gt_mask(t);
+        }
+        if let Some(t) = isa::avx512::Avx512::new() {
+            check_gt_mask(t);
+        }
+    }
+}
+
 #[test]
 fn memory_of_another_scene_gives_this_scenes_numbers() {
     let model = crate::nets::model::tests::toy_model();

@@ -35,5 +35,15 @@ simd_impl!(
     _mm256_sub_epi32,
     _mm256_add_epi32,
     _mm256_set1_epi32,
-    _mm256_slli_epi32
+    _mm256_slli_epi32,
+    gt_mask
 );
+
+/// Lanes of `a` greater than those of `b` (ordered: false for NaN), as bits.
+///
+/// # Safety
+/// The CPU must have AVX (as an [`Avx2`] token shows).
+#[inline(always)]
+unsafe fn gt_mask(a: __m256, b: __m256) -> u32 {
+    _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_GT_OQ>(a, b)) as u32
+}

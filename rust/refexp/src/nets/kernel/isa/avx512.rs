@@ -35,5 +35,15 @@ simd_impl!(
     _mm512_sub_epi32,
     _mm512_add_epi32,
     _mm512_set1_epi32,
-    _mm512_slli_epi32
+    _mm512_slli_epi32,
+    gt_mask
 );
+
+/// Lanes of `a` greater than those of `b` (ordered: false for NaN), as bits.
+///
+/// # Safety
+/// The CPU must have AVX-512F (as an [`Avx512`] token shows).
+#[inline(always)]
+unsafe fn gt_mask(a: __m512, b: __m512) -> u32 {
+    _mm512_cmp_ps_mask::<_CMP_GT_OQ>(a, b) as u32
+}

@@ -61,4 +61,8 @@ impl Simd for Portable {
     fn madd1(self, a: f32, b: f32, c: f32) -> f32 {
         a * b + c
     }
+    #[inline(always)]
+    fn gt_mask(self, a: Arr, b: Arr) -> u32 {
+        (0..8).fold(0, |m, l| m | (u32::from(a[l] > b[l]) << l))
+    }
 }
