@@ -62,10 +62,10 @@ def test_a_detections_scene_file_is_read_back() -> None:
 
 
 def test_the_documented_working_memory_is_the_measured_one() -> None:
-    # The figure is checked by the core's test `working_memory_grows_by_528_bytes_per_object`.
-    assert "528 bytes per object" in (REPO / "docs" / "performance.md").read_text()
+    # The figure is checked by the core's test `working_memory_grows_by_400_bytes_per_object`.
+    assert "400 bytes per object" in (REPO / "docs" / "performance.md").read_text()
     core = (REPO / "rust/refexp/src/nets/kernel/tests.rs").read_text()
-    assert "assert_eq!((large - small) / 32, 528);" in core
+    assert "assert_eq!((large - small) / 32, 400);" in core
 
 
 def test_describe_all_is_parallel_only_where_the_docs_say() -> None:

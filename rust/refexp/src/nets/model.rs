@@ -184,7 +184,7 @@ impl Networks for Model {
     }
 
     /// Reuses one [`Work`] per thread, so a call allocates nothing for the networks once the
-    /// thread has seen a scene as large (the memory is kept: 528 bytes per object with the
+    /// thread has seen a scene as large (the memory is kept: 400 bytes per object with the
     /// paper's layer sizes), and a scene's parts (and, up to [`super::kernel::ROW_OBJECTS`]
     /// objects, its RPN rows and RIN scores) are computed once however many calls ask.
     fn with_work<R>(&self, scene: &Scene, f: impl FnOnce(&mut Work) -> R) -> R {

@@ -3,16 +3,28 @@
 use super::*;
 use crate::nets::mlp::Activation;
 
+/// RPN's reference parts of every object, `[unit][object]` (`w.rpn_ref_t`), computed with the
+/// objects across the lanes: each number is `Net::reference_with`'s (the same multiply-adds
+/// in the same order), and the padding objects are zeros.
 #[inline(always)]
 pub fn references<S: Simd>(s: S, e: &Engine, boxes: &[BoxXywh], w: &mut Work) {
-    let a = e.rpn.width;
-    for (k, bx) in boxes.iter().enumerate() {
-        e.rpn
-            .reference_with(s, bx, &mut w.rpn_ref[k * a..(k + 1) * a]);
-    }
-    for (k, row) in w.rpn_ref.chunks_exact(a).enumerate() {
-        for (u, v) in row.iter().enumerate() {
-            w.rpn_ref_t[u * w.padded + k] = *v;
+    let (a, lanes, padded) = (e.rpn.width, S::LANES, w.padded);
+    let cols = &e.rpn.reference_cols;
+    for k0 in (0..padded).step_by(lanes) {
+        // The block's coordinates, one vector per coordinate (zeros past the last object).
+        let mut xs = [[0.0f32; MAX_LANES]; 4];
+        for (l, bx) in boxes.iter().skip(k0).take(lanes).enumerate() {
+            for (c, x) in xs.iter_mut().enumerate() {
+                x[l] = bx[c];
+            }
+        }
+        let xv: [S::V; 4] = std::array::from_fn(|c| s.load(&xs[c]));
+        for (u, row) in w.rpn_ref_t.chunks_exact_mut(padded).enumerate().take(a) {
+            let mut acc = s.splat(0.0);
+            for (c, x) in xv.iter().enumerate() {
+                acc = s.madd(s.splat(cols[c * a + u]), *x, acc);
+            }
+            s.store(acc, &mut row[k0..]);
         }
     }
 }
@@ -339,7 +351,6 @@ pub fn presence_of<S: Simd>(
         }
         k = end;
     }
-    let own: [usize; MAX_LANES] = std::array::from_fn(|l| l);
     for block in rest.chunks(lanes) {
         let used = block.len();
         let mut refs = [0usize; MAX_LANES];
@@ -349,8 +360,13 @@ pub fn presence_of<S: Simd>(
             let dst = &mut w.lane_targets[l * a..(l + 1) * a];
             e.rpn.target_with(s, &boxes[i], 0, dst);
         }
+        // The first layer's sums, each reference's part read from the transposed table.
         let pre = &mut w.scratch[..a * lanes];
-        fill_pairs(pre, lanes, a, &own, &w.lane_targets, &refs, &w.rpn_ref);
+        for (l, t) in w.lane_targets.chunks_exact(a).take(lanes).enumerate() {
+            for (k, (tv, unit)) in t.iter().zip(w.rpn_ref_t.chunks_exact(w.padded)).enumerate() {
+                pre[k * lanes + l] = tv + unit[refs[l]];
+            }
+        }
         let p = e.rpn.eval_filled(s, &mut w.scratch);
         for (l, &k) in block.iter().enumerate() {
             out[base + k] = std::array::from_fn(|r| p[r * lanes + l]);

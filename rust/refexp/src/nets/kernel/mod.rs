@@ -173,8 +173,7 @@ impl PartialEq for Engine {
 /// Per-scene reference parts `R[j]` of both networks, and working memory. Reuse one per thread.
 #[derive(Clone, Debug, Default)]
 pub struct Work {
-    rpn_ref: Vec<f32>,
-    /// `rpn_ref` transposed, `[unit][object]`, objects padded to a multiple of
+    /// RPN's reference parts `R[j]`, `[unit][object]`, objects padded to a multiple of
     /// [`MAX_LANES`] with zeros.
     rpn_ref_t: Vec<f32>,
     padded: usize,
@@ -211,11 +210,10 @@ pub struct Work {
 
 impl Work {
     /// The bytes this working memory holds (docs/performance.md quotes the part that grows
-    /// with the scene: 528 bytes per object with the paper's layer sizes, and the RPN rows
+    /// with the scene: 400 bytes per object with the paper's layer sizes, and the RPN rows
     /// and RIN scores kept, 24 bytes per pair each).
     pub fn bytes(&self) -> usize {
-        let floats = self.rpn_ref.len()
-            + self.rpn_ref_t.len()
+        let floats = self.rpn_ref_t.len()
             + self.rin_ref.len()
             + self.rpn_target.len()
             + self.rin_target.len()
@@ -271,7 +269,6 @@ impl Engine {
         w.boxes.clear();
         w.boxes.extend_from_slice(boxes);
         let (a, b) = (self.rpn.width, self.rin.width);
-        w.rpn_ref.resize(boxes.len() * a, 0.0);
         w.padded = boxes.len().div_ceil(MAX_LANES) * MAX_LANES;
         w.rpn_ref_t.clear();
         w.rpn_ref_t.resize(w.padded * a, 0.0);

@@ -3,13 +3,13 @@
 use super::*;
 
 #[test]
-fn working_memory_grows_by_528_bytes_per_object_with_the_papers_sizes() {
+fn working_memory_grows_by_400_bytes_per_object_with_the_papers_sizes() {
     let m = crate::nets::model::tests::toy_model();
     let boxes = crate::nets::model::tests::random_boxes(64, 1);
     let e = m.engine();
     let small = e.work_on(Isa::Portable, &boxes[..32]).bytes();
     let large = e.work_on(Isa::Portable, &boxes).bytes();
-    assert_eq!((large - small) / 32, 528);
+    assert_eq!((large - small) / 32, 400);
 }
 use crate::nets::kernel::simd::exp;
 
