@@ -258,12 +258,18 @@ fn row_block<'a, S: Simd>(s: S, e: &Engine, w: &'a mut Work, j0: usize) -> &'a [
     let lanes = S::LANES;
     let pre = &mut w.scratch[..e.rpn.width * lanes];
     let relu = e.rpn.first == Activation::Relu;
-    // Unit u's references j0.. start at `u * padded + j0` (a multiple of LANES within each
-    // unit's `padded` objects, so every chunk holds a whole block).
-    let units = w.rpn_ref_t[j0..].chunks(w.padded);
-    for ((row, t), refs) in pre.chunks_exact_mut(lanes).zip(&w.rpn_target).zip(units) {
-        let v = s.add(s.splat(*t), s.load(refs));
-        s.store(if relu { s.max(v, s.splat(0.0)) } else { v }, row);
+    // Unit u's references j0..j0 + LANES (j0 is a multiple of LANES below `padded`).
+    let units = w.rpn_ref_t.chunks_exact(w.padded);
+    let rows = pre.chunks_exact_mut(lanes).zip(&w.rpn_target).zip(units);
+    if relu {
+        let zero = s.splat(0.0);
+        for ((row, t), unit) in rows {
+            s.store(s.max(s.add(s.splat(*t), s.load(&unit[j0..])), zero), row);
+        }
+    } else {
+        for ((row, t), unit) in rows {
+            s.store(s.add(s.splat(*t), s.load(&unit[j0..])), row);
+        }
     }
     if relu {
         e.rpn.eval_activated(s, &mut w.scratch)

@@ -121,32 +121,48 @@ impl Net {
     /// `out = bias[which] + sum_c target_cols[c] * b[c]`, in that order.
     #[inline(always)]
     pub(super) fn target_with<S: Simd>(&self, s: S, b: &BoxXywh, which: usize, out: &mut [f32]) {
-        let out = &mut out[..self.width];
-        out.copy_from_slice(&self.biases[which]);
-        self.add_box(s, &self.target_cols, b, out);
+        self.box_part(s, &self.target_cols, b, Some(&self.biases[which]), out);
     }
 
     /// `out = sum_c reference_cols[c] * b[c]`, in that order.
     #[inline(always)]
     pub(super) fn reference_with<S: Simd>(&self, s: S, b: &BoxXywh, out: &mut [f32]) {
-        let out = &mut out[..self.width];
-        out.fill(0.0);
-        self.add_box(s, &self.reference_cols, b, out);
+        self.box_part(s, &self.reference_cols, b, None, out);
     }
 
-    /// `out += sum_c cols[c] * b[c]`, one coordinate after the other, units in vectors.
+    /// `out = start + sum_c cols[c] * b[c]` (`start` zero when `None`), one multiply-add per
+    /// coordinate in order, units in vectors and each vector kept in a register through the
+    /// four.
     #[inline(always)]
-    pub(super) fn add_box<S: Simd>(&self, s: S, cols: &[f32], b: &BoxXywh, out: &mut [f32]) {
-        let l = S::LANES;
-        let whole = self.width / l * l;
-        for (c, col) in cols.chunks_exact(self.width).enumerate() {
-            let bc = s.splat(b[c]);
-            for (y, w) in out[..whole].chunks_exact_mut(l).zip(col.chunks_exact(l)) {
-                s.store(s.madd(s.load(w), bc, s.load(y)), y);
+    fn box_part<S: Simd>(
+        &self,
+        s: S,
+        cols: &[f32],
+        b: &BoxXywh,
+        start: Option<&[f32]>,
+        out: &mut [f32],
+    ) {
+        let (l, wd) = (S::LANES, self.width);
+        let out = &mut out[..wd];
+        let whole = wd / l * l;
+        let col: [&[f32]; 4] = std::array::from_fn(|c| &cols[c * wd..(c + 1) * wd]);
+        let bv: [S::V; 4] = std::array::from_fn(|c| s.splat(b[c]));
+        for u in (0..whole).step_by(l) {
+            let mut acc = match start {
+                Some(st) => s.load(&st[u..]),
+                None => s.splat(0.0),
+            };
+            for c in 0..4 {
+                acc = s.madd(s.load(&col[c][u..]), bv[c], acc);
             }
-            for (y, w) in out[whole..].iter_mut().zip(&col[whole..]) {
-                *y = s.madd1(*w, b[c], *y);
+            s.store(acc, &mut out[u..]);
+        }
+        for u in whole..wd {
+            let mut acc = start.map_or(0.0, |st| st[u]);
+            for c in 0..4 {
+                acc = s.madd1(col[c][u], b[c], acc);
             }
+            out[u] = acc;
         }
     }
 
