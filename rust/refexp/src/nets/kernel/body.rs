@@ -41,22 +41,36 @@ pub fn rin_references<S: Simd>(s: S, e: &Engine, boxes: &[BoxXywh], w: &mut Work
     w.rin_ready = true;
 }
 
-/// Writes `pre[unit][lane] = t_rows[t_idx[lane]][unit] + r_rows[r_idx[lane]][unit]`.
+/// Writes `pre[unit][lane] = t_rows[t_idx[lane]][unit] + r_rows[r_idx[lane]][unit]`: each
+/// lane's sums in vectors of units, written transposed.
 #[inline(always)]
-fn fill_pairs(
+fn fill_pairs<S: Simd>(
+    s: S,
     pre: &mut [f32],
-    lanes: usize,
     width: usize,
     t_idx: &[usize; MAX_LANES],
     t_rows: &[f32],
     r_idx: &[usize; MAX_LANES],
     r_rows: &[f32],
 ) {
+    let lanes = S::LANES;
+    let whole = width / lanes * lanes;
+    let (mut t, mut r): ([&[f32]; MAX_LANES], [&[f32]; MAX_LANES]) =
+        ([&[]; MAX_LANES], [&[]; MAX_LANES]);
     for l in 0..lanes {
-        let t = &t_rows[t_idx[l] * width..][..width];
-        let r = &r_rows[r_idx[l] * width..][..width];
-        for (k, (tv, rv)) in t.iter().zip(r).enumerate() {
-            pre[k * lanes + l] = tv + rv;
+        t[l] = &t_rows[t_idx[l] * width..(t_idx[l] + 1) * width];
+        r[l] = &r_rows[r_idx[l] * width..(r_idx[l] + 1) * width];
+    }
+    let mut rows = [s.splat(0.0); MAX_LANES];
+    for k0 in (0..whole).step_by(lanes) {
+        for (l, row) in rows.iter_mut().enumerate().take(lanes) {
+            *row = s.add(s.load(&t[l][k0..]), s.load(&r[l][k0..]));
+        }
+        s.store_transposed(&rows[..lanes], &mut pre[k0 * lanes..], lanes);
+    }
+    for l in 0..lanes {
+        for k in whole..width {
+            pre[k * lanes + l] = t[l][k] + r[l][k];
         }
     }
 }
@@ -223,17 +237,11 @@ fn rin_block<S: Simd>(s: S, e: &Engine, w: &mut Work, block: &[Candidate]) -> [f
         refs[l] = c.reference;
     }
     let pre = &mut w.scratch[..e.rin.width * lanes];
-    fill_pairs(
-        pre,
-        lanes,
-        e.rin.width,
-        &rel,
-        &w.rin_target,
-        &refs,
-        &w.rin_ref,
-    );
+    fill_pairs(s, pre, e.rin.width, &rel, &w.rin_target, &refs, &w.rin_ref);
     let c = e.rin.eval_filled(s, &mut w.scratch);
-    std::array::from_fn(|l| if l < used { c[l] } else { 0.0 })
+    let mut v = [0.0; MAX_LANES];
+    v[..used].copy_from_slice(&c[..used]);
+    v
 }
 
 /// RIN for candidates of subject `i` listed earlier without scores.
@@ -417,8 +425,8 @@ fn run_pairs<S: Simd>(
         let used = (count - k0).min(lanes);
         let idx: [usize; MAX_LANES] = std::array::from_fn(|l| k0 + if l < used { l } else { 0 });
         fill_pairs(
+            s,
             &mut scratch[..net.width * lanes],
-            lanes,
             net.width,
             &idx,
             t,

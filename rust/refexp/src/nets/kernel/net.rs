@@ -145,7 +145,8 @@ impl Net {
         let (l, wd) = (S::LANES, self.width);
         let out = &mut out[..wd];
         let whole = wd / l * l;
-        let col: [&[f32]; 4] = std::array::from_fn(|c| &cols[c * wd..(c + 1) * wd]);
+        let (c01, c23) = cols[..4 * wd].split_at(2 * wd);
+        let col = [&c01[..wd], &c01[wd..], &c23[..wd], &c23[wd..]];
         let bv: [S::V; 4] = std::array::from_fn(|c| s.splat(b[c]));
         for u in (0..whole).step_by(l) {
             let mut acc = match start {

@@ -27,6 +27,31 @@ pub(in crate::nets::kernel) trait Simd: Copy {
     fn madd1(self, a: f32, b: f32, c: f32) -> f32;
     /// Bit `l` set where lane `l` of `a` is greater than that of `b` (false for NaN).
     fn gt_mask(self, a: Self::V, b: Self::V) -> u32;
+    /// Writes `LANES` vectors transposed: `out[u * stride + l]` = lane `u` of `rows[l]`.
+    fn store_transposed(self, rows: &[Self::V], out: &mut [f32], stride: usize);
+}
+
+/// [`Simd::store_transposed`] through memory (for paths without a shuffle network): the rows
+/// stored, then each unit's lanes gathered into its row of `out`.
+#[inline(always)]
+pub(in crate::nets::kernel) fn store_transposed_lanes<S: Simd>(
+    s: S,
+    rows: &[S::V],
+    out: &mut [f32],
+    stride: usize,
+) {
+    const M: usize = super::MAX_LANES;
+    let lanes = S::LANES.min(M);
+    let mut tmp = [[0.0f32; M]; M];
+    for (row, t) in rows.iter().zip(tmp.iter_mut()).take(lanes) {
+        s.store(*row, t);
+    }
+    for u in 0..lanes {
+        let dst = &mut out[u * stride..u * stride + lanes];
+        for (l, d) in dst.iter_mut().enumerate() {
+            *d = tmp[l][u];
+        }
+    }
 }
 
 pub(in crate::nets::kernel) const MAGIC: f32 = 12_582_912.0; // 1.5 * 2^23: adding it rounds to an integer

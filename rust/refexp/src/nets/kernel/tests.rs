@@ -71,6 +71,38 @@ fn check_gt_mask<S: Simd>(s: S) {
     }
 }
 
+fn check_store_transposed<S: Simd>(s: S) {
+    let lanes = S::LANES;
+    let mut src = [0.0f32; MAX_LANES * MAX_LANES];
+    for (k, v) in src.iter_mut().enumerate() {
+        *v = k as f32 * 0.5 - 3.0;
+    }
+    let rows: Vec<S::V> = (0..lanes).map(|l| s.load(&src[l * lanes..])).collect();
+    for stride in [lanes, lanes + 3] {
+        let mut out = vec![f32::NAN; (lanes - 1) * stride + lanes];
+        s.store_transposed(&rows, &mut out, stride);
+        for l in 0..lanes {
+            for u in 0..lanes {
+                assert_eq!(out[u * stride + l], src[l * lanes + u], "lane {l} unit {u}");
+            }
+        }
+    }
+}
+
+#[test]
+fn store_transposed_transposes_on_every_path() {
+    check_store_transposed(Portable);
+    #[cfg(target_arch = "x86_64")]
+    {
+        if let Some(t) = isa::avx2::Avx2::new() {
+            check_store_transposed(t);
+        }
+        if let Some(t) = isa::avx512::Avx512::new() {
+            check_store_transposed(t);
+        }
+    }
+}
+
 #[test]
 fn gt_mask_is_the_scalar_comparison_on_every_path() {
     check_gt_mask(Portable);

@@ -2,7 +2,7 @@
 
 use std::arch::x86_64::*;
 
-use super::super::simd::{Simd, MAGIC};
+use super::super::simd::{store_transposed_lanes, Simd, MAGIC};
 use super::super::Isa;
 use super::x86::simd_impl;
 
@@ -36,7 +36,8 @@ simd_impl!(
     _mm512_add_epi32,
     _mm512_set1_epi32,
     _mm512_slli_epi32,
-    gt_mask
+    gt_mask,
+    store_transposed_lanes
 );
 
 /// Lanes of `a` greater than those of `b` (ordered: false for NaN), as bits.

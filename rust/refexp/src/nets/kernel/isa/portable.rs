@@ -1,6 +1,6 @@
 //! The portable path: any CPU.
 
-use super::super::simd::{pow2_bits, Simd};
+use super::super::simd::{pow2_bits, store_transposed_lanes, Simd};
 
 /// Any CPU: eight lanes as an array (the compiler vectorises what it can).
 #[derive(Clone, Copy)]
@@ -64,5 +64,9 @@ impl Simd for Portable {
     #[inline(always)]
     fn gt_mask(self, a: Arr, b: Arr) -> u32 {
         (0..8).fold(0, |m, l| m | (u32::from(a[l] > b[l]) << l))
+    }
+    #[inline(always)]
+    fn store_transposed(self, rows: &[Arr], out: &mut [f32], stride: usize) {
+        store_transposed_lanes(self, rows, out, stride)
     }
 }

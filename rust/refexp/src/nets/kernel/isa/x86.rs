@@ -6,7 +6,7 @@ macro_rules! simd_impl {
     ($token:ty, $lanes:literal, $v:ty, $vi:ty, $set1:ident, $loadu:ident, $storeu:ident,
      $add:ident, $sub:ident, $mul:ident, $div:ident, $fmadd:ident, $max:ident, $min:ident,
      $cast_si:ident, $cast_ps:ident, $sub_i:ident, $add_i:ident, $set1_i:ident,
-     $slli:ident, $gt_mask:ident) => {
+     $slli:ident, $gt_mask:ident, $transposed:path) => {
         // SAFETY (every block below): a token exists only when the CPU has the features
         // (see `new`), and loads and stores go through slices of at least `LANES` values.
         impl Simd for $token {
@@ -68,6 +68,10 @@ macro_rules! simd_impl {
             #[inline(always)]
             fn gt_mask(self, a: $v, b: $v) -> u32 {
                 unsafe { $gt_mask(a, b) }
+            }
+            #[inline(always)]
+            fn store_transposed(self, rows: &[$v], out: &mut [f32], stride: usize) {
+                $transposed(self, rows, out, stride)
             }
         }
     };
