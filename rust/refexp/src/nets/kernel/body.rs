@@ -18,7 +18,12 @@ pub fn references<S: Simd>(s: S, e: &Engine, boxes: &[BoxXywh], w: &mut Work) {
                 x[l] = bx[c];
             }
         }
-        let xv: [S::V; 4] = std::array::from_fn(|c| s.load(&xs[c]));
+        let xv = [
+            s.load(&xs[0]),
+            s.load(&xs[1]),
+            s.load(&xs[2]),
+            s.load(&xs[3]),
+        ];
         for (u, row) in w.rpn_ref_t.chunks_exact_mut(padded).enumerate().take(a) {
             let mut acc = s.splat(0.0);
             for (c, x) in xv.iter().enumerate() {
@@ -41,12 +46,15 @@ pub fn rin_references<S: Simd>(s: S, e: &Engine, boxes: &[BoxXywh], w: &mut Work
     w.rin_ready = true;
 }
 
-/// Writes `pre[unit][lane] = t_rows[t_idx[lane]][unit] + r_rows[r_idx[lane]][unit]`: each
-/// lane's sums in vectors of units, written transposed.
+/// Writes `pre[unit][lane] = t_rows[t_idx[lane]][unit] + r_rows[r_idx[lane]][unit]`, with
+/// ReLU applied when `relu` (as `net::activate` would after): each lane's sums in vectors of
+/// units, written transposed.
 #[inline(always)]
+#[allow(clippy::too_many_arguments)]
 fn fill_pairs<S: Simd>(
     s: S,
     pre: &mut [f32],
+    relu: bool,
     width: usize,
     t_idx: &[usize; MAX_LANES],
     t_rows: &[f32],
@@ -61,16 +69,20 @@ fn fill_pairs<S: Simd>(
         t[l] = &t_rows[t_idx[l] * width..(t_idx[l] + 1) * width];
         r[l] = &r_rows[r_idx[l] * width..(r_idx[l] + 1) * width];
     }
-    let mut rows = [s.splat(0.0); MAX_LANES];
+    let zero = s.splat(0.0);
+    let mut rows = [zero; MAX_LANES];
     for k0 in (0..whole).step_by(lanes) {
         for (l, row) in rows.iter_mut().enumerate().take(lanes) {
-            *row = s.add(s.load(&t[l][k0..]), s.load(&r[l][k0..]));
+            let v = s.add(s.load(&t[l][k0..]), s.load(&r[l][k0..]));
+            *row = if relu { s.max(v, zero) } else { v };
         }
         s.store_transposed(&rows[..lanes], &mut pre[k0 * lanes..], lanes);
     }
     for l in 0..lanes {
         for k in whole..width {
-            pre[k * lanes + l] = t[l][k] + r[l][k];
+            let v = t[l][k] + r[l][k];
+            // `Simd::max(v, 0)`: 0 unless v is greater (so for NaN too).
+            pre[k * lanes + l] = if !relu || v > 0.0 { v } else { 0.0 };
         }
     }
 }
@@ -237,8 +249,22 @@ fn rin_block<S: Simd>(s: S, e: &Engine, w: &mut Work, block: &[Candidate]) -> [f
         refs[l] = c.reference;
     }
     let pre = &mut w.scratch[..e.rin.width * lanes];
-    fill_pairs(s, pre, e.rin.width, &rel, &w.rin_target, &refs, &w.rin_ref);
-    let c = e.rin.eval_filled(s, &mut w.scratch);
+    let relu = e.rin.first == Activation::Relu;
+    fill_pairs(
+        s,
+        pre,
+        relu,
+        e.rin.width,
+        &rel,
+        &w.rin_target,
+        &refs,
+        &w.rin_ref,
+    );
+    let c = if relu {
+        e.rin.eval_activated(s, &mut w.scratch)
+    } else {
+        e.rin.eval_filled(s, &mut w.scratch)
+    };
     let mut v = [0.0; MAX_LANES];
     v[..used].copy_from_slice(&c[..used]);
     v
@@ -310,8 +336,17 @@ fn row<S: Simd>(s: S, e: &Engine, boxes: &[BoxXywh], w: &mut Work, i: usize) -> 
 /// p(r | i, j) for every relation from subject i's kept row ([`row`]).
 #[inline(always)]
 fn from_row(row: &[f32], lanes: usize, j: usize) -> [f32; COUNT] {
-    let p = &row[(j / lanes) * COUNT * lanes..];
-    std::array::from_fn(|r| p[r * lanes + j % lanes])
+    lane_of(&row[(j / lanes) * COUNT * lanes..], lanes, j % lanes)
+}
+
+/// Lane `l`'s presences in a block stored `[relation][lane]`.
+#[inline(always)]
+fn lane_of(p: &[f32], lanes: usize, l: usize) -> [f32; COUNT] {
+    let mut v = [0.0; COUNT];
+    for (r, x) in v.iter_mut().enumerate() {
+        *x = p[r * lanes + l];
+    }
+    v
 }
 
 /// RPN on `pairs`. A run of at least `LANES` consecutive pairs with one subject (as the
@@ -358,7 +393,7 @@ pub fn presence_of<S: Simd>(
                 block = j / lanes;
                 let p = row_block(s, e, w, block * lanes);
                 for (l, row) in rows.iter_mut().enumerate().take(lanes) {
-                    *row = std::array::from_fn(|r| p[r * lanes + l]);
+                    *row = lane_of(p, lanes, l);
                 }
             }
             *slot = rows[j % lanes];
@@ -383,7 +418,7 @@ pub fn presence_of<S: Simd>(
         }
         let p = e.rpn.eval_filled(s, &mut w.scratch);
         for (l, &k) in block.iter().enumerate() {
-            out[base + k] = std::array::from_fn(|r| p[r * lanes + l]);
+            out[base + k] = lane_of(p, lanes, l);
         }
     }
 }
@@ -424,16 +459,22 @@ fn run_pairs<S: Simd>(
     while k0 < count {
         let used = (count - k0).min(lanes);
         let idx: [usize; MAX_LANES] = std::array::from_fn(|l| k0 + if l < used { l } else { 0 });
+        let relu = net.first == Activation::Relu;
         fill_pairs(
             s,
             &mut scratch[..net.width * lanes],
+            relu,
             net.width,
             &idx,
             t,
             &idx,
             r,
         );
-        let y = net.eval_filled(s, &mut scratch);
+        let y = if relu {
+            net.eval_activated(s, &mut scratch)
+        } else {
+            net.eval_filled(s, &mut scratch)
+        };
         for l in 0..used {
             emit(k0 + l, y, l);
         }

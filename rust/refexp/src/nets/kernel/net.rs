@@ -147,7 +147,7 @@ impl Net {
         let whole = wd / l * l;
         let (c01, c23) = cols[..4 * wd].split_at(2 * wd);
         let col = [&c01[..wd], &c01[wd..], &c23[..wd], &c23[wd..]];
-        let bv: [S::V; 4] = std::array::from_fn(|c| s.splat(b[c]));
+        let bv = [s.splat(b[0]), s.splat(b[1]), s.splat(b[2]), s.splat(b[3])];
         for u in (0..whole).step_by(l) {
             let mut acc = match start {
                 Some(st) => s.load(&st[u..]),
@@ -208,12 +208,26 @@ impl Net {
 #[inline(always)]
 pub(super) fn dense<S: Simd>(s: S, layer: &Layer, x: &[f32], y: &mut [f32], relu: bool) {
     let l = S::LANES;
+    if layer.outputs == 1 {
+        // One output (RIN's last layer): its accumulator alone, with the same multiply-adds
+        // in the same order as the first of a block's (the padding rows of `y` are not read).
+        let mut acc = s.splat(layer.bias[0]);
+        for (wk, xk) in layer.packed.chunks_exact(OUT_BLOCK).zip(x.chunks_exact(l)) {
+            acc = s.madd(s.splat(wk[0]), s.load(xk), acc);
+        }
+        s.store(if relu { s.max(acc, s.splat(0.0)) } else { acc }, y);
+        return;
+    }
     let blocks = layer.packed.chunks_exact(layer.inputs * OUT_BLOCK);
     for ((wb, bb), yb) in blocks
         .zip(layer.bias.chunks_exact(OUT_BLOCK))
         .zip(y.chunks_exact_mut(OUT_BLOCK * l))
     {
-        let mut acc: [S::V; OUT_BLOCK] = std::array::from_fn(|q| s.splat(bb[q]));
+        // (No `array::from_fn`: its closure may not be inlined, nor then the intrinsic in it.)
+        let mut acc = [s.splat(0.0); OUT_BLOCK];
+        for (a, b) in acc.iter_mut().zip(bb) {
+            *a = s.splat(*b);
+        }
         for (wk, xk) in wb.chunks_exact(OUT_BLOCK).zip(x.chunks_exact(l)) {
             let xv = s.load(xk);
             for (a, w) in acc.iter_mut().zip(wk) {
