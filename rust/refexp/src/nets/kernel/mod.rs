@@ -315,9 +315,18 @@ impl Engine {
         }
     }
 
-    /// Whether `w` was prepared by this engine for `boxes`.
+    /// Whether `w` was prepared by this engine for `boxes` (the same bits: a comparison
+    /// without branches, which the compiler vectorises; it runs on every kernel call).
     fn holds(&self, boxes: &[BoxXywh], w: &Work) -> bool {
-        w.isa.is_some() && w.engine == self.id && w.boxes == boxes
+        w.isa.is_some()
+            && w.engine == self.id
+            && w.boxes.len() == boxes.len()
+            && w.boxes.iter().zip(boxes).fold(true, |same, (a, b)| {
+                same & (a[0].to_bits() == b[0].to_bits())
+                    & (a[1].to_bits() == b[1].to_bits())
+                    & (a[2].to_bits() == b[2].to_bits())
+                    & (a[3].to_bits() == b[3].to_bits())
+            })
     }
 
     /// `w` ready for RIN on `boxes` (its reference parts computed once per scene).
