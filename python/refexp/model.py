@@ -241,6 +241,8 @@ def compiled(model: Model | None, options: Any = None) -> _refexp.Model:
     """The compiled networks of ``model`` (default: the bundled model). Speaking with
     ``options`` whose method is ``"learned"`` on the bundled model warns once
     (`refexp.LearnedMethodWarning`)."""
+    if model is None and _warned_learned:
+        return default_core()  # the bundled model, whose warning was given
     m = model if model is not None else Model.default()
     if options is not None and options.method == "learned":
         _warn_learned(m)

@@ -113,6 +113,9 @@ _MADE: dict[tuple[tuple[str, type, Any], ...], Options] = {}
 _MADE_MAX = 256
 
 
+_OPTION_SET = frozenset(OPTION_NAMES)
+
+
 def quick(options: Options | None, kwargs: Mapping[str, Any]) -> Options | None:
     """The options of a call whose keywords are settings alone (the call of a loop, made
     again and again): ``options`` or the default, or the ``Options`` those settings made
@@ -123,10 +126,14 @@ def quick(options: Options | None, kwargs: Mapping[str, Any]) -> Options | None:
         if options is None:
             return DEFAULT
         return options if isinstance(options, Options) else None
-    if options is not None or not all(k in OPTION_NAMES for k in kwargs):
+    if options is not None or not _OPTION_SET.issuperset(kwargs):
         return None
     try:
-        key = tuple(sorted((k, type(v), v) for k, v in kwargs.items()))
+        if len(kwargs) == 1:  # one setting (``method="learned"``): no sort to make the key
+            ((k, v),) = kwargs.items()
+            key: tuple[tuple[str, type, Any], ...] = ((k, type(v), v),)
+        else:
+            key = tuple(sorted((k, type(v), v) for k, v in kwargs.items()))
         made = _MADE.get(key)
     except TypeError:
         return None
