@@ -8,8 +8,7 @@ use crate::nets::mlp::Activation;
 /// in the same order), and the padding objects are zeros.
 #[inline(always)]
 pub fn references<S: Simd>(s: S, e: &Engine, boxes: &[BoxXywh], w: &mut Work) {
-    let (a, lanes, padded) = (e.rpn.width, S::LANES, w.padded);
-    let cols = &e.rpn.reference_cols;
+    let (lanes, padded) = (S::LANES, w.padded);
     for k0 in (0..padded).step_by(lanes) {
         // The block's coordinates, one vector per coordinate (zeros past the last object).
         let mut xs = [[0.0f32; MAX_LANES]; 4];
@@ -24,10 +23,11 @@ pub fn references<S: Simd>(s: S, e: &Engine, boxes: &[BoxXywh], w: &mut Work) {
             s.load(&xs[2]),
             s.load(&xs[3]),
         ];
-        for (u, row) in w.rpn_ref_t.chunks_exact_mut(padded).enumerate().take(a) {
+        let units = w.rpn_ref_t.chunks_exact_mut(padded);
+        for (row, wu) in units.zip(&e.rpn.reference_rows) {
             let mut acc = s.splat(0.0);
-            for (c, x) in xv.iter().enumerate() {
-                acc = s.madd(s.splat(cols[c * a + u]), *x, acc);
+            for (x, wc) in xv.iter().zip(wu) {
+                acc = s.madd(s.splat(*wc), *x, acc);
             }
             s.store(acc, &mut row[k0..]);
         }

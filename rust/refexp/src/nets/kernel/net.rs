@@ -33,6 +33,8 @@ pub struct Net {
     pub(super) target_cols: Vec<f32>,
     /// The same for the reference box.
     pub(super) reference_cols: Vec<f32>,
+    /// `reference_cols` by unit: what each coordinate adds to unit `u`.
+    pub(super) reference_rows: Vec<[f32; 4]>,
     /// First-layer biases: one, or one per relation when the one-hot input is folded in.
     pub(super) biases: Vec<Vec<f32>>,
     pub(super) first: Activation,
@@ -106,10 +108,15 @@ impl Net {
             .chain([width])
             .max()
             .unwrap_or(width);
+        let reference_cols = cols(4..8);
+        let reference_rows = (0..width)
+            .map(|u| [0, 1, 2, 3].map(|c| reference_cols[c * width + u]))
+            .collect();
         Ok(Net {
             width,
             target_cols: cols(0..4),
-            reference_cols: cols(4..8),
+            reference_cols,
+            reference_rows,
             biases,
             first: first.activation(),
             tail,
