@@ -230,11 +230,18 @@ pub(super) fn dense<S: Simd>(s: S, layer: &Layer, x: &[f32], y: &mut [f32], relu
         .zip(layer.bias.chunks_exact(OUT_BLOCK))
         .zip(y.chunks_exact_mut(OUT_BLOCK * l))
     {
-        // (No `array::from_fn`: its closure may not be inlined, nor then the intrinsic in it.)
-        let mut acc = [s.splat(0.0); OUT_BLOCK];
-        for (a, b) in acc.iter_mut().zip(bb) {
-            *a = s.splat(*b);
-        }
+        // Written out (no `array::from_fn`: its closure may not be inlined, nor then the
+        // intrinsic in it; a loop over the array makes the portable path's worse).
+        let mut acc: [S::V; OUT_BLOCK] = [
+            s.splat(bb[0]),
+            s.splat(bb[1]),
+            s.splat(bb[2]),
+            s.splat(bb[3]),
+            s.splat(bb[4]),
+            s.splat(bb[5]),
+            s.splat(bb[6]),
+            s.splat(bb[7]),
+        ];
         for (wk, xk) in wb.chunks_exact(OUT_BLOCK).zip(x.chunks_exact(l)) {
             let xv = s.load(xk);
             for (a, w) in acc.iter_mut().zip(wk) {
