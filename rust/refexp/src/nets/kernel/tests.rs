@@ -13,6 +13,22 @@ fn working_memory_grows_by_400_bytes_per_object_with_the_papers_sizes() {
 }
 use crate::nets::kernel::simd::exp;
 
+/// Runs `check` on every path this CPU has (the portable one always).
+macro_rules! on_every_path {
+    ($check:ident) => {{
+        $check(Portable);
+        #[cfg(target_arch = "x86_64")]
+        {
+            if let Some(t) = isa::avx2::Avx2::new() {
+                $check(t);
+            }
+            if let Some(t) = isa::avx512::Avx512::new() {
+                $check(t);
+            }
+        }
+    }};
+}
+
 fn exp_of<S: Simd>(s: S, x: f32) -> f32 {
     let mut buf = [0.0f32; MAX_LANES];
     s.store(exp(s, s.splat(x)), &mut buf);
@@ -35,16 +51,7 @@ fn check_exp<S: Simd>(s: S) {
 
 #[test]
 fn exp_is_accurate_on_every_path() {
-    check_exp(Portable);
-    #[cfg(target_arch = "x86_64")]
-    {
-        if let Some(t) = isa::avx2::Avx2::new() {
-            check_exp(t);
-        }
-        if let Some(t) = isa::avx512::Avx512::new() {
-            check_exp(t);
-        }
-    }
+    on_every_path!(check_exp);
 }
 
 fn check_gt_mask<S: Simd>(s: S) {
@@ -91,30 +98,12 @@ fn check_store_transposed<S: Simd>(s: S) {
 
 #[test]
 fn store_transposed_transposes_on_every_path() {
-    check_store_transposed(Portable);
-    #[cfg(target_arch = "x86_64")]
-    {
-        if let Some(t) = isa::avx2::Avx2::new() {
-            check_store_transposed(t);
-        }
-        if let Some(t) = isa::avx512::Avx512::new() {
-            check_store_transposed(t);
-        }
-    }
+    on_every_path!(check_store_transposed);
 }
 
 #[test]
 fn gt_mask_is_the_scalar_comparison_on_every_path() {
-    check_gt_mask(Portable);
-    #[cfg(target_arch = "x86_64")]
-    {
-        if let Some(t) = isa::avx2::Avx2::new() {
-            check_gt_mask(t);
-        }
-        if let Some(t) = isa::avx512::Avx512::new() {
-            check_gt_mask(t);
-        }
-    }
+    on_every_path!(check_gt_mask);
 }
 
 #[test]
