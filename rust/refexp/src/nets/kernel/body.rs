@@ -1,7 +1,6 @@
 //! The generic bodies of the kernels, instantiated per path by `path!` in `mod.rs`.
 
 use super::*;
-use crate::nets::mlp::Activation;
 
 /// RPN's reference parts of every object, `[unit][object]` (`w.rpn_ref_t`), computed with the
 /// objects across the lanes: each number is `Net::reference_with`'s (the same multiply-adds
@@ -249,7 +248,7 @@ fn rin_block<S: Simd>(s: S, e: &Engine, w: &mut Work, block: &[Candidate]) -> [f
         refs[l] = c.reference;
     }
     let pre = &mut w.scratch[..e.rin.width * lanes];
-    let relu = e.rin.first == Activation::Relu;
+    let relu = e.rin.first_is_relu();
     fill_pairs(
         s,
         pre,
@@ -260,11 +259,7 @@ fn rin_block<S: Simd>(s: S, e: &Engine, w: &mut Work, block: &[Candidate]) -> [f
         &refs,
         &w.rin_ref,
     );
-    let c = if relu {
-        e.rin.eval_activated(s, &mut w.scratch)
-    } else {
-        e.rin.eval_filled(s, &mut w.scratch)
-    };
+    let c = e.rin.eval(s, &mut w.scratch, relu);
     let mut v = [0.0; MAX_LANES];
     v[..used].copy_from_slice(&c[..used]);
     v
@@ -291,7 +286,7 @@ pub fn score<S: Simd>(
 fn row_block<'a, S: Simd>(s: S, e: &Engine, w: &'a mut Work, j0: usize) -> &'a [f32] {
     let lanes = S::LANES;
     let pre = &mut w.scratch[..e.rpn.width * lanes];
-    let relu = e.rpn.first == Activation::Relu;
+    let relu = e.rpn.first_is_relu();
     // Unit u's references j0..j0 + LANES (j0 is a multiple of LANES below `padded`).
     let units = w.rpn_ref_t.chunks_exact(w.padded);
     let rows = pre.chunks_exact_mut(lanes).zip(&w.rpn_target).zip(units);
@@ -305,11 +300,7 @@ fn row_block<'a, S: Simd>(s: S, e: &Engine, w: &'a mut Work, j0: usize) -> &'a [
             s.store(s.add(s.splat(*t), s.load(&unit[j0..])), row);
         }
     }
-    if relu {
-        e.rpn.eval_activated(s, &mut w.scratch)
-    } else {
-        e.rpn.eval_filled(s, &mut w.scratch)
-    }
+    e.rpn.eval(s, &mut w.scratch, relu)
 }
 
 /// Subject `i`'s row of presences in `w.rows[i]`, computed by blocks of consecutive
@@ -416,7 +407,7 @@ pub fn presence_of<S: Simd>(
                 pre[k * lanes + l] = tv + unit[refs[l]];
             }
         }
-        let p = e.rpn.eval_filled(s, &mut w.scratch);
+        let p = e.rpn.eval(s, &mut w.scratch, false);
         for (l, &k) in block.iter().enumerate() {
             out[base + k] = lane_of(p, lanes, l);
         }
@@ -459,7 +450,7 @@ fn run_pairs<S: Simd>(
     while k0 < count {
         let used = (count - k0).min(lanes);
         let idx: [usize; MAX_LANES] = std::array::from_fn(|l| k0 + if l < used { l } else { 0 });
-        let relu = net.first == Activation::Relu;
+        let relu = net.first_is_relu();
         fill_pairs(
             s,
             &mut scratch[..net.width * lanes],
@@ -470,11 +461,7 @@ fn run_pairs<S: Simd>(
             &idx,
             r,
         );
-        let y = if relu {
-            net.eval_activated(s, &mut scratch)
-        } else {
-            net.eval_filled(s, &mut scratch)
-        };
+        let y = net.eval(s, &mut scratch, relu);
         for l in 0..used {
             emit(k0 + l, y, l);
         }

@@ -270,7 +270,7 @@ impl Engine {
         w.boxes.extend_from_slice(boxes);
         let (a, b) = (self.rpn.width, self.rin.width);
         w.padded = boxes.len().div_ceil(MAX_LANES) * MAX_LANES;
-        w.rpn_ref_t.clear();
+        // Every value, the padding's zeros too, is written by `references` below.
         w.rpn_ref_t.resize(w.padded * a, 0.0);
         w.rin_ref.resize(boxes.len() * b, 0.0);
         w.rpn_target.resize(a, 0.0);

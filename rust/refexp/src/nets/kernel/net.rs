@@ -174,22 +174,36 @@ impl Net {
         }
     }
 
-    /// Scratch floats [`Net::eval_lanes`] needs.
+    /// Scratch floats [`Net::eval`] needs.
     pub(super) fn scratch_len(&self) -> usize {
         2 * self.widest * MAX_LANES
     }
 
-    /// Evaluates one block whose first-layer pre-activations the caller wrote into
-    /// `scratch[..width * LANES]` as `[unit][lane]`; returns the outputs as `[output][lane]`.
-    #[inline(always)]
-    pub(super) fn eval_filled<'a, S: Simd>(&self, s: S, scratch: &'a mut [f32]) -> &'a [f32] {
-        activate(s, self.first, &mut scratch[..self.width * S::LANES]);
-        self.eval_activated(s, scratch)
+    /// Whether the first layer's activation is ReLU, which a caller writing the first
+    /// layer's sums applies as it writes them (then [`Net::eval`] with `activated`).
+    pub(super) fn first_is_relu(&self) -> bool {
+        self.first == Activation::Relu
     }
 
-    /// [`Net::eval_filled`] of a block whose first layer the caller has activated too.
+    /// Evaluates one block whose first-layer sums the caller wrote into
+    /// `scratch[..width * LANES]` as `[unit][lane]`, with the first activation applied when
+    /// `activated`; returns the outputs as `[output][lane]`.
     #[inline(always)]
-    pub(super) fn eval_activated<'a, S: Simd>(&self, s: S, scratch: &'a mut [f32]) -> &'a [f32] {
+    pub(super) fn eval<'a, S: Simd>(
+        &self,
+        s: S,
+        scratch: &'a mut [f32],
+        activated: bool,
+    ) -> &'a [f32] {
+        if !activated {
+            activate(s, self.first, &mut scratch[..self.width * S::LANES]);
+        }
+        self.tail_layers(s, scratch)
+    }
+
+    /// The layers after the first, on an activated first layer.
+    #[inline(always)]
+    fn tail_layers<'a, S: Simd>(&self, s: S, scratch: &'a mut [f32]) -> &'a [f32] {
         let l = S::LANES;
         let (mut cur, mut next) = scratch.split_at_mut(self.widest * MAX_LANES);
         for layer in &self.tail {
