@@ -7,6 +7,7 @@ use refexp::grammar::render;
 use refexp::relation::Relation;
 use refexp::scene::Scene;
 use serde::{Deserialize, Serialize};
+use std::sync::Arc;
 
 use crate::errors::input;
 
@@ -15,16 +16,17 @@ use crate::errors::input;
 #[derive(Clone, PartialEq, Serialize, Deserialize)]
 pub struct PyExpression {
     pub inner: Expression,
-    target_label: String,
-    reference_label: Option<String>,
+    /// The labels, shared with the scene's.
+    target_label: Arc<str>,
+    reference_label: Option<Arc<str>>,
 }
 
 impl PyExpression {
     /// The expression, with its labels looked up in the scene it was said about.
     pub fn new(e: Expression, scene: &Scene) -> PyExpression {
         PyExpression {
-            target_label: scene.label(e.target).to_string(),
-            reference_label: e.reference.map(|r| scene.label(r).to_string()),
+            target_label: Arc::clone(scene.shared_label(e.target)),
+            reference_label: e.reference.map(|r| Arc::clone(scene.shared_label(r))),
             inner: e,
         }
     }

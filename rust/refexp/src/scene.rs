@@ -311,6 +311,11 @@ impl Scene {
 
     /// Object `i`'s label as said: its own spelling, in display form.
     pub fn label(&self, i: usize) -> &str {
+        self.shared_label(i)
+    }
+
+    /// [`Scene::label`], shared: the string every object of this spelling holds.
+    pub fn shared_label(&self, i: usize) -> &Arc<str> {
         &self.spellings.items[self.spelling[i] as usize]
     }
 
