@@ -14,6 +14,8 @@ import pytest
 import refexp
 from refexp import InputError
 
+from conftest import need_module
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -29,7 +31,8 @@ def scenes(count: int, n: int, seed: int) -> list[tuple[np.ndarray, list[str], i
 
 
 def test_describe_batch_equals_describe_one_by_one(toy_model: refexp.Model) -> None:
-    items = scenes(40, 12, 1)
+    # More scenes than the compiled module builds and describes at a time (32 per thread).
+    items = scenes(100, 12, 1)
     batch = refexp.describe_batch(items, model=toy_model)
     assert batch == [refexp.describe(b, lab, t, model=toy_model) for b, lab, t in items]
     refexp.set_parallel(False)
@@ -38,8 +41,27 @@ def test_describe_batch_equals_describe_one_by_one(toy_model: refexp.Model) -> N
     finally:
         refexp.set_parallel(True)
     assert refexp.describe_batch([], model=toy_model) == []
+    # Items as lists, scenes from a generator, the last chunk partly filled.
+    assert refexp.describe_batch(([*it] for it in items[:70]), model=toy_model) == batch[:70]
     krreg = refexp.describe_batch(items, model=toy_model, method="krreg")
     assert krreg[3] == refexp.describe(*items[3], model=toy_model, method="krreg")
+
+
+def test_describe_batch_takes_torch_tensors_and_depth(toy_model: refexp.Model) -> None:
+    need_module("torch")
+    import torch
+
+    items = scenes(5, 6, 4)
+    depth = [np.linspace(1.0, 2.0, 6)] * 5
+    want = [
+        refexp.describe(b, lab, t, depth=d, model=toy_model)
+        for (b, lab, t), d in zip(items, depth)
+    ]
+    tensors = [
+        (torch.tensor(b, requires_grad=True), lab, torch.tensor(t), torch.tensor(d))
+        for (b, lab, t), d in zip(items, depth)
+    ]
+    assert refexp.describe_batch(tensors, model=toy_model) == want
 
 
 def test_describe_batch_names_the_bad_scene(toy_model: refexp.Model) -> None:
@@ -53,6 +75,12 @@ def test_describe_batch_names_the_bad_scene(toy_model: refexp.Model) -> None:
         refexp.describe_batch([(items[0][0], items[0][1])], model=toy_model)  # type: ignore[list-item]
     with pytest.raises(InputError, match="sequence of"):
         refexp.describe_batch("abc", model=toy_model)  # type: ignore[arg-type]
+    with pytest.raises(InputError, match="sequence of"):
+        refexp.describe_batch({"a": items[0]}, model=toy_model)  # type: ignore[arg-type]
+    # A malformed scene is named even when it comes after a whole chunk of good ones.
+    many = scenes(80, 5, 5)
+    with pytest.raises(InputError, match=r"scenes\[75\] must be"):
+        refexp.describe_batch([*many[:75], items[0][0]], model=toy_model)  # type: ignore[list-item]
 
 
 def test_threads_share_one_model_and_agree_with_a_sequential_run(

@@ -225,6 +225,7 @@ def describe_batch(
     image_size: Any = None,
     box_format: str = "xyxy",
     names: Any = None,
+    convert: Any = None,
 ) -> list[Expression]: ...
 
 @final

@@ -140,35 +140,19 @@ def describe_batch(
     opts, scene = split(kwargs, options, "describe_batch")
     if "depth" in scene:
         raise InputError("describe_batch takes depth per scene: (boxes, labels, target, depth)")
+    if isinstance(scenes, (str, bytes, Mapping)):
+        raise InputError("scenes must be a sequence of (boxes, labels, target) tuples")
+    # The compiled module reads each item (a tuple or list of three or four values) and gives
+    # any value but a numpy array, list, tuple, int or None to `as_array` (a torch tensor is
+    # copied to host numpy).
     return _refexp.describe_batch(
         compiled(model, opts),
-        [
-            item
-            if all(type(v) in _PLAIN for v in item)
-            else tuple(as_array(v) if k != 2 else v for k, v in enumerate(item))
-            for item in _items(scenes)
-        ],
+        scenes,
         opts,
         scene.get("image_size"),
         scene.get("box_format", "xyxy"),
         scene.get("names"),
+        as_array,
     )
 
 
-#: Item values the compiled module takes as they are (anything else, a torch tensor say, goes
-#: through `as_array`).
-_PLAIN = (np.ndarray, list, tuple, int, type(None))
-
-
-def _items(scenes: Any) -> list[Any]:
-    if isinstance(scenes, (str, bytes, Mapping)):
-        raise InputError("scenes must be a sequence of (boxes, labels, target) tuples")
-    out = []
-    for k, item in enumerate(scenes):
-        if not isinstance(item, (tuple, list)) or len(item) not in (3, 4):
-            raise InputError(
-                f"scenes[{k}] must be a (boxes, labels, target) or "
-                "(boxes, labels, target, depth) tuple"
-            )
-        out.append(item)
-    return out

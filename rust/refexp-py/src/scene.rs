@@ -1,8 +1,9 @@
 //! Scenes from Python: `refexp._refexp.Scene` (checked and prepared once, the one way a
 //! scene enters the core), what is said of it and heard in it, and `describe_batch`.
 
+use numpy::PyUntypedArray;
 use pyo3::prelude::*;
-use pyo3::types::{PyBytes, PyDict, PyString};
+use pyo3::types::{PyBytes, PyDict, PyInt, PyList, PyString, PyTuple};
 use refexp::grammar::parse::parse;
 use refexp::grammar::spelling::closest_label;
 use refexp::grammar::{label, render};
@@ -16,9 +17,18 @@ use crate::model::PyModel;
 use crate::options::PyOptions;
 
 /// Describes many scenes in one call, in parallel; see `refexp.describe_batch`. Each item is
-/// (boxes, labels, target) or (boxes, labels, target, depth).
+/// a tuple or list (boxes, labels, target) or (boxes, labels, target, depth). A value that is
+/// not a numpy array, list, tuple, int or None (a torch tensor, say) is given to `convert`
+/// first (`refexp._convert.as_array`).
+///
+/// The scenes are built, described and wrapped [`CHUNK`] per thread at a time, so that each
+/// scene's memory is still in the core's cache when it is described and its result wrapped.
+/// The result is the same as building every scene first: a malformed item raises when it is
+/// reached, and an error of the description (a scene over the pair budget) only once every
+/// item has been read, the first such item's.
 #[pyfunction]
-#[pyo3(signature = (model, scenes, options, image_size=None, box_format="xyxy", names=None))]
+#[pyo3(signature = (model, scenes, options, image_size=None, box_format="xyxy", names=None, convert=None))]
+#[allow(clippy::too_many_arguments)]
 pub fn describe_batch(
     py: Python<'_>,
     model: &PyModel,
@@ -27,24 +37,46 @@ pub fn describe_batch(
     image_size: Option<&Bound<'_, PyAny>>,
     box_format: &str,
     names: Option<&Bound<'_, PyAny>>,
+    convert: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<Vec<PyExpression>> {
     let opts = options.speaking()?;
     let shape = "scenes must be a sequence of (boxes, labels, target) tuples";
-    if scenes.is_instance_of::<PyString>() || scenes.is_instance_of::<PyDict>() {
+    if scenes.is_instance_of::<PyString>()
+        || scenes.is_instance_of::<PyBytes>()
+        || scenes.is_instance_of::<PyDict>()
+    {
         return Err(input(shape));
     }
-    let mut items = Vec::new();
+    let m = &model.inner;
+    let threads = if refexp::parallel::enabled() {
+        refexp::parallel::threads()
+    } else {
+        1
+    };
+    let chunk = CHUNK * threads.max(1);
+    let mut items: Vec<(Scene, usize)> = Vec::with_capacity(chunk);
+    let mut out: Vec<PyExpression> = Vec::new();
+    let mut failed: Option<PyErr> = None;
+    let mut flush = |items: &mut Vec<(Scene, usize)>, out: &mut Vec<PyExpression>| {
+        let results = py.detach(|| refexp::describe_batch(m, items, &opts));
+        for (r, (scene, _)) in results.into_iter().zip(items.drain(..)) {
+            match r {
+                Ok(e) if failed.is_none() => out.push(PyExpression::new(e, &scene)),
+                Ok(_) => {}
+                Err(e) => {
+                    failed.get_or_insert_with(|| to_py(e));
+                }
+            }
+        }
+    };
     for (k, item) in scenes.try_iter().map_err(|_| input(shape))?.enumerate() {
         let item = item?;
-        let parts: Vec<Bound<'_, PyAny>> = item
-            .extract()
-            .ok()
-            .filter(|p: &Vec<Bound<'_, PyAny>>| p.len() == 3 || p.len() == 4)
-            .ok_or_else(|| {
-                input(format!(
-                    "scenes[{k}] must be a (boxes, labels, target) or (boxes, labels, target, depth) tuple"
-                ))
-            })?;
+        let parts = item_parts(&item, convert).ok_or_else(|| {
+            input(format!(
+                "scenes[{k}] must be a (boxes, labels, target) or (boxes, labels, target, depth) tuple"
+            ))
+        })?;
+        let parts = parts?;
         let at = |e: PyErr| input(format!("scenes[{k}]: {}", e.value(py)));
         let scene = build_scene(&SceneArgs {
             boxes: &parts[0],
@@ -60,14 +92,59 @@ pub fn describe_batch(
             .check_target(t)
             .map_err(|e| input(format!("scenes[{k}]: {e}")))?;
         items.push((scene, t));
+        if items.len() == chunk {
+            flush(&mut items, &mut out);
+        }
     }
-    let m = &model.inner;
-    let results = py.detach(|| refexp::describe_batch(m, &items, &opts));
-    results
-        .into_iter()
-        .zip(&items)
-        .map(|(r, (scene, _))| r.map(|e| PyExpression::new(e, scene)).map_err(to_py))
-        .collect()
+    flush(&mut items, &mut out);
+    match failed {
+        Some(e) => Err(e),
+        None => Ok(out),
+    }
+}
+
+/// Scenes built, described and wrapped at a time per thread by `describe_batch`.
+const CHUNK: usize = 32;
+
+/// An item's three or four values (None: not a tuple or list of that length), each but the
+/// target given to `convert` unless it is a numpy array, list, tuple, int or None.
+fn item_parts<'py>(
+    item: &Bound<'py, PyAny>,
+    convert: Option<&Bound<'py, PyAny>>,
+) -> Option<PyResult<Vec<Bound<'py, PyAny>>>> {
+    let parts: Vec<Bound<'py, PyAny>> = if let Ok(t) = item.cast::<PyTuple>() {
+        t.iter().collect()
+    } else if let Ok(l) = item.cast::<PyList>() {
+        l.iter().collect()
+    } else {
+        return None;
+    };
+    if parts.len() != 3 && parts.len() != 4 {
+        return None;
+    }
+    let Some(convert) = convert else {
+        return Some(Ok(parts));
+    };
+    let plain = |v: &Bound<'py, PyAny>| {
+        v.is_none()
+            || v.is_exact_instance_of::<PyUntypedArray>()
+            || v.is_exact_instance_of::<PyList>()
+            || v.is_exact_instance_of::<PyTuple>()
+            || v.is_exact_instance_of::<PyInt>()
+    };
+    Some(
+        parts
+            .into_iter()
+            .enumerate()
+            .map(|(k, v)| {
+                if k == 2 || plain(&v) {
+                    Ok(v)
+                } else {
+                    convert.call1((v,))
+                }
+            })
+            .collect(),
+    )
 }
 
 /// Builds the scene and describes `target` in one call: `refexp.describe` (the same as
