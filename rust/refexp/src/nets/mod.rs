@@ -38,6 +38,49 @@ pub struct Query {
 /// Bit mask with every relation set.
 pub const ALL_RELATIONS: u8 = (1 << COUNT) - 1;
 
+/// A subject's references by relation, as sets of object indices (what
+/// [`Networks::reference_sets`] gives): relation r's set is `bits[r * words..(r + 1) * words]`,
+/// bit `j % 64` of word `j / 64` for object j.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct RefSets {
+    words: usize,
+    bits: Vec<u64>,
+}
+
+impl RefSets {
+    /// Every set empty, for a scene of `n` objects.
+    pub fn clear(&mut self, n: usize) {
+        self.words = n.div_ceil(64);
+        self.bits.clear();
+        self.bits.resize(COUNT * self.words, 0);
+    }
+
+    /// Relation r's set.
+    pub fn of(&self, r: usize) -> &[u64] {
+        &self.bits[r * self.words..(r + 1) * self.words]
+    }
+
+    /// Adds the objects of `mask` (bit l: object `j0 + l`; `j0` a multiple of 64 or the
+    /// mask within one word) to relation r's set.
+    pub fn add(&mut self, r: usize, j0: usize, mask: u64) {
+        self.bits[r * self.words + j0 / 64] |= mask << (j0 % 64);
+    }
+
+    /// Relation r's objects in increasing order.
+    pub fn iter(&self, r: usize) -> impl Iterator<Item = usize> + '_ {
+        self.of(r).iter().enumerate().flat_map(|(k, &w)| {
+            let mut w = w;
+            std::iter::from_fn(move || {
+                (w != 0).then(|| {
+                    let b = w.trailing_zeros() as usize;
+                    w &= w - 1;
+                    k * 64 + b
+                })
+            })
+        })
+    }
+}
+
 impl Query {
     /// Every relation, for `subject`.
     pub fn all(subject: usize, threshold: f32, scored: bool) -> Query {
@@ -77,6 +120,31 @@ pub trait Networks: Sync {
     fn candidates(&self, w: &mut Self::Work, scene: &Scene, q: Query, out: &mut Vec<Candidate>);
     /// RIN scores of candidates of subject `i` (the numbers `candidates` gives when scored).
     fn score(&self, w: &mut Self::Work, scene: &Scene, i: usize, cands: &mut [Candidate]);
+    /// The references of [`Networks::candidates`] (`q.scored` is not looked at) as sets by
+    /// relation, without the candidates themselves: `sets` is cleared for `scene` first.
+    fn reference_sets(&self, w: &mut Self::Work, scene: &Scene, q: Query, sets: &mut RefSets) {
+        sets_of_candidates(self, w, scene, q, sets);
+    }
+}
+
+/// [`Networks::reference_sets`] made from [`Networks::candidates`].
+pub fn sets_of_candidates<N: Networks + ?Sized>(
+    net: &N,
+    w: &mut N::Work,
+    scene: &Scene,
+    q: Query,
+    sets: &mut RefSets,
+) {
+    sets.clear(scene.len());
+    let mut c = Vec::new();
+    net.candidates(w, scene, Query { scored: false, ..q }, &mut c);
+    for c in &c {
+        sets.add(
+            c.relation.index(),
+            c.reference / 64 * 64,
+            1 << (c.reference % 64),
+        );
+    }
 }
 
 #[cfg(test)]

@@ -6,7 +6,7 @@ use crate::error::{model_err, Result};
 use crate::geom::BoxXywh;
 use crate::nets::kernel::{Engine, Isa, Work};
 use crate::nets::mlp::{Activation, Mlp};
-use crate::nets::{Candidate, Networks, Query};
+use crate::nets::{Candidate, Networks, Query, RefSets};
 use crate::relation::{Relation, COUNT};
 use crate::scene::Scene;
 use std::cell::RefCell;
@@ -251,6 +251,15 @@ impl Networks for Model {
 
     fn score(&self, w: &mut Work, scene: &Scene, i: usize, cands: &mut [Candidate]) {
         self.engine.score(scene.boxes(), w, i, cands);
+    }
+
+    fn reference_sets(&self, w: &mut Work, scene: &Scene, q: Query, sets: &mut RefSets) {
+        if scene.depth().is_none() {
+            self.engine.reference_sets(scene.boxes(), w, q, sets);
+        } else {
+            // With depth, through the candidates (the depth rule applied to the presences).
+            crate::nets::sets_of_candidates(self, w, scene, q, sets);
+        }
     }
 }
 

@@ -35,9 +35,10 @@ use rayon::prelude::*;
 
 use crate::error::Result;
 use crate::expression::Expression;
-use crate::nets::{Candidate, Networks, Query};
+use crate::nets::{Candidate, Networks, Query, RefSets};
 use crate::options::Method;
 use crate::options::Options;
+use crate::relation::Relation;
 use crate::relation::COUNT;
 use crate::scene::Scene;
 
@@ -142,21 +143,21 @@ pub fn describe<N: Networks>(
         let distractors: Vec<usize> = (0..scene.len())
             .filter(|&u| u != t && scene.class(u) == ct)
             .collect();
-        // Each distractor's candidates of the target's relations, by relation (each relation's
-        // in reference order, as `kept` reads them).
-        let mut theirs: Vec<ByRelation> = Vec::with_capacity(distractors.len());
+        // Each distractor's references for the target's relations, as sets by relation.
+        let mut theirs: Vec<RefSets> = Vec::with_capacity(distractors.len());
         if mask != 0 {
-            let mut c = Vec::new();
             for &u in &distractors {
-                c.clear();
                 let q = Query {
                     mask,
                     ..Query::all(u, th, false)
                 };
-                net.candidates(w, scene, q, &mut c);
-                theirs.push(ByRelation::new(&c));
+                let mut sets = RefSets::default();
+                net.reference_sets(w, scene, q, &mut sets);
+                theirs.push(sets);
             }
         }
+        // The objects of a candidate's reference class but the target, as a set.
+        let mut fitting = RefSets::default();
         // Best first, one at a time: usually the first survives, so a heap (built in linear
         // time) rather than a sort.
         let mut order: BinaryHeap<Rank> = cands
@@ -179,13 +180,17 @@ pub fn describe<N: Networks>(
             // such keeps one: RIN is asked only for the others, and only while no distractor
             // is known to make c ambiguous.
             let fits = |v: usize| v != t && scene.class(v) == class;
+            fitting.clear(scene.len());
+            for &v in scene.members(class).iter().filter(|&&v| v != t) {
+                fitting.add(0, v / 64 * 64, 1 << (v % 64));
+            }
+            let fit = fitting.of(0);
             open.clear();
             let mut ambiguous = false;
-            for (d, list) in theirs.iter().enumerate() {
+            for (d, sets) in theirs.iter().enumerate() {
                 let (mut any, mut all) = (false, true);
-                for x in list.of(r) {
-                    let f = fits(x.reference);
-                    (any, all) = (any || f, all && f);
+                for (x, f) in sets.of(r).iter().zip(fit) {
+                    (any, all) = (any || x & f != 0, all && x & !f == 0);
                 }
                 if all && any {
                     ambiguous = true;
@@ -199,7 +204,12 @@ pub fn describe<N: Networks>(
                 ambiguous = open.iter().any(|&d| {
                     let keeps = *kept_by[d][r].get_or_insert_with(|| {
                         tmp.clear();
-                        tmp.extend_from_slice(theirs[d].of(r));
+                        tmp.extend(theirs[d].iter(r).map(|v| Candidate {
+                            relation: Relation::ALL[r],
+                            reference: v,
+                            presence: f32::NAN,
+                            informativeness: f32::NAN,
+                        }));
                         net.score(w, scene, distractors[d], &mut tmp);
                         kept(&tmp)[r].map(|b| b.reference)
                     });
@@ -218,37 +228,6 @@ pub fn describe<N: Networks>(
             }
         }
     }))
-}
-
-/// Candidates grouped by relation, each relation's in the order given.
-struct ByRelation {
-    cands: Vec<Candidate>,
-    /// Relation r's are `cands[start[r]..start[r + 1]]`.
-    start: [usize; COUNT + 1],
-}
-
-impl ByRelation {
-    fn new(given: &[Candidate]) -> ByRelation {
-        let mut start = [0usize; COUNT + 1];
-        for c in given {
-            start[c.relation.index() + 1] += 1;
-        }
-        for r in 0..COUNT {
-            start[r + 1] += start[r];
-        }
-        let mut next = start;
-        let mut cands = given.to_vec();
-        for c in given {
-            let slot = &mut next[c.relation.index()];
-            cands[*slot] = *c;
-            *slot += 1;
-        }
-        ByRelation { cands, start }
-    }
-
-    fn of(&self, r: usize) -> &[Candidate] {
-        &self.cands[self.start[r]..self.start[r + 1]]
-    }
 }
 
 /// A target candidate's place in step 5's order (its informativeness, then its index `.1`):
@@ -387,28 +366,6 @@ mod tests {
         assert_eq!(e.text, "the cup");
         assert!(e.unique && e.relations.is_empty());
         assert!(describe(&RuleNet, &same, 2, &Options::default()).is_err());
-    }
-
-    #[test]
-    fn by_relation_keeps_each_relations_candidates_in_order() {
-        let given: Vec<Candidate> = (0..40)
-            .map(|k| Candidate {
-                relation: Relation::ALL[(k * 7 + k / 5) % COUNT],
-                reference: k,
-                presence: 0.9,
-                informativeness: f32::NAN,
-            })
-            .collect();
-        let grouped = ByRelation::new(&given);
-        for r in Relation::ALL {
-            let want: Vec<usize> = given
-                .iter()
-                .filter(|c| c.relation == r)
-                .map(|c| c.reference)
-                .collect();
-            let got: Vec<usize> = grouped.of(r.index()).iter().map(|c| c.reference).collect();
-            assert_eq!(got, want, "{r:?}");
-        }
     }
 
     #[test]

@@ -97,24 +97,12 @@ pub fn candidates<S: Simd>(
     q: Query,
     out: &mut Vec<Candidate>,
 ) {
+    let start = out.len();
+    for_blocks(s, e, boxes, w, q.subject, |p, j0| {
+        push_block(s, p, j0, boxes.len(), q, out)
+    });
     let i = q.subject;
     let n = boxes.len();
-    let lanes = S::LANES;
-    let start = out.len();
-    let block = COUNT * lanes;
-    if row(s, e, boxes, w, i) {
-        for (k, p) in w.rows[i].chunks_exact(block).enumerate() {
-            push_block(s, p, k * lanes, n, q, out);
-        }
-    } else {
-        // Blocks of consecutive references j0..j0 + LANES (the pair (i, i) and the padding
-        // are computed and dropped): the first layer is one vector add per unit.
-        e.rpn.target_with(s, &boxes[i], 0, &mut w.rpn_target);
-        for j0 in (0..n).step_by(lanes) {
-            let p = row_block(s, e, w, j0);
-            push_block(s, p, j0, n, q, out);
-        }
-    }
     if q.scored {
         // RIN's target parts for the relations found only.
         let found = out[start..]
@@ -123,6 +111,52 @@ pub fn candidates<S: Simd>(
         rin_targets(s, e, &boxes[i], found, w);
         score_packed(s, e, w, i, n, &mut out[start..]);
     }
+}
+
+/// Calls `f(p, j0)` with subject `i`'s presences against references `j0..j0 + LANES`, for
+/// every block of them in order: from its kept row ([`row`]) or computed block by block (the
+/// pair (i, i) and the padding are computed and dropped: the first layer is one vector add
+/// per unit).
+#[inline(always)]
+fn for_blocks<S: Simd>(
+    s: S,
+    e: &Engine,
+    boxes: &[BoxXywh],
+    w: &mut Work,
+    i: usize,
+    mut f: impl FnMut(&[f32], usize),
+) {
+    let lanes = S::LANES;
+    if row(s, e, boxes, w, i) {
+        for (k, p) in w.rows[i].chunks_exact(COUNT * lanes).enumerate() {
+            f(p, k * lanes);
+        }
+    } else {
+        e.rpn.target_with(s, &boxes[i], 0, &mut w.rpn_target);
+        for j0 in (0..boxes.len()).step_by(lanes) {
+            f(row_block(s, e, w, j0), j0);
+        }
+    }
+}
+
+/// Called through [`Engine::reference_sets`], which has checked the subject, cleared `sets`
+/// and prepared `w` for `boxes`.
+#[inline(always)]
+pub fn reference_sets<S: Simd>(
+    s: S,
+    e: &Engine,
+    boxes: &[BoxXywh],
+    w: &mut Work,
+    q: Query,
+    sets: &mut RefSets,
+) {
+    for_blocks(s, e, boxes, w, q.subject, |p, j0| {
+        for (r, &m) in passing(s, p, j0, boxes.len(), q).iter().enumerate() {
+            if m != 0 {
+                sets.add(r, j0, u64::from(m));
+            }
+        }
+    });
 }
 
 /// RIN's target parts of subject box `bx` for each relation in `mask`, into `w.rin_target`
@@ -138,11 +172,11 @@ fn rin_targets<S: Simd>(s: S, e: &Engine, bx: &BoxXywh, mask: u8, w: &mut Work) 
     }
 }
 
-/// The candidates of `q.subject` among references `j0..j0 + LANES` (below `n`), from their
-/// presences `p` (`[relation][lane]`, as [`row_block`] gives them), in order of reference,
-/// then relation: each relation's lanes above the threshold found by one vector compare.
+/// Per relation r (of `q.mask`; 0 for the others), the lanes of references `j0..j0 + LANES`
+/// (below `n`, not the subject) whose presence in `p` (`[relation][lane]`, as [`row_block`]
+/// gives them) is above the threshold: one vector compare per relation.
 #[inline(always)]
-fn push_block<S: Simd>(s: S, p: &[f32], j0: usize, n: usize, q: Query, out: &mut Vec<Candidate>) {
+fn passing<S: Simd>(s: S, p: &[f32], j0: usize, n: usize, q: Query) -> [u32; COUNT] {
     let lanes = S::LANES;
     let used = lanes.min(n - j0);
     // The lanes that are references: below n, and not the subject.
@@ -151,17 +185,29 @@ fn push_block<S: Simd>(s: S, p: &[f32], j0: usize, n: usize, q: Query, out: &mut
         refs &= !(1 << (q.subject - j0));
     }
     let th = s.splat(q.threshold);
-    // Bit r of `passing[l]`: relation r is a candidate with reference j0 + l.
-    let mut passing = [0u8; MAX_LANES];
-    let mut any = 0u32;
-    for r in 0..COUNT {
-        if q.mask & (1 << r) == 0 {
-            continue;
+    let mut m = [0u32; COUNT];
+    for (r, m) in m.iter_mut().enumerate() {
+        if q.mask & (1 << r) != 0 {
+            *m = s.gt_mask(s.load(&p[r * lanes..]), th) & refs;
         }
-        let mut m = s.gt_mask(s.load(&p[r * lanes..]), th) & refs;
+    }
+    m
+}
+
+/// The candidates of `q.subject` among references `j0..j0 + LANES` (below `n`), from their
+/// presences `p` (`[relation][lane]`, as [`row_block`] gives them), in order of reference,
+/// then relation.
+#[inline(always)]
+fn push_block<S: Simd>(s: S, p: &[f32], j0: usize, n: usize, q: Query, out: &mut Vec<Candidate>) {
+    let lanes = S::LANES;
+    // Bit r of `by_lane[l]`: relation r is a candidate with reference j0 + l.
+    let mut by_lane = [0u8; MAX_LANES];
+    let mut any = 0u32;
+    for (r, &m) in passing(s, p, j0, n, q).iter().enumerate() {
         any |= m;
+        let mut m = m;
         while m != 0 {
-            passing[m.trailing_zeros() as usize] |= 1 << r;
+            by_lane[m.trailing_zeros() as usize] |= 1 << r;
             m &= m - 1;
         }
     }
@@ -170,7 +216,7 @@ fn push_block<S: Simd>(s: S, p: &[f32], j0: usize, n: usize, q: Query, out: &mut
     while any != 0 {
         let l = any.trailing_zeros() as usize;
         any &= any - 1;
-        let mut rels = passing[l];
+        let mut rels = by_lane[l];
         while rels != 0 {
             let r = rels.trailing_zeros() as usize;
             rels &= rels - 1;

@@ -28,7 +28,7 @@ use std::sync::atomic::{AtomicU8, Ordering};
 use crate::error::Result;
 use crate::geom::BoxXywh;
 use crate::nets::mlp::Mlp;
-use crate::nets::{Candidate, Query};
+use crate::nets::{Candidate, Query, RefSets};
 use crate::relation::{Relation, COUNT};
 
 /// Calls `$f` of the path's module with its token; every path's functions are compiled from
@@ -354,6 +354,18 @@ impl Engine {
         dispatch!(isa, candidates(self, boxes, w, q, out));
     }
 
+    /// The references of [`Engine::candidates`] as sets by relation (`sets` cleared for
+    /// `boxes` first; `q.scored` is not looked at). `q.subject` must index `boxes`.
+    pub fn reference_sets(&self, boxes: &[BoxXywh], w: &mut Work, q: Query, sets: &mut RefSets) {
+        debug_assert!(q.subject < boxes.len());
+        sets.clear(boxes.len());
+        if q.mask == 0 || q.subject >= boxes.len() {
+            return;
+        }
+        let isa = self.ready(boxes, w);
+        dispatch!(isa, reference_sets(self, boxes, w, q, sets));
+    }
+
     /// Fills the informativeness of candidates of subject `i` (the same numbers `candidates`
     /// gives with `scored`). Every index must be one of `boxes`.
     pub fn score(&self, boxes: &[BoxXywh], w: &mut Work, i: usize, cands: &mut [Candidate]) {
@@ -442,6 +454,18 @@ macro_rules! path {
                 out: &mut Vec<Candidate>,
             ) {
                 body::candidates(s, e, boxes, w, q, out)
+            }
+
+            $(#[target_feature(enable = $feature)])?
+            pub fn reference_sets(
+                s: $token,
+                e: &Engine,
+                boxes: &[BoxXywh],
+                w: &mut Work,
+                q: Query,
+                sets: &mut RefSets,
+            ) {
+                body::reference_sets(s, e, boxes, w, q, sets)
             }
 
             $(#[target_feature(enable = $feature)])?

@@ -1,6 +1,7 @@
 //! The kernels' tests: working memory, the paths' numbers, kept rows and scores.
 
 use super::*;
+use crate::nets::{Networks, RefSets};
 
 #[test]
 fn working_memory_grows_by_400_bytes_per_object_with_the_papers_sizes() {
@@ -223,4 +224,62 @@ fn isa_names_round_trip() {
     }
     assert!(Isa::available().contains(&Isa::Portable));
     assert!(Isa::current().supported());
+}
+
+#[test]
+fn reference_sets_are_the_candidates_references_on_every_path() {
+    let m = crate::nets::model::tests::toy_model();
+    let e = m.engine();
+    // Sets of one word and of several, with rows kept (asked for again) and without (the
+    // first time; and a scene too large to keep them).
+    for n in [9, 70, ROW_OBJECTS + 3] {
+        let boxes = crate::nets::model::tests::random_boxes(n, 8);
+        for isa in Isa::available() {
+            let mut w = e.work_on(isa, &boxes);
+            for again in [false, true] {
+                if again {
+                    e.ensure(isa, &boxes, &mut w);
+                }
+                for (subject, mask, th) in
+                    [(0, 0b11_1111, 0.5), (n - 1, 0b10_0101, 0.3), (5, 0, 0.5)]
+                {
+                    let q = Query {
+                        mask,
+                        ..Query::all(subject, th, false)
+                    };
+                    let mut cands = Vec::new();
+                    e.candidates(&boxes, &mut w, q, &mut cands);
+                    let mut sets = RefSets::default();
+                    e.reference_sets(&boxes, &mut w, q, &mut sets);
+                    for r in 0..COUNT {
+                        let want: Vec<usize> = cands
+                            .iter()
+                            .filter(|c| c.relation.index() == r)
+                            .map(|c| c.reference)
+                            .collect();
+                        let got: Vec<usize> = sets.iter(r).collect();
+                        assert_eq!(
+                            got,
+                            want,
+                            "n {n}, {}, subject {subject}, relation {r}",
+                            isa.name()
+                        );
+                    }
+                    // The default made from the candidates gives the same sets.
+                    let s = crate::nets::testnet::scene(&boxes, &vec!["cup"; n]);
+                    let mut from_cands = RefSets::default();
+                    crate::nets::sets_of_candidates(
+                        &m,
+                        &mut m.engine().work_on(isa, s.boxes()),
+                        &s,
+                        q,
+                        &mut from_cands,
+                    );
+                    let mut direct = RefSets::default();
+                    m.reference_sets(&mut m.engine().work_on(isa, s.boxes()), &s, q, &mut direct);
+                    assert_eq!(from_cands, direct);
+                }
+            }
+        }
+    }
 }
