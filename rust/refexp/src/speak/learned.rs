@@ -414,9 +414,13 @@ mod tests {
             let names = ["cup", "book", "cup", "plate"];
             let labels: Vec<&str> = (0..n).map(|i| names[i % 4]).collect();
             let s = scene(&boxes, &labels);
-            let all = describe_all(&m, &s, &Options::default());
-            for (t, e) in all.iter().enumerate() {
-                assert_eq!(e, &describe(&m, &s, t, &Options::default()).unwrap());
+            // And with measured depth (the networks' presences then go through the rule).
+            let depth: Vec<f32> = (0..n).map(|_| 0.5 + 3.0 * rnd()).collect();
+            for s in [s.clone(), s.with_depth(&depth).unwrap()] {
+                let all = describe_all(&m, &s, &Options::default());
+                for (t, e) in all.iter().enumerate() {
+                    assert_eq!(e, &describe(&m, &s, t, &Options::default()).unwrap());
+                }
             }
         }
     }
