@@ -98,9 +98,7 @@ pub fn candidates<S: Simd>(
     out: &mut Vec<Candidate>,
 ) {
     let start = out.len();
-    for_blocks(s, e, boxes, w, q.subject, |p, j0| {
-        push_block(s, p, j0, boxes.len(), q, out)
-    });
+    for_blocks(s, e, boxes, w, q.subject, &mut Pushed { q, out });
     let i = q.subject;
     let n = boxes.len();
     if q.scored {
@@ -113,10 +111,46 @@ pub fn candidates<S: Simd>(
     }
 }
 
-/// Calls `f(p, j0)` with subject `i`'s presences against references `j0..j0 + LANES`, for
-/// every block of them in order: from its kept row ([`row`]) or computed block by block (the
-/// pair (i, i) and the padding are computed and dropped: the first layer is one vector add
-/// per unit).
+/// What is done with each block of a subject's presences ([`for_blocks`]). A trait, not a
+/// closure: a closure would be compiled apart from the path's target features, out of line.
+trait Blocks {
+    /// The presences `p` (`[relation][lane]`) against references `j0..j0 + LANES`.
+    fn block<S: Simd>(&mut self, s: S, p: &[f32], j0: usize, n: usize);
+}
+
+/// The candidates of a query, pushed.
+struct Pushed<'a> {
+    q: Query,
+    out: &'a mut Vec<Candidate>,
+}
+
+impl Blocks for Pushed<'_> {
+    #[inline(always)]
+    fn block<S: Simd>(&mut self, s: S, p: &[f32], j0: usize, n: usize) {
+        push_block(s, p, j0, n, self.q, self.out)
+    }
+}
+
+/// The references of a query, as sets by relation.
+struct Sets<'a> {
+    q: Query,
+    sets: &'a mut RefSets,
+}
+
+impl Blocks for Sets<'_> {
+    #[inline(always)]
+    fn block<S: Simd>(&mut self, s: S, p: &[f32], j0: usize, n: usize) {
+        for (r, &m) in passing(s, p, j0, n, self.q).iter().enumerate() {
+            if m != 0 {
+                self.sets.add(r, j0, u64::from(m));
+            }
+        }
+    }
+}
+
+/// Gives `f` subject `i`'s presences against references `j0..j0 + LANES`, for every block
+/// of them in order: from its kept row ([`row`]) or computed block by block (the pair (i, i)
+/// and the padding are computed and dropped: the first layer is one vector add per unit).
 #[inline(always)]
 fn for_blocks<S: Simd>(
     s: S,
@@ -124,17 +158,17 @@ fn for_blocks<S: Simd>(
     boxes: &[BoxXywh],
     w: &mut Work,
     i: usize,
-    mut f: impl FnMut(&[f32], usize),
+    f: &mut impl Blocks,
 ) {
-    let lanes = S::LANES;
+    let (n, lanes) = (boxes.len(), S::LANES);
     if row(s, e, boxes, w, i) {
         for (k, p) in w.rows[i].chunks_exact(COUNT * lanes).enumerate() {
-            f(p, k * lanes);
+            f.block(s, p, k * lanes, n);
         }
     } else {
         e.rpn.target_with(s, &boxes[i], 0, &mut w.rpn_target);
-        for j0 in (0..boxes.len()).step_by(lanes) {
-            f(row_block(s, e, w, j0), j0);
+        for j0 in (0..n).step_by(lanes) {
+            f.block(s, row_block(s, e, w, j0), j0, n);
         }
     }
 }
@@ -150,13 +184,7 @@ pub fn reference_sets<S: Simd>(
     q: Query,
     sets: &mut RefSets,
 ) {
-    for_blocks(s, e, boxes, w, q.subject, |p, j0| {
-        for (r, &m) in passing(s, p, j0, boxes.len(), q).iter().enumerate() {
-            if m != 0 {
-                sets.add(r, j0, u64::from(m));
-            }
-        }
-    });
+    for_blocks(s, e, boxes, w, q.subject, &mut Sets { q, sets });
 }
 
 /// RIN's target parts of subject box `bx` for each relation in `mask`, into `w.rin_target`
