@@ -54,8 +54,7 @@ def test_describe_batch_takes_torch_tensors_and_depth(toy_model: refexp.Model) -
     items = scenes(5, 6, 4)
     depth = [np.linspace(1.0, 2.0, 6)] * 5
     want = [
-        refexp.describe(b, lab, t, depth=d, model=toy_model)
-        for (b, lab, t), d in zip(items, depth)
+        refexp.describe(b, lab, t, depth=d, model=toy_model) for (b, lab, t), d in zip(items, depth)
     ]
     tensors = [
         (torch.tensor(b, requires_grad=True), lab, torch.tensor(t), torch.tensor(d))

@@ -154,5 +154,3 @@ def describe_batch(
         scene.get("names"),
         as_array,
     )
-
-
