@@ -76,6 +76,13 @@ def test_describe_batch_names_the_bad_scene(toy_model: refexp.Model) -> None:
         refexp.describe_batch("abc", model=toy_model)  # type: ignore[arg-type]
     with pytest.raises(InputError, match="sequence of"):
         refexp.describe_batch({"a": items[0]}, model=toy_model)  # type: ignore[arg-type]
+    # A scene over the pair budget (one class of 1,415 objects) raises once every item has
+    # been read: a malformed item after it is named first.
+    big = (np.tile(items[0][0][:1], (1415, 1)), ["cup"] * 1415, 0)
+    with pytest.raises(InputError, match="budget"):
+        refexp.describe_batch([*items, big, *scenes(70, 5, 6)], model=toy_model)
+    with pytest.raises(InputError, match=r"scenes\[74\] must be"):
+        refexp.describe_batch([*items, big, *scenes(70, 5, 6), ()], model=toy_model)
     # A malformed scene is named even when it comes after a whole chunk of good ones.
     many = scenes(80, 5, 5)
     with pytest.raises(InputError, match=r"scenes\[75\] must be"):

@@ -58,6 +58,11 @@ pub fn describe_batch(
     let mut out: Vec<PyExpression> = Vec::new();
     let mut failed: Option<PyErr> = None;
     let mut flush = |items: &mut Vec<(Scene, usize)>, out: &mut Vec<PyExpression>| {
+        if failed.is_some() {
+            // The call raises: the items after are only read (and checked).
+            items.clear();
+            return;
+        }
         let results = py.detach(|| refexp::describe_batch(m, items, &opts));
         for (r, (scene, _)) in results.into_iter().zip(items.drain(..)) {
             match r {
