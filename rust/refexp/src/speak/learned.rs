@@ -124,7 +124,9 @@ fn choose(scene: &Scene, t: usize, cands: &[Candidate], blocked: &[u8]) -> Expre
 ///   target with relation r is reached, and only when some but not all of their references
 ///   are of the candidate's reference class (and not the target), while no distractor is
 ///   known to make the candidate ambiguous; each distractor's kept reference for r is worked
-///   out once. Usually the first candidate survives, and few distractors are scored.
+///   out once. Usually the first candidate survives, and few distractors are scored;
+/// * a distractor's references are kept as sets by relation (a bit per object), so "some but
+///   not all" is a few word-wide ands against the set of the reference class's objects.
 ///
 /// The result equals steps 1-5 done in full, which [`describe_all`] does (tested).
 pub fn describe<N: Networks>(
