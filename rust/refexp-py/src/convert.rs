@@ -150,6 +150,17 @@ pub fn fmt_shape(shape: &[usize]) -> String {
 /// Distinct label objects up to which [`distinct_labels`] looks each up once.
 const DISTINCT_LABELS: usize = 32;
 
+/// The items of a list or a tuple (None for anything else), without Python code run.
+pub fn list_or_tuple<'py>(obj: &Bound<'py, PyAny>) -> Option<Vec<Bound<'py, PyAny>>> {
+    if let Ok(l) = obj.cast::<PyList>() {
+        Some(l.iter().collect())
+    } else if let Ok(t) = obj.cast::<PyTuple>() {
+        Some(t.iter().collect())
+    } else {
+        None
+    }
+}
+
 /// The labels of a list or tuple of `str` (no `names`): each distinct string object looked up
 /// once ([`label_of`]), and each object's index into them. A detector's labels repeat the
 /// same few `str` objects. None for anything else ([`extract_labels`] then converts, or says
@@ -161,13 +172,7 @@ fn distinct_labels(
     if names.is_some_and(|n| !n.is_none()) {
         return None;
     }
-    let items: Vec<Bound<'_, PyAny>> = if let Ok(l) = obj.cast::<PyList>() {
-        l.iter().collect()
-    } else if let Ok(t) = obj.cast::<PyTuple>() {
-        t.iter().collect()
-    } else {
-        return None;
-    };
+    let items = list_or_tuple(obj)?;
     // `items` holds every object for the whole call, so no address is reused meanwhile.
     // Looked up by a scan: with more distinct objects than [`DISTINCT_LABELS`], None (and the
     // plain conversion).

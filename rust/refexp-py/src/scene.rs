@@ -10,7 +10,7 @@ use refexp::grammar::{label, render};
 use refexp::listen::{self, Ear, Hearing, Voice};
 use refexp::scene::Scene;
 
-use crate::convert::{build_scene, extract_index, SceneArgs};
+use crate::convert::{build_scene, extract_index, list_or_tuple, SceneArgs};
 use crate::errors::{input, to_py};
 use crate::expression::PyExpression;
 use crate::model::PyModel;
@@ -117,13 +117,7 @@ fn item_parts<'py>(
     item: &Bound<'py, PyAny>,
     convert: Option<&Bound<'py, PyAny>>,
 ) -> Option<PyResult<Vec<Bound<'py, PyAny>>>> {
-    let parts: Vec<Bound<'py, PyAny>> = if let Ok(t) = item.cast::<PyTuple>() {
-        t.iter().collect()
-    } else if let Ok(l) = item.cast::<PyList>() {
-        l.iter().collect()
-    } else {
-        return None;
-    };
+    let parts = list_or_tuple(item)?;
     if parts.len() != 3 && parts.len() != 4 {
         return None;
     }
