@@ -66,6 +66,11 @@ impl RefSets {
         self.bits[r * self.words + j0 / 64] |= mask << (j0 % 64);
     }
 
+    /// Adds object `j` to relation r's set.
+    pub fn insert(&mut self, r: usize, j: usize) {
+        self.bits[r * self.words + j / 64] |= 1 << (j % 64);
+    }
+
     /// Relation r's objects in increasing order.
     pub fn iter(&self, r: usize) -> impl Iterator<Item = usize> + '_ {
         self.of(r).iter().enumerate().flat_map(|(k, &w)| {
@@ -139,11 +144,7 @@ pub fn sets_of_candidates<N: Networks + ?Sized>(
     let mut c = Vec::new();
     net.candidates(w, scene, Query { scored: false, ..q }, &mut c);
     for c in &c {
-        sets.add(
-            c.relation.index(),
-            c.reference / 64 * 64,
-            1 << (c.reference % 64),
-        );
+        sets.insert(c.relation.index(), c.reference);
     }
 }
 

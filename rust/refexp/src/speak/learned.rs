@@ -158,8 +158,8 @@ pub fn describe<N: Networks>(
                 theirs.push(sets);
             }
         }
-        // The objects of a candidate's reference class but the target, as a set.
-        let mut fitting = RefSets::default();
+        // The objects of a candidate's reference class but the target, a bit per object.
+        let mut fit: Vec<u64> = Vec::new();
         // Best first, one at a time: usually the first survives, so a heap (built in linear
         // time) rather than a sort.
         let mut order: BinaryHeap<Rank> = cands
@@ -182,16 +182,16 @@ pub fn describe<N: Networks>(
             // such keeps one: RIN is asked only for the others, and only while no distractor
             // is known to make c ambiguous.
             let fits = |v: usize| v != t && scene.class(v) == class;
-            fitting.clear(scene.len());
+            fit.clear();
+            fit.resize(scene.len().div_ceil(64), 0);
             for &v in scene.members(class).iter().filter(|&&v| v != t) {
-                fitting.add(0, v / 64 * 64, 1 << (v % 64));
+                fit[v / 64] |= 1 << (v % 64);
             }
-            let fit = fitting.of(0);
             open.clear();
             let mut ambiguous = false;
             for (d, sets) in theirs.iter().enumerate() {
                 let (mut any, mut all) = (false, true);
-                for (x, f) in sets.of(r).iter().zip(fit) {
+                for (x, f) in sets.of(r).iter().zip(&fit) {
                     (any, all) = (any || x & f != 0, all && x & !f == 0);
                 }
                 if all && any {
