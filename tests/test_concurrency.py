@@ -6,7 +6,9 @@ import os
 import subprocess
 import sys
 import threading
+from collections.abc import Iterator, Mapping
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -74,8 +76,20 @@ def test_describe_batch_names_the_bad_scene(toy_model: refexp.Model) -> None:
         refexp.describe_batch([(items[0][0], items[0][1])], model=toy_model)  # type: ignore[list-item]
     with pytest.raises(InputError, match="sequence of"):
         refexp.describe_batch("abc", model=toy_model)  # type: ignore[arg-type]
-    with pytest.raises(InputError, match="sequence of"):
-        refexp.describe_batch({"a": items[0]}, model=toy_model)  # type: ignore[arg-type]
+
+    class Scenes(Mapping[str, Any]):
+        def __getitem__(self, k: str) -> Any:
+            return items[0]
+
+        def __iter__(self) -> Iterator[str]:
+            return iter(["a"])
+
+        def __len__(self) -> int:
+            return 1
+
+    for not_a_sequence in ({"a": items[0]}, Scenes(), b"abc"):
+        with pytest.raises(InputError, match="sequence of"):
+            refexp.describe_batch(not_a_sequence, model=toy_model)  # type: ignore[arg-type]
     # A scene over the pair budget (one class of 1,415 objects) raises once every item has
     # been read: a malformed item after it is named first.
     big = (np.tile(items[0][0][:1], (1415, 1)), ["cup"] * 1415, 0)

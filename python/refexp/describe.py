@@ -21,7 +21,7 @@ and the settings of `refexp.Options` (``method``, ``threshold``, ``sigma``, ``mi
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -140,11 +140,9 @@ def describe_batch(
     opts, scene = split(kwargs, options, "describe_batch")
     if "depth" in scene:
         raise InputError("describe_batch takes depth per scene: (boxes, labels, target, depth)")
-    if isinstance(scenes, (str, bytes, Mapping)):
-        raise InputError("scenes must be a sequence of (boxes, labels, target) tuples")
-    # The compiled module reads each item (a tuple or list of three or four values) and gives
-    # any value but a numpy array, list, tuple, int or None to `as_array` (a torch tensor is
-    # copied to host numpy).
+    # The compiled module refuses a string or a mapping for `scenes`, reads each item (a tuple
+    # or list of three or four values) and gives any value but a numpy array, list, tuple, int
+    # or None to `as_array` (a torch tensor is copied to host numpy).
     return _refexp.describe_batch(
         compiled(model, opts),
         scenes,

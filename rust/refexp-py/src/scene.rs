@@ -3,7 +3,7 @@
 
 use numpy::PyUntypedArray;
 use pyo3::prelude::*;
-use pyo3::types::{PyBytes, PyDict, PyInt, PyList, PyString, PyTuple};
+use pyo3::types::{PyBytes, PyDict, PyInt, PyList, PyMapping, PyString, PyTuple};
 use refexp::grammar::parse::parse;
 use refexp::grammar::spelling::closest_label;
 use refexp::grammar::{label, render};
@@ -43,7 +43,7 @@ pub fn describe_batch(
     let shape = "scenes must be a sequence of (boxes, labels, target) tuples";
     if scenes.is_instance_of::<PyString>()
         || scenes.is_instance_of::<PyBytes>()
-        || scenes.is_instance_of::<PyDict>()
+        || scenes.cast::<PyMapping>().is_ok()
     {
         return Err(input(shape));
     }
