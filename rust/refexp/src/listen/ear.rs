@@ -125,6 +125,24 @@ struct Memo {
 
 type Pair = (Vec<f32>, Vec<f32>);
 
+/// The scores of `candidates` for a phrase whose qualifiers gave `pairs` (each qualifier's
+/// soft and strict scores by candidate), in the order said: their products, the soft ones
+/// all 0 unless `soft_too`.
+fn combined(candidates: &[usize], soft_too: bool, pairs: impl Iterator<Item = Pair>) -> Scores {
+    let start = f32::from(u8::from(soft_too));
+    let mut soft: Vec<(usize, f32)> = candidates.iter().map(|&o| (o, start)).collect();
+    let mut strict: Vec<(usize, f32)> = candidates.iter().map(|&o| (o, 1.0)).collect();
+    for (s, t) in pairs {
+        for (e, b) in strict.iter_mut().zip(&t) {
+            e.1 *= b;
+        }
+        for (e, a) in soft.iter_mut().zip(&s) {
+            e.1 *= a;
+        }
+    }
+    Scores { soft, strict }
+}
+
 /// How many axes there are ([`Axis`]).
 const AXES: usize = 4;
 const _: () = assert!(Axis::Size as usize + 1 == AXES);
@@ -216,19 +234,28 @@ impl<N: Presences> Ear<'_, N> {
     fn scores(&self, phrase: &Phrase, soft_too: bool) -> Scores {
         let class = self.class(phrase.class.as_deref());
         let candidates = class.map_or(&[][..], |c| self.members_of(c));
-        let start = f32::from(u8::from(soft_too));
-        let mut soft: Vec<(usize, f32)> = candidates.iter().map(|&o| (o, start)).collect();
-        let mut strict: Vec<(usize, f32)> = candidates.iter().map(|&o| (o, 1.0)).collect();
-        for q in &phrase.qualifiers {
-            let (s, t) = self.qualifier(q, class, candidates, soft_too);
-            for (e, b) in strict.iter_mut().zip(&t) {
-                e.1 *= b;
-            }
-            for (e, a) in soft.iter_mut().zip(&s) {
-                e.1 *= a;
-            }
-        }
-        Scores { soft, strict }
+        let pairs = phrase
+            .qualifiers
+            .iter()
+            .map(|q| self.qualifier(q, class, candidates, soft_too));
+        combined(candidates, soft_too, pairs)
+    }
+
+    /// What [`Ear::hear`] (`soft_too`; else [`Ear::hear_strict`], the soft scores all 0)
+    /// gives for "the <class of `candidates`> r.. the <v> (and r.. the <w>)": each of `said`
+    /// the relations (as said, in the hearing's frame) to one object, the reference phrase
+    /// being one both listeners take to mean that object alone (a class of one, or words
+    /// that single it out). Nothing is parsed or looked up: a speaker hearing its own words.
+    pub fn hear_relations(
+        &self,
+        candidates: &[usize],
+        said: &[(&[Relation], usize)],
+        soft_too: bool,
+    ) -> Scores {
+        let pairs = said.iter().map(|&(relations, v)| {
+            self.relation_scores(candidates, relations, &[v], &[v], soft_too)
+        });
+        combined(candidates, soft_too, pairs)
     }
 
     /// The objects a reference phrase means, for the soft and the strict listener: the one
@@ -309,20 +336,7 @@ impl<N: Presences> Ear<'_, N> {
                 reference,
             } => {
                 let meant = self.references(reference);
-                let (soft_refs, strict_refs) = (&meant.0, &meant.1);
-                let soft = if soft {
-                    let camera: Vec<Relation> = relations
-                        .iter()
-                        .map(|r| r.in_frame(self.hearing.frame))
-                        .collect();
-                    self.soft_relations(candidates, &camera, soft_refs)
-                } else {
-                    Vec::new()
-                };
-                (
-                    soft,
-                    self.strict_relations(candidates, relations, strict_refs),
-                )
+                self.relation_scores(candidates, relations, &meant.0, &meant.1, soft)
             }
             Qualifier::Nearest(l) | Qualifier::Farthest(l) => {
                 let far = matches!(q, Qualifier::Farthest(_));
@@ -349,6 +363,32 @@ impl<N: Presences> Ear<'_, N> {
                 )
             }
         }
+    }
+
+    /// The scores of `candidates` for `relations` (as said, in the hearing's frame) to one
+    /// of the objects a reference phrase means: `soft_refs` to the soft listener (its
+    /// scores left out, empty, unless `soft`), `strict_refs` to the strict one.
+    fn relation_scores(
+        &self,
+        candidates: &[usize],
+        relations: &[Relation],
+        soft_refs: &[usize],
+        strict_refs: &[usize],
+        soft: bool,
+    ) -> Pair {
+        let soft = if soft {
+            let camera: Vec<Relation> = relations
+                .iter()
+                .map(|r| r.in_frame(self.hearing.frame))
+                .collect();
+            self.soft_relations(candidates, &camera, soft_refs)
+        } else {
+            Vec::new()
+        };
+        (
+            soft,
+            self.strict_relations(candidates, relations, strict_refs),
+        )
     }
 
     /// The soft listener's relation scores (0 without networks).

@@ -107,6 +107,40 @@ enum Spec {
     Between(usize, usize),
 }
 
+/// The relations a candidate says, each group with its reference, as
+/// [`Expression::phrase`] groups them: every relation to the one reference, or relation k to
+/// reference k (at most two).
+struct Said2<'e> {
+    groups: [(&'e [Relation], usize); 2],
+    len: usize,
+}
+
+impl<'e> Said2<'e> {
+    fn as_slice(&self) -> &[(&'e [Relation], usize)] {
+        &self.groups[..self.len]
+    }
+}
+
+/// What a candidate of the speaker's own (one or two relations, every reference said
+/// clearly, so that both listeners take each reference phrase to mean its object alone)
+/// says; None for other words, which are heard through their phrase.
+fn relations_said(e: &Expression) -> Option<Said2<'_>> {
+    if !matches!(e.form, Form::Relation | Form::Relations) || e.relations.is_empty() {
+        return None;
+    }
+    match e.references[..] {
+        [v] => Some(Said2 {
+            groups: [(&e.relations[..], v), (&[], v)],
+            len: 1,
+        }),
+        [v, w] if e.relations.len() >= 2 => Some(Said2 {
+            groups: [(&e.relations[..1], v), (&e.relations[1..2], w)],
+            len: 2,
+        }),
+        _ => None,
+    }
+}
+
 /// The words in `text` (one more than its spaces: the words are joined by one space).
 fn word_count(text: &str) -> usize {
     text.bytes().filter(|&b| b == b' ').count() + 1
@@ -164,20 +198,30 @@ impl<'a, N: Networks> Speech<'a, N> {
     /// the strict one picks the target alone (else the words cannot pass); other words by
     /// both at once.
     fn hear(&self, t: usize, e: Expression) -> Said {
-        let phrase = e.phrase(self.scene);
-        let relational = phrase
-            .qualifiers
-            .iter()
-            .any(|q| matches!(q, Qualifier::Relations { .. }));
-        let (strict, verdict) = if relational {
-            let strict = self.ear.hear_strict(&phrase);
-            let verdict = (referent(&strict, 0.0) == Some(t))
-                .then(|| self.ear.hear(&phrase).verdict(t, self.opts.min_lead));
+        let (strict, verdict) = if let Some(said) = relations_said(&e) {
+            // Its own words with relations: heard without a phrase (`Ear::hear_relations`).
+            let strict = self.listen_relations(&e, &said, false).strict;
+            let verdict = (referent(&strict, 0.0) == Some(t)).then(|| {
+                self.listen_relations(&e, &said, true)
+                    .verdict(t, self.opts.min_lead)
+            });
             (strict, verdict)
         } else {
-            let scores: Scores = self.ear.hear(&phrase);
-            let verdict = scores.verdict(t, self.opts.min_lead);
-            (scores.strict, Some(verdict))
+            let phrase = e.phrase(self.scene);
+            let relational = phrase
+                .qualifiers
+                .iter()
+                .any(|q| matches!(q, Qualifier::Relations { .. }));
+            if relational {
+                let strict = self.ear.hear_strict(&phrase);
+                let verdict = (referent(&strict, 0.0) == Some(t))
+                    .then(|| self.ear.hear(&phrase).verdict(t, self.opts.min_lead));
+                (strict, verdict)
+            } else {
+                let scores: Scores = self.ear.hear(&phrase);
+                let verdict = scores.verdict(t, self.opts.min_lead);
+                (scores.strict, Some(verdict))
+            }
         };
         let fits = strict.iter().any(|&(o, s)| o == t && s > 0.0);
         if cfg!(debug_assertions) {
@@ -361,8 +405,37 @@ impl<'a, N: Networks> Speech<'a, N> {
 
     /// The soft lead of a candidate heard (the soft listener asked now if it was not yet).
     fn lead(&self, t: usize, s: &Said) -> f32 {
-        s.lead
-            .unwrap_or_else(|| signed_lead(&self.ear.hear(&s.e.phrase(self.scene)).soft, t))
+        s.lead.unwrap_or_else(|| {
+            let scores = match relations_said(&s.e) {
+                Some(said) => self.listen_relations(&s.e, &said, true),
+                None => self.ear.hear(&s.e.phrase(self.scene)),
+            };
+            signed_lead(&scores.soft, t)
+        })
+    }
+
+    /// The listeners' scores of `e`, whose words are the relations `said` to references
+    /// said clearly ([`relations_said`]), without its phrase: both listeners' when
+    /// `soft_too`, else the strict listener's (the soft scores all 0). Debug builds check
+    /// them against the listener hearing `e`'s phrase.
+    fn listen_relations(&self, e: &Expression, said: &Said2<'_>, soft_too: bool) -> Scores {
+        let scores = self
+            .ear
+            .hear_relations(self.members, said.as_slice(), soft_too);
+        if cfg!(debug_assertions) {
+            let phrase = e.phrase(self.scene);
+            if soft_too {
+                assert_eq!(scores, self.ear.hear(&phrase), "hearing {:?}", e.text);
+            } else {
+                assert_eq!(
+                    scores.strict,
+                    self.ear.hear_strict(&phrase),
+                    "hearing {:?}",
+                    e.text
+                );
+            }
+        }
+        scores
     }
 
     fn choose(&self, t: usize, mut said: Vec<Said>) -> Expression {
