@@ -171,6 +171,15 @@ impl Expression {
     /// What the words say, as a listener hears them (class keys from `scene`): the phrase the
     /// listeners check, in the expression's own frame and layout.
     pub fn phrase(&self, scene: &Scene) -> Phrase {
+        Phrase::of(
+            scene.class_key(scene.class(self.target)),
+            self.qualifiers_said(scene),
+        )
+    }
+
+    /// What the words say of the target besides its class: the qualifiers of
+    /// [`Expression::phrase`].
+    pub fn qualifiers_said(&self, scene: &Scene) -> Vec<Qualifier> {
         let key = |o: usize| scene.class_key(scene.class(o)).to_string();
         let reference = |k: usize| {
             let v = self.references[k];
@@ -223,7 +232,7 @@ impl Expression {
                 }
             }
         }
-        Phrase::of(&key(self.target), qualifiers)
+        qualifiers
     }
 
     /// The words rebuilt from the parts.

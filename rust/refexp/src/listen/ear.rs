@@ -232,12 +232,24 @@ impl<N: Presences> Ear<'_, N> {
 
     /// Both listeners' scores; the soft ones all 0 unless `soft`.
     fn scores(&self, phrase: &Phrase, soft_too: bool) -> Scores {
-        let class = self.class(phrase.class.as_deref());
-        let candidates = class.map_or(&[][..], |c| self.members_of(c));
-        let pairs = phrase
-            .qualifiers
+        match self.class(phrase.class.as_deref()) {
+            Some(class) => self.scores_in(class, &phrase.qualifiers, soft_too),
+            None => combined(&[], soft_too, std::iter::empty()),
+        }
+    }
+
+    /// What [`Ear::hear`] (`soft_too`; else [`Ear::hear_strict`], the soft scores all 0)
+    /// gives for a phrase of class `class` (by id) with `qualifiers`, the class not looked
+    /// up by its key.
+    pub fn hear_in(&self, class: u32, qualifiers: &[Qualifier], soft_too: bool) -> Scores {
+        self.scores_in(Some(class), qualifiers, soft_too)
+    }
+
+    fn scores_in(&self, class: Class, qualifiers: &[Qualifier], soft_too: bool) -> Scores {
+        let candidates = self.members_of(class);
+        let pairs = qualifiers
             .iter()
-            .map(|q| self.qualifier(q, class, candidates, soft_too));
+            .map(|q| self.qualifier(q, Some(class), candidates, soft_too));
         combined(candidates, soft_too, pairs)
     }
 

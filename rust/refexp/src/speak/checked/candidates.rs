@@ -85,8 +85,13 @@ impl<N: Networks> Speech<'_, N> {
                 if referent(&scores, 0.0) != Some(v) {
                     continue;
                 }
-                let s = self.ear.hear(&Phrase::of(self.key(v), vec![q]));
-                debug_assert_eq!(s.strict, scores, "the strict verdict on a reference");
+                let s = self
+                    .ear
+                    .hear_in(self.scene.class(v), std::slice::from_ref(&q), true);
+                if cfg!(debug_assertions) {
+                    assert_eq!(s, self.ear.hear(&Phrase::of(self.key(v), vec![q.clone()])));
+                    assert_eq!(s.strict, scores, "the strict verdict on a reference");
+                }
                 if s.verdict(v, self.opts.min_lead).0 {
                     return Some(Some((
                         Position {

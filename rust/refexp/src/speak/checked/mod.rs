@@ -207,18 +207,19 @@ impl<'a, N: Networks> Speech<'a, N> {
             });
             (strict, verdict)
         } else {
-            let phrase = e.phrase(self.scene);
-            let relational = phrase
-                .qualifiers
+            let qualifiers = e.qualifiers_said(self.scene);
+            let relational = qualifiers
                 .iter()
                 .any(|q| matches!(q, Qualifier::Relations { .. }));
             if relational {
-                let strict = self.ear.hear_strict(&phrase);
-                let verdict = (referent(&strict, 0.0) == Some(t))
-                    .then(|| self.ear.hear(&phrase).verdict(t, self.opts.min_lead));
+                let strict = self.listen(&e, &qualifiers, false).strict;
+                let verdict = (referent(&strict, 0.0) == Some(t)).then(|| {
+                    self.listen(&e, &qualifiers, true)
+                        .verdict(t, self.opts.min_lead)
+                });
                 (strict, verdict)
             } else {
-                let scores: Scores = self.ear.hear(&phrase);
+                let scores = self.listen(&e, &qualifiers, true);
                 let verdict = scores.verdict(t, self.opts.min_lead);
                 (scores.strict, Some(verdict))
             }
@@ -408,10 +409,27 @@ impl<'a, N: Networks> Speech<'a, N> {
         s.lead.unwrap_or_else(|| {
             let scores = match relations_said(&s.e) {
                 Some(said) => self.listen_relations(&s.e, &said, true),
-                None => self.ear.hear(&s.e.phrase(self.scene)),
+                None => self.listen(&s.e, &s.e.qualifiers_said(self.scene), true),
             };
             signed_lead(&scores.soft, t)
         })
+    }
+
+    /// The listeners' scores of `e`, whose words say `qualifiers` of the target (its
+    /// class known: the class's objects are the candidates): both listeners' when
+    /// `soft_too`, else the strict listener's (the soft scores all 0).
+    fn listen(&self, e: &Expression, qualifiers: &[Qualifier], soft_too: bool) -> Scores {
+        let class = self.scene.class(e.target);
+        let scores = self.ear.hear_in(class, qualifiers, soft_too);
+        if cfg!(debug_assertions) {
+            let heard = self.ear.hear(&e.phrase(self.scene));
+            if soft_too {
+                assert_eq!(scores, heard, "hearing {:?}", e.text);
+            } else {
+                assert_eq!(scores.strict, heard.strict, "hearing {:?}", e.text);
+            }
+        }
+        scores
     }
 
     /// The listeners' scores of `e`, whose words are the relations `said` to references
