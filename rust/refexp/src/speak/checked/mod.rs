@@ -373,15 +373,19 @@ impl<'a, N: Networks> Speech<'a, N> {
                     *slot = Slot::Made(e);
                 }
             }
+            // Before this length none passed (else it would have returned).
+            let mut passed = false;
             for (k, slot) in slots.iter_mut().enumerate() {
                 let ready = matches!(slot, Slot::Made(Some(_))) && words[k] == Some(n);
                 if ready && heard[k].is_none() {
                     if let Slot::Made(Some(e)) = std::mem::replace(slot, Slot::Heard) {
-                        heard[k] = Some(self.hear(t, e));
+                        let s = self.hear(t, e);
+                        passed |= s.passes;
+                        heard[k] = Some(s);
                     }
                 }
             }
-            if heard.iter().flatten().any(|s| s.passes) {
+            if passed {
                 return true;
             }
         }
