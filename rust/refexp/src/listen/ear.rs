@@ -532,6 +532,7 @@ pub fn missing_class(scene: &Scene, phrase: &Phrase) -> Option<String> {
 mod tests {
     use super::*;
     use crate::grammar::parse::parse;
+    use crate::grammar::Position;
     use crate::nets::testnet::{scene, RuleNet};
 
     fn ear<'a>(s: &'a Scene, frame: Frame) -> Ear<'a, RuleNet> {
@@ -618,5 +619,63 @@ mod tests {
                 .referent,
             Some(0)
         );
+    }
+
+    #[test]
+    fn own_words_heard_without_a_phrase_score_as_the_phrase() {
+        // In the camera's frame, as the speaker hears its words: "the banana on the right"
+        // is banana 1 there.
+        let s = table();
+        let e = ear(&s, Frame::Camera);
+        let of = |key: &str, qualifiers| Phrase::of(key, qualifiers);
+        let rel = |r: Relation, reference: Phrase| Qualifier::Relations {
+            relations: vec![r],
+            reference: Box::new(reference),
+        };
+        let right = Qualifier::Position(
+            Position {
+                axis: Axis::X,
+                from_end: true,
+                rank: 0,
+            },
+            None,
+        );
+        let bananas = e.class_members(s.class(0));
+        // A reference alone in its class; one singled out by its position; two relations.
+        let cases: [(Phrase, &[usize], Vec<(&[Relation], usize)>); 3] = [
+            (
+                of("banana", vec![rel(Relation::LeftOf, of("cup", vec![]))]),
+                bananas,
+                vec![(&[Relation::LeftOf][..], 2)],
+            ),
+            (
+                of(
+                    "cup",
+                    vec![rel(Relation::LeftOf, of("banana", vec![right]))],
+                ),
+                e.class_members(s.class(2)),
+                vec![(&[Relation::LeftOf][..], 1)],
+            ),
+            (
+                of(
+                    "banana",
+                    vec![
+                        rel(Relation::RightOf, of("cup", vec![])),
+                        rel(Relation::RightOf, of("book", vec![])),
+                    ],
+                ),
+                bananas,
+                vec![(&[Relation::RightOf][..], 2), (&[Relation::RightOf][..], 3)],
+            ),
+        ];
+        for (phrase, members, said) in &cases {
+            let heard = e.hear(phrase);
+            assert_eq!(e.hear_relations(members, said, true), heard, "{phrase:?}");
+            let strict = e.hear_relations(members, said, false).strict;
+            assert_eq!(strict, e.hear_strict(phrase), "{phrase:?}");
+            assert!(heard.soft.iter().any(|x| x.1 > 0.0), "{phrase:?}");
+            let class = s.class(members[0]);
+            assert_eq!(e.hear_in(class, &phrase.qualifiers, true), heard);
+        }
     }
 }
