@@ -642,7 +642,8 @@ mod tests {
         );
         let bananas = e.class_members(s.class(0));
         // A reference alone in its class; one singled out by its position; two relations.
-        let cases: [(Phrase, &[usize], Vec<(&[Relation], usize)>); 3] = [
+        type Case<'s> = (Phrase, &'s [usize], Vec<(&'s [Relation], usize)>);
+        let cases: [Case; 3] = [
             (
                 of("banana", vec![rel(Relation::LeftOf, of("cup", vec![]))]),
                 bananas,
