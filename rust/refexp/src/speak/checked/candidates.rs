@@ -148,9 +148,14 @@ impl<N: Networks> Speech<'_, N> {
         }
     }
 
-    /// Words in object `o`'s label.
+    /// Words in object `o`'s label (every object's counted once, when first asked).
     fn label_words(&self, o: usize) -> usize {
-        word_count(self.scene.label(o))
+        let scene = self.scene;
+        self.label_words.get_or_init(|| {
+            (0..scene.len())
+                .map(|v| word_count(scene.label(v)))
+                .collect()
+        })[o]
     }
 
     /// The pending candidate `spec` made: its references said clearly, or None when one
@@ -201,6 +206,7 @@ impl<N: Networks> Speech<'_, N> {
         // The target's row of presences and nearness, once (each is read per relation).
         let heard: Vec<[f32; COUNT]> = (0..scene.len()).map(|v| self.heard(t, v)).collect();
         let near: Vec<f32> = dist.iter().map(|d| (-d / opts.sigma).exp()).collect();
+        let phrase_words = Relation::ALL.map(|r| word_count(r.phrase()));
         // The relations some reference has at all: the others are skipped class by class.
         let some = heard.iter().fold(0u8, |m, p| {
             (0..COUNT).fold(m, |m, r| m | (u8::from(p[r] > opts.threshold) << r))
@@ -226,7 +232,7 @@ impl<N: Networks> Speech<'_, N> {
                     continue;
                 };
                 // "the <t> <relation> the <v>"
-                let least = 2 + self.label_words(t) + word_count(r.phrase()) + self.label_words(v);
+                let least = 2 + self.label_words(t) + phrase_words[r.index()] + self.label_words(v);
                 fits.push((out.len(), fit));
                 let presence = heard[v][r.index()];
                 out.push(Slot::Pending {

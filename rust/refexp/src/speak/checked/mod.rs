@@ -38,7 +38,7 @@
 //! `refexp.clarify` can then ask about. It never says two relations then, so it never says
 //! words that contradict themselves.
 
-use std::cell::RefCell;
+use std::cell::{OnceCell, RefCell};
 
 use crate::error::Result;
 use crate::expression::Expression;
@@ -173,6 +173,8 @@ struct Speech<'a, N: Networks> {
     /// How each reference is said clearly, by object, once found
     /// ([`Speech::clear_reference`]); made when first needed.
     clear: RefCell<Vec<Option<ClearReference>>>,
+    /// The words in each object's label ([`Speech::label_words`]); made when first needed.
+    label_words: OnceCell<Vec<usize>>,
 }
 
 impl<'a, N: Networks> Speech<'a, N> {
@@ -581,6 +583,7 @@ fn speech<'a, N: Networks>(
         ear: Ear::new(Some(cache), scene, Hearing::robot(opts)),
         members,
         clear: RefCell::new(Vec::new()),
+        label_words: OnceCell::new(),
     }
 }
 
