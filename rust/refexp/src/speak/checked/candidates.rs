@@ -274,15 +274,18 @@ impl<N: Networks> Speech<'_, N> {
     /// between by the rule.
     pub(super) fn betweens(&self, t: usize, dist: &[f32], out: &mut Vec<Slot>) {
         let scene = self.scene;
-        let mut near: Vec<usize> = (0..scene.len())
-            .filter(|&v| scene.class(v) != scene.class(t))
-            .collect();
         let closer = |a: &usize, b: &usize| dist[*a].total_cmp(&dist[*b]).then(a.cmp(b));
-        if near.len() > BETWEEN_POOL {
-            near.select_nth_unstable_by(BETWEEN_POOL - 1, closer);
+        // The pool, nearest first, by insertion: a total order, so the same objects in the
+        // same order as sorting them all.
+        let mut near: Vec<usize> = Vec::with_capacity(BETWEEN_POOL + 1);
+        for v in (0..scene.len()).filter(|&v| scene.class(v) != scene.class(t)) {
+            if near.len() == BETWEEN_POOL && near.last().is_some_and(|l| closer(&v, l).is_gt()) {
+                continue;
+            }
+            let at = near.partition_point(|u| closer(u, &v).is_lt());
+            near.insert(at, v);
             near.truncate(BETWEEN_POOL);
         }
-        near.sort_unstable_by(closer);
         for (i, &a) in near.iter().enumerate() {
             for &b in &near[i + 1..] {
                 if !between_holds(scene, t, &[a], &[b]) {
