@@ -3,6 +3,7 @@
 //! core's work, wraps the core's results and maps its errors onto the hierarchy defined in
 //! `refexp/errors.py`. One file per exposed type.
 
+mod alloc;
 mod convert;
 mod data;
 mod errors;
@@ -20,9 +21,9 @@ use refexp::relation::Relation;
 
 use crate::convert::decimal;
 
-/// The allocator of the engine's memory (see `Cargo.toml`).
+/// The allocator of the engine's memory ([`alloc`]).
 #[global_allocator]
-static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
+static GLOBAL: alloc::Mimalloc = alloc::Mimalloc;
 
 /// The instruction-set path the kernels use on this CPU: "avx512", "avx2" or "portable".
 #[pyfunction]
