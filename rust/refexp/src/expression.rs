@@ -190,7 +190,8 @@ impl Expression {
             };
             Box::new(Phrase::of(&key(v), q))
         };
-        let mut qualifiers = Vec::new();
+        // One qualifier but for words of several relations to several references.
+        let mut qualifiers = Vec::with_capacity(self.relations.len().max(1));
         match (self.form, self.position) {
             (Form::Position, Some(p)) => qualifiers.push(match self.style {
                 Style::Middle => Qualifier::Middle(p.axis),

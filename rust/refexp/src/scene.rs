@@ -183,10 +183,12 @@ impl Scene {
         let n = raw.len();
         check_counts(n, labels.len())?;
         let boxes = encode_boxes(raw, format, image_size, "box")?;
-        let mut keys = Interner::with_capacity(4);
-        let mut names: Vec<Arc<str>> = Vec::with_capacity(4);
-        let mut spellings = Interner::with_capacity(4);
-        let mut spelling_class: Vec<u32> = Vec::with_capacity(4);
+        // Room for the classes of most scenes (no list grown while they are read).
+        let few = n.min(2 * LINEAR_CLASSES);
+        let mut keys = Interner::with_capacity(few);
+        let mut names: Vec<Arc<str>> = Vec::with_capacity(few);
+        let mut spellings = Interner::with_capacity(few);
+        let mut spelling_class: Vec<u32> = Vec::with_capacity(few);
         let mut spelling = Vec::with_capacity(n);
         let mut classes = Vec::with_capacity(n);
         // The labels seen, with their spelling (a small scan by address).
