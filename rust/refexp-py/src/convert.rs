@@ -328,12 +328,9 @@ pub fn build_scene(args: &SceneArgs<'_, '_>) -> PyResult<Scene> {
     // while they are (no Python code, so the array cannot change under the scene's build).
     // `Scene::from_labels` refuses too many objects.
     let scene = match distinct_labels(args.labels, args.names) {
-        Some((labels, of)) => {
-            let labels: Vec<&Label> = of.iter().map(|&k| &labels[k]).collect();
-            with_boxes(args.boxes, "boxes", |raw| {
-                Scene::from_labels(raw, format, size, &labels).map_err(to_py)
-            })?
-        }
+        Some((labels, of)) => with_boxes(args.boxes, "boxes", |raw| {
+            Scene::from_labels(raw, format, size, &labels, &of).map_err(to_py)
+        })?,
         // Any other labels may run Python code to be read: the boxes are copied first, and
         // too many refused before the labels are read.
         None => {

@@ -167,21 +167,21 @@ impl Scene {
                 made.len() - 1
             }));
         }
-        let labels: Vec<&Label> = of.iter().map(|&k| &made[k]).collect();
-        Scene::from_labels(raw, format, image_size, &labels)
+        Scene::from_labels(raw, format, image_size, &made, &of)
     }
 
-    /// [`Scene::new`] from labels made before ([`Label::new`]), one per object: no text is put
-    /// in display form or keyed again. The same `&Label` given for several objects is looked
-    /// at once.
+    /// [`Scene::new`] from labels made before ([`Label::new`]): object i's label is
+    /// `labels[of[i]]`. No text is put in display form or keyed again, and each label is
+    /// looked at once however many objects it names (a detector's few classes).
     pub fn from_labels(
         raw: &[[f32; 4]],
         format: BoxFormat,
         image_size: Option<(f32, f32)>,
-        labels: &[&Label],
+        labels: &[Label],
+        of: &[usize],
     ) -> Result<Scene> {
         let n = raw.len();
-        check_counts(n, labels.len())?;
+        check_counts(n, of.len())?;
         let boxes = encode_boxes(raw, format, image_size, "box")?;
         // Room for the classes of most scenes (no list grown while they are read).
         let few = n.min(2 * LINEAR_CLASSES);
@@ -191,34 +191,40 @@ impl Scene {
         let mut spelling_class: Vec<u32> = Vec::with_capacity(few);
         let mut spelling = Vec::with_capacity(n);
         let mut classes = Vec::with_capacity(n);
-        // The labels seen, with their spelling (a small scan by address).
-        let mut given: Vec<(&Label, u32)> = Vec::with_capacity(8);
-        for (i, &l) in labels.iter().enumerate() {
-            if let Some(&(_, s)) = given.iter().find(|g| std::ptr::eq(g.0, l)) {
-                spelling.push(s);
-                classes.push(spelling_class[s as usize]);
-                continue;
-            }
-            if l.shown().is_empty() {
-                return Err(input_err!("label {i} ({:?}) is empty", l.given()));
-            }
-            let s = match spellings.find(l.shown()) {
+        // Each label's spelling, once the first object it names is reached.
+        let mut spelling_of: Vec<Option<u32>> = vec![None; labels.len()];
+        for (i, &k) in of.iter().enumerate() {
+            let Some(slot) = spelling_of.get_mut(k) else {
+                return Err(input_err!(
+                    "object {i} names label {k}, but there are {} labels",
+                    labels.len()
+                ));
+            };
+            let s = match *slot {
                 Some(s) => s,
                 None => {
-                    let class = match keys.find(l.key()) {
-                        Some(c) => c,
+                    let l = &labels[k];
+                    if l.shown().is_empty() {
+                        return Err(input_err!("label {i} ({:?}) is empty", l.given()));
+                    }
+                    let s = match spellings.find(l.shown()) {
+                        Some(s) => s,
                         None => {
-                            names.push(Arc::clone(l.shown()));
-                            keys.push(l.key())
+                            let class = match keys.find(l.key()) {
+                                Some(c) => c,
+                                None => {
+                                    names.push(Arc::clone(l.shown()));
+                                    keys.push(l.key())
+                                }
+                            };
+                            spelling_class.push(class);
+                            spellings.push(l.shown())
                         }
                     };
-                    spelling_class.push(class);
-                    spellings.push(l.shown())
+                    *slot = Some(s);
+                    s
                 }
             };
-            if given.len() < LINEAR_CLASSES {
-                given.push((l, s));
-            }
             spelling.push(s);
             classes.push(spelling_class[s as usize]);
         }
@@ -386,6 +392,46 @@ mod tests {
             Err(Error::Input(m)) => m,
             other => panic!("expected an input error, got {other:?}"),
         }
+    }
+
+    #[test]
+    fn labels_made_before_name_their_objects_by_index() {
+        let b = [[0.1, 0.1, 0.2, 0.2]; 4];
+        let made = [Label::new("Cup"), Label::new("book"), Label::new("cup")];
+        let s = Scene::from_labels(&b, BoxFormat::Xywh, None, &made, &[1, 0, 1, 2]).unwrap();
+        // One class for both spellings of cup, each object keeping its own; classes in the
+        // order their first object comes.
+        assert_eq!(s.classes(), &[0, 1, 0, 1]);
+        assert_eq!((s.label(1), s.label(3)), ("Cup", "cup"));
+        assert_eq!(
+            s,
+            Scene::new(&b, BoxFormat::Xywh, None, &["book", "Cup", "book", "cup"]).unwrap()
+        );
+        let e = err(Scene::from_labels(
+            &b,
+            BoxFormat::Xywh,
+            None,
+            &made,
+            &[0, 1, 3, 0],
+        ));
+        assert!(e.contains("object 2 names label 3"), "{e}");
+        let e = err(Scene::from_labels(
+            &b,
+            BoxFormat::Xywh,
+            None,
+            &made,
+            &[0, 1],
+        ));
+        assert!(e.contains("got 4 boxes but 2 labels"), "{e}");
+        let empty = [Label::new("cup"), Label::new("")];
+        let e = err(Scene::from_labels(
+            &b,
+            BoxFormat::Xywh,
+            None,
+            &empty,
+            &[0, 0, 1, 1],
+        ));
+        assert!(e.contains("label 2"), "{e}");
     }
 
     #[test]
