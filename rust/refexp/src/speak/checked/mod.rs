@@ -200,31 +200,30 @@ impl<'a, N: Networks> Speech<'a, N> {
     /// the strict one picks the target alone (else the words cannot pass); other words by
     /// both at once.
     fn hear(&self, t: usize, e: Expression) -> Said {
-        let (strict, verdict) = if let Some(said) = relations_said(&e) {
-            // Its own words with relations: heard without a phrase (`Ear::hear_relations`).
-            let strict = self.listen_relations(&e, &said, false).strict;
-            let verdict = (referent(&strict, 0.0) == Some(t)).then(|| {
-                self.listen_relations(&e, &said, true)
-                    .verdict(t, self.opts.min_lead)
-            });
-            (strict, verdict)
-        } else {
-            let qualifiers = e.qualifiers_said(self.scene);
-            let relational = qualifiers
+        // Heard without a phrase: the speaker's own relations from their objects
+        // (`Ear::hear_relations`), other words from their qualifiers.
+        let said = relations_said(&e);
+        let qualifiers = match said {
+            Some(_) => Vec::new(),
+            None => e.qualifiers_said(self.scene),
+        };
+        let listen = |soft_too: bool| match &said {
+            Some(said) => self.listen_relations(&e, said, soft_too),
+            None => self.listen(&e, &qualifiers, soft_too),
+        };
+        let relational = said.is_some()
+            || qualifiers
                 .iter()
                 .any(|q| matches!(q, Qualifier::Relations { .. }));
-            if relational {
-                let strict = self.listen(&e, &qualifiers, false).strict;
-                let verdict = (referent(&strict, 0.0) == Some(t)).then(|| {
-                    self.listen(&e, &qualifiers, true)
-                        .verdict(t, self.opts.min_lead)
-                });
-                (strict, verdict)
-            } else {
-                let scores = self.listen(&e, &qualifiers, true);
-                let verdict = scores.verdict(t, self.opts.min_lead);
-                (scores.strict, Some(verdict))
-            }
+        let (strict, verdict) = if relational {
+            let strict = listen(false).strict;
+            let verdict = (referent(&strict, 0.0) == Some(t))
+                .then(|| listen(true).verdict(t, self.opts.min_lead));
+            (strict, verdict)
+        } else {
+            let scores = listen(true);
+            let verdict = scores.verdict(t, self.opts.min_lead);
+            (scores.strict, Some(verdict))
         };
         let fits = strict.iter().any(|&(o, s)| o == t && s > 0.0);
         if cfg!(debug_assertions) {
