@@ -398,7 +398,10 @@ mod tests {
     fn labels_made_before_name_their_objects_by_index() {
         let b = [[0.1, 0.1, 0.2, 0.2]; 4];
         let made = [Label::new("Cup"), Label::new("book"), Label::new("cup")];
-        let s = Scene::from_labels(&b, BoxFormat::Xywh, None, &made, &[1, 0, 1, 2]).unwrap();
+        let build = |labels: &[Label], of: &[usize]| {
+            Scene::from_labels(&b, BoxFormat::Xywh, None, labels, of)
+        };
+        let s = build(&made, &[1, 0, 1, 2]).unwrap();
         // One class for both spellings of cup, each object keeping its own; classes in the
         // order their first object comes.
         assert_eq!(s.classes(), &[0, 1, 0, 1]);
@@ -407,30 +410,11 @@ mod tests {
             s,
             Scene::new(&b, BoxFormat::Xywh, None, &["book", "Cup", "book", "cup"]).unwrap()
         );
-        let e = err(Scene::from_labels(
-            &b,
-            BoxFormat::Xywh,
-            None,
-            &made,
-            &[0, 1, 3, 0],
-        ));
+        let e = err(build(&made, &[0, 1, 3, 0]));
         assert!(e.contains("object 2 names label 3"), "{e}");
-        let e = err(Scene::from_labels(
-            &b,
-            BoxFormat::Xywh,
-            None,
-            &made,
-            &[0, 1],
-        ));
+        let e = err(build(&made, &[0, 1]));
         assert!(e.contains("got 4 boxes but 2 labels"), "{e}");
-        let empty = [Label::new("cup"), Label::new("")];
-        let e = err(Scene::from_labels(
-            &b,
-            BoxFormat::Xywh,
-            None,
-            &empty,
-            &[0, 0, 1, 1],
-        ));
+        let e = err(build(&[Label::new("cup"), Label::new("")], &[0, 0, 1, 1]));
         assert!(e.contains("label 2"), "{e}");
     }
 

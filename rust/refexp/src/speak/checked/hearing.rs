@@ -39,34 +39,47 @@ fn relations_said(e: &Expression) -> Option<Said2<'_>> {
     }
 }
 
+/// A candidate's words as the speaker hears them: its relations to their objects where
+/// [`relations_said`] gives them, else its qualifiers.
+struct Words<'e> {
+    said: Option<Said2<'e>>,
+    qualifiers: Vec<Qualifier>,
+}
+
+impl Words<'_> {
+    /// Words with a relation: heard by the strict listener first.
+    fn relational(&self) -> bool {
+        self.said.is_some()
+            || self
+                .qualifiers
+                .iter()
+                .any(|q| matches!(q, Qualifier::Relations { .. }))
+    }
+}
+
 impl<N: Networks> Speech<'_, N> {
+    fn words<'e>(&self, e: &'e Expression) -> Words<'e> {
+        let said = relations_said(e);
+        let qualifiers = match said {
+            Some(_) => Vec::new(),
+            None => e.qualifiers_said(self.scene),
+        };
+        Words { said, qualifiers }
+    }
+
     /// The rendered candidate `e`, heard. Words with a relation (whose soft hearing needs
     /// presences) are heard by the strict listener first, and by the soft one too only when
     /// the strict one picks the target alone (else the words cannot pass); other words by
     /// both at once.
     pub(super) fn hear(&self, t: usize, e: Expression) -> Said {
-        // Heard without a phrase: the speaker's own relations from their objects
-        // (`Ear::hear_relations`), other words from their qualifiers.
-        let said = relations_said(&e);
-        let qualifiers = match said {
-            Some(_) => Vec::new(),
-            None => e.qualifiers_said(self.scene),
-        };
-        let listen = |soft_too: bool| match &said {
-            Some(said) => self.listen_relations(&e, said, soft_too),
-            None => self.listen(&e, &qualifiers, soft_too),
-        };
-        let relational = said.is_some()
-            || qualifiers
-                .iter()
-                .any(|q| matches!(q, Qualifier::Relations { .. }));
-        let (strict, verdict) = if relational {
-            let strict = listen(false).strict;
+        let words = self.words(&e);
+        let (strict, verdict) = if words.relational() {
+            let strict = self.listen(&e, &words, false).strict;
             let verdict = (referent(&strict, 0.0) == Some(t))
-                .then(|| listen(true).verdict(t, self.opts.min_lead));
+                .then(|| self.listen(&e, &words, true).verdict(t, self.opts.min_lead));
             (strict, verdict)
         } else {
-            let scores = listen(true);
+            let scores = self.listen(&e, &words, true);
             let verdict = scores.verdict(t, self.opts.min_lead);
             (scores.strict, Some(verdict))
         };
@@ -96,50 +109,32 @@ impl<N: Networks> Speech<'_, N> {
     /// The soft lead of a candidate heard (the soft listener asked now if it was not yet).
     pub(super) fn lead(&self, t: usize, s: &Said) -> f32 {
         s.lead.unwrap_or_else(|| {
-            let scores = match relations_said(&s.e) {
-                Some(said) => self.listen_relations(&s.e, &said, true),
-                None => self.listen(&s.e, &s.e.qualifiers_said(self.scene), true),
-            };
+            let scores = self.listen(&s.e, &self.words(&s.e), true);
             signed_lead(&scores.soft, t)
         })
     }
 
-    /// The listeners' scores of `e`, whose words say `qualifiers` of the target (its
-    /// class known: the class's objects are the candidates): both listeners' when
-    /// `soft_too`, else the strict listener's (the soft scores all 0).
-    fn listen(&self, e: &Expression, qualifiers: &[Qualifier], soft_too: bool) -> Scores {
-        let class = self.scene.class(e.target);
-        let scores = self.ear.hear_in(class, qualifiers, soft_too);
+    /// The listeners' scores of `e`'s `words`, without its phrase: its relations from their
+    /// objects (`Ear::hear_relations`), other words from the class and the qualifiers
+    /// (`Ear::hear_in`); both listeners' when `soft_too`, else the strict listener's (the
+    /// soft scores all 0). Debug builds check them against the listener hearing `e`'s
+    /// phrase.
+    fn listen(&self, e: &Expression, words: &Words<'_>, soft_too: bool) -> Scores {
+        let scores = match &words.said {
+            Some(said) => self
+                .ear
+                .hear_relations(self.members, said.as_slice(), soft_too),
+            None => {
+                let class = self.scene.class(e.target);
+                self.ear.hear_in(class, &words.qualifiers, soft_too)
+            }
+        };
         if cfg!(debug_assertions) {
             let heard = self.ear.hear(&e.phrase(self.scene));
             if soft_too {
                 assert_eq!(scores, heard, "hearing {:?}", e.text);
             } else {
                 assert_eq!(scores.strict, heard.strict, "hearing {:?}", e.text);
-            }
-        }
-        scores
-    }
-
-    /// The listeners' scores of `e`, whose words are the relations `said` to references
-    /// said clearly ([`relations_said`]), without its phrase: both listeners' when
-    /// `soft_too`, else the strict listener's (the soft scores all 0). Debug builds check
-    /// them against the listener hearing `e`'s phrase.
-    fn listen_relations(&self, e: &Expression, said: &Said2<'_>, soft_too: bool) -> Scores {
-        let scores = self
-            .ear
-            .hear_relations(self.members, said.as_slice(), soft_too);
-        if cfg!(debug_assertions) {
-            let phrase = e.phrase(self.scene);
-            if soft_too {
-                assert_eq!(scores, self.ear.hear(&phrase), "hearing {:?}", e.text);
-            } else {
-                assert_eq!(
-                    scores.strict,
-                    self.ear.hear_strict(&phrase),
-                    "hearing {:?}",
-                    e.text
-                );
             }
         }
         scores
