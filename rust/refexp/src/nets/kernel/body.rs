@@ -47,7 +47,8 @@ pub fn rin_references<S: Simd>(s: S, e: &Engine, boxes: &[BoxXywh], w: &mut Work
 
 /// Writes `pre[unit][lane] = t_rows[t_idx[lane]][unit] + r_rows[r_idx[lane]][unit]`, with
 /// ReLU applied when `relu` (as `net::activate` would after): each lane's sums in vectors of
-/// units, written transposed.
+/// units, written transposed. With `relu`, returns the units above zero in some lane
+/// ([`Live`], for [`Net::eval_live`]).
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 fn fill_pairs<S: Simd>(
@@ -59,9 +60,10 @@ fn fill_pairs<S: Simd>(
     t_rows: &[f32],
     r_idx: &[usize; MAX_LANES],
     r_rows: &[f32],
-) {
+) -> Live {
     let lanes = S::LANES;
     let whole = width / lanes * lanes;
+    let mut live = 0u64;
     let (mut t, mut r): ([&[f32]; MAX_LANES], [&[f32]; MAX_LANES]) =
         ([&[]; MAX_LANES], [&[]; MAX_LANES]);
     for l in 0..lanes {
@@ -75,6 +77,11 @@ fn fill_pairs<S: Simd>(
             let v = s.add(s.load(&t[l][k0..]), s.load(&r[l][k0..]));
             *row = if relu { s.max(v, zero) } else { v };
         }
+        if relu && k0 < 64 {
+            // Units k0.. above zero in some lane: the lanes' largest, compared once.
+            let most = rows[1..lanes].iter().fold(rows[0], |m, v| s.max(m, *v));
+            live |= u64::from(s.gt_mask(most, zero)) << k0;
+        }
         s.store_transposed(&rows[..lanes], &mut pre[k0 * lanes..], lanes);
     }
     for l in 0..lanes {
@@ -82,8 +89,12 @@ fn fill_pairs<S: Simd>(
             let v = t[l][k] + r[l][k];
             // `Simd::max(v, 0)`: 0 unless v is greater (so for NaN too).
             pre[k * lanes + l] = if !relu || v > 0.0 { v } else { 0.0 };
+            if k < 64 && v > 0.0 {
+                live |= 1 << k;
+            }
         }
     }
+    (relu && width <= 64).then_some(live)
 }
 
 /// Called through [`Engine::candidates`], which has checked the subject and prepared
@@ -323,7 +334,7 @@ fn rin_block<S: Simd>(s: S, e: &Engine, w: &mut Work, block: &[Candidate]) -> [f
     }
     let pre = &mut w.scratch[..e.rin.width * lanes];
     let relu = e.rin.first_is_relu();
-    fill_pairs(
+    let live = fill_pairs(
         s,
         pre,
         relu,
@@ -333,7 +344,11 @@ fn rin_block<S: Simd>(s: S, e: &Engine, w: &mut Work, block: &[Candidate]) -> [f
         &refs,
         &w.rin_ref,
     );
-    let c = e.rin.eval(s, &mut w.scratch, relu);
+    let c = if relu {
+        e.rin.eval_live(s, &mut w.scratch, live)
+    } else {
+        e.rin.eval(s, &mut w.scratch, false)
+    };
     let mut v = [0.0; MAX_LANES];
     v[..used].copy_from_slice(&c[..used]);
     v
@@ -525,7 +540,7 @@ fn run_pairs<S: Simd>(
         let used = (count - k0).min(lanes);
         let idx: [usize; MAX_LANES] = std::array::from_fn(|l| k0 + if l < used { l } else { 0 });
         let relu = net.first_is_relu();
-        fill_pairs(
+        let live = fill_pairs(
             s,
             &mut scratch[..net.width * lanes],
             relu,
@@ -535,7 +550,11 @@ fn run_pairs<S: Simd>(
             &idx,
             r,
         );
-        let y = net.eval(s, &mut scratch, relu);
+        let y = if relu {
+            net.eval_live(s, &mut scratch, live)
+        } else {
+            net.eval(s, &mut scratch, false)
+        };
         for l in 0..used {
             emit(k0 + l, y, l);
         }

@@ -150,6 +150,7 @@ mod net;
 mod simd;
 
 use isa::portable::Portable;
+use net::Live;
 pub use net::Net;
 use simd::Simd;
 

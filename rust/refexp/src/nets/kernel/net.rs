@@ -198,15 +198,28 @@ impl Net {
         if !activated {
             activate(s, self.first, &mut scratch[..self.width * S::LANES]);
         }
-        self.tail_layers(s, scratch)
+        self.tail_layers(s, scratch, None)
     }
 
-    /// The layers after the first, on an activated first layer.
+    /// [`Net::eval`] of a first layer written by ReLU (`activated`), given `live`: bit `u`
+    /// set when unit `u` is above zero in some lane ([`Live`]).
     #[inline(always)]
-    fn tail_layers<'a, S: Simd>(&self, s: S, scratch: &'a mut [f32]) -> &'a [f32] {
+    pub(super) fn eval_live<'a, S: Simd>(
+        &self,
+        s: S,
+        scratch: &'a mut [f32],
+        live: Live,
+    ) -> &'a [f32] {
+        self.tail_layers(s, scratch, live)
+    }
+
+    /// The layers after the first, on an activated first layer (whose live units are
+    /// `live`, where known).
+    #[inline(always)]
+    fn tail_layers<'a, S: Simd>(&self, s: S, scratch: &'a mut [f32], live: Live) -> &'a [f32] {
         let l = S::LANES;
         let (mut cur, mut next) = scratch.split_at_mut(self.widest * MAX_LANES);
-        for layer in &self.tail {
+        for (k, layer) in self.tail.iter().enumerate() {
             let relu = layer.activation == Activation::Relu;
             dense(
                 s,
@@ -214,6 +227,11 @@ impl Net {
                 &cur[..layer.inputs * l],
                 &mut next[..layer.padded() * l],
                 relu,
+                if k == 0 && self.first == Activation::Relu {
+                    live
+                } else {
+                    None
+                },
             );
             if !relu {
                 activate(s, layer.activation, &mut next[..layer.outputs * l]);
@@ -224,11 +242,32 @@ impl Net {
     }
 }
 
+/// The units of a block's first layer, written by ReLU, that are above zero in some lane:
+/// bit `u` for unit `u` (`None` when not known: a layer wider than 64, or not ReLU).
+pub(super) type Live = Option<u64>;
+
 /// `y = W x + b` for a block of lanes (`x`: `[input][lane]`, `y`: `[padded output][lane]`),
 /// with `relu`, `max(y, 0)` as each is stored (the same operation [`activate`] does after).
+///
+/// Given `live` (the inputs are a ReLU's outputs, and the bits of those above zero in some
+/// lane) and `relu`, the inputs zero in every lane are passed over: their multiply-adds add
+/// `w * +0 = ±0` (the weights are finite), which leaves each sum as it is but for the sign
+/// of a zero sum, and the output's ReLU makes that `+0` either way. So the outputs are the
+/// same bits. After RIN's first layer about half of a block's units are zero in every lane.
 #[inline(always)]
-pub(super) fn dense<S: Simd>(s: S, layer: &Layer, x: &[f32], y: &mut [f32], relu: bool) {
+pub(super) fn dense<S: Simd>(
+    s: S,
+    layer: &Layer,
+    x: &[f32],
+    y: &mut [f32],
+    relu: bool,
+    live: Live,
+) {
     let l = S::LANES;
+    if let Some(live) = live.filter(|_| relu && layer.outputs > 1 && layer.inputs <= 64) {
+        sparse(s, layer, x, y, live);
+        return;
+    }
     if layer.outputs == 1 {
         // One output (RIN's last layer): its accumulator alone, with the same multiply-adds
         // in the same order as the first of a block's (the padding rows of `y` are not read).
@@ -244,18 +283,7 @@ pub(super) fn dense<S: Simd>(s: S, layer: &Layer, x: &[f32], y: &mut [f32], relu
         .zip(layer.bias.chunks_exact(OUT_BLOCK))
         .zip(y.chunks_exact_mut(OUT_BLOCK * l))
     {
-        // Written out (no `array::from_fn`: its closure may not be inlined, nor then the
-        // intrinsic in it; a loop over the array makes the portable path's worse).
-        let mut acc: [S::V; OUT_BLOCK] = [
-            s.splat(bb[0]),
-            s.splat(bb[1]),
-            s.splat(bb[2]),
-            s.splat(bb[3]),
-            s.splat(bb[4]),
-            s.splat(bb[5]),
-            s.splat(bb[6]),
-            s.splat(bb[7]),
-        ];
+        let mut acc = biases(s, bb);
         for (wk, xk) in wb.chunks_exact(OUT_BLOCK).zip(x.chunks_exact(l)) {
             let xv = s.load(xk);
             for (a, w) in acc.iter_mut().zip(wk) {
@@ -301,6 +329,67 @@ pub(super) fn activate<S: Simd>(s: S, act: Activation, v: &mut [f32]) {
             for row in v.chunks_exact_mut(l) {
                 s.store(s.mul(s.load(row), inv), row);
             }
+        }
+    }
+}
+
+/// A block's accumulators, each set to its output's bias. Written out (no `array::from_fn`:
+/// its closure may not be inlined, nor then the intrinsic in it; a loop over the array makes
+/// the portable path's worse).
+#[inline(always)]
+fn biases<S: Simd>(s: S, bb: &[f32]) -> [S::V; OUT_BLOCK] {
+    [
+        s.splat(bb[0]),
+        s.splat(bb[1]),
+        s.splat(bb[2]),
+        s.splat(bb[3]),
+        s.splat(bb[4]),
+        s.splat(bb[5]),
+        s.splat(bb[6]),
+        s.splat(bb[7]),
+    ]
+}
+
+/// [`dense`] over the live inputs alone (bit `k` of `live` for input `k`), with ReLU.
+#[inline(always)]
+fn sparse<S: Simd>(s: S, layer: &Layer, x: &[f32], y: &mut [f32], live: u64) {
+    let l = S::LANES;
+    // The live inputs in order (as the dense loop takes every input), below `inputs`.
+    let mut order = [0u8; 64];
+    let mut count = 0;
+    let mut m = live & u64::MAX.checked_shr(64 - layer.inputs as u32).unwrap_or(0);
+    while m != 0 {
+        order[count] = m.trailing_zeros() as u8;
+        count += 1;
+        m &= m - 1;
+    }
+    let order = &order[..count];
+    let x = &x[..layer.inputs * l];
+    let zero = s.splat(0.0);
+    let blocks = layer.packed.chunks_exact(layer.inputs * OUT_BLOCK);
+    for ((wb, bb), yb) in blocks
+        .zip(layer.bias.chunks_exact(OUT_BLOCK))
+        .zip(y.chunks_exact_mut(OUT_BLOCK * l))
+    {
+        let mut acc = biases(s, bb);
+        for &k in order {
+            let k = usize::from(k);
+            // SAFETY: k < `layer.inputs` (masked above), `x` holds `inputs * l` values and
+            // `wb` `inputs * OUT_BLOCK`. (With checked slicing here the compiler moved every
+            // accumulator between registers at each input.)
+            let (xk, wk) = unsafe {
+                (
+                    x.get_unchecked(k * l..(k + 1) * l),
+                    wb.get_unchecked(k * OUT_BLOCK..(k + 1) * OUT_BLOCK),
+                )
+            };
+            let xv = s.load(xk);
+            for (a, w) in acc.iter_mut().zip(wk) {
+                *a = s.madd(s.splat(*w), xv, *a);
+            }
+        }
+        for (a, yo) in acc.iter().zip(yb.chunks_exact_mut(l)) {
+            s.store(s.max(*a, zero), yo);
         }
     }
 }

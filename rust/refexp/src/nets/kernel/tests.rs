@@ -283,3 +283,48 @@ fn reference_sets_are_the_candidates_references_on_every_path() {
         }
     }
 }
+
+/// A layer's outputs with the inputs zero in every lane passed over, and with every input.
+fn check_sparse_layer<S: Simd>(s: S) {
+    let m = crate::nets::model::tests::toy_model();
+    let e = m.engine();
+    let l = S::LANES;
+    for layer in [&e.rin.tail[0], &e.rpn.tail[0]] {
+        let inputs = layer.inputs;
+        let mut state = 7u32;
+        let mut rnd = || {
+            state = state.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+            (state >> 8) as f32 / (1u32 << 24) as f32
+        };
+        // A ReLU's outputs: every third input zero in every lane, others in some lanes.
+        let mut x = vec![0.0f32; inputs * l];
+        let mut live = 0u64;
+        for k in 0..inputs {
+            for lane in 0..l {
+                let v = rnd() - 0.4;
+                if k % 3 != 0 && v > 0.0 {
+                    x[k * l + lane] = v;
+                    live |= 1 << k;
+                }
+            }
+        }
+        assert!(live.count_ones() as usize > inputs / 2, "most inputs live");
+        let run = |live: Live| {
+            let mut y = vec![f32::NAN; layer.padded() * l];
+            net::dense(s, layer, &x, &mut y, true, live);
+            y.iter().map(|v| v.to_bits()).collect::<Vec<u32>>()
+        };
+        let every = run(None);
+        assert_eq!(run(Some(live)), every, "{inputs} inputs");
+        // An input marked live that is zero is only more work.
+        assert_eq!(run(Some(u64::MAX)), every, "{inputs} inputs, all marked");
+        // A live input missed changes the numbers (the check above can fail).
+        let first = live.trailing_zeros();
+        assert_ne!(run(Some(live & !(1 << first))), every);
+    }
+}
+
+#[test]
+fn layers_passing_over_zero_inputs_give_the_bits_of_every_input_on_every_path() {
+    on_every_path!(check_sparse_layer);
+}
