@@ -265,8 +265,13 @@ pub(super) fn dense<S: Simd>(
 ) {
     let l = S::LANES;
     if let Some(live) = live.filter(|_| relu && layer.outputs > 1 && layer.inputs <= 64) {
-        sparse(s, layer, x, y, live);
-        return;
+        // Only where a quarter of the inputs or more are passed over: below that, the
+        // list of live inputs and the loop over it, whose end the branch predictor misses,
+        // cost about what they save (pairs that share no box, as the pair APIs are asked).
+        if live.count_ones() as usize * 4 <= layer.inputs * 3 {
+            sparse(s, layer, x, y, live);
+            return;
+        }
     }
     if layer.outputs == 1 {
         // One output (RIN's last layer): its accumulator alone, with the same multiply-adds
