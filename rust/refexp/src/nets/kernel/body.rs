@@ -48,7 +48,7 @@ pub fn rin_references<S: Simd>(s: S, e: &Engine, boxes: &[BoxXywh], w: &mut Work
 /// Writes `pre[unit][lane] = t_rows[t_idx[lane]][unit] + r_rows[r_idx[lane]][unit]`, with
 /// ReLU applied when `relu` (as `net::activate` would after): each lane's sums in vectors of
 /// units, written transposed. With `relu`, returns the units above zero in some lane
-/// ([`Live`], for [`Net::eval_live`]).
+/// ([`Live`], for [`Net::eval`]).
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 fn fill_pairs<S: Simd>(
@@ -344,11 +344,7 @@ fn rin_block<S: Simd>(s: S, e: &Engine, w: &mut Work, block: &[Candidate]) -> [f
         &refs,
         &w.rin_ref,
     );
-    let c = if relu {
-        e.rin.eval_live(s, &mut w.scratch, live)
-    } else {
-        e.rin.eval(s, &mut w.scratch, false)
-    };
+    let c = e.rin.eval(s, &mut w.scratch, relu, live);
     let mut v = [0.0; MAX_LANES];
     v[..used].copy_from_slice(&c[..used]);
     v
@@ -389,7 +385,7 @@ fn row_block<'a, S: Simd>(s: S, e: &Engine, w: &'a mut Work, j0: usize) -> &'a [
             s.store(s.add(s.splat(*t), s.load(&unit[j0..])), row);
         }
     }
-    e.rpn.eval(s, &mut w.scratch, relu)
+    e.rpn.eval(s, &mut w.scratch, relu, None)
 }
 
 /// Subject `i`'s row of presences in `w.rows[i]`, computed by blocks of consecutive
@@ -496,7 +492,7 @@ pub fn presence_of<S: Simd>(
                 pre[k * lanes + l] = tv + unit[refs[l]];
             }
         }
-        let p = e.rpn.eval(s, &mut w.scratch, false);
+        let p = e.rpn.eval(s, &mut w.scratch, false, None);
         for (l, &k) in block.iter().enumerate() {
             out[base + k] = lane_of(p, lanes, l);
         }
@@ -550,11 +546,7 @@ fn run_pairs<S: Simd>(
             &idx,
             r,
         );
-        let y = if relu {
-            net.eval_live(s, &mut scratch, live)
-        } else {
-            net.eval(s, &mut scratch, false)
-        };
+        let y = net.eval(s, &mut scratch, relu, live);
         for l in 0..used {
             emit(k0 + l, y, l);
         }

@@ -187,30 +187,21 @@ impl Net {
 
     /// Evaluates one block whose first-layer sums the caller wrote into
     /// `scratch[..width * LANES]` as `[unit][lane]`, with the first activation applied when
-    /// `activated`; returns the outputs as `[output][lane]`.
+    /// `activated`; returns the outputs as `[output][lane]`. `live`, where the caller knows
+    /// it (the first layer written by ReLU): bit `u` set when unit `u` is above zero in some
+    /// lane ([`Live`]).
     #[inline(always)]
     pub(super) fn eval<'a, S: Simd>(
         &self,
         s: S,
         scratch: &'a mut [f32],
         activated: bool,
+        live: Live,
     ) -> &'a [f32] {
         if !activated {
             activate(s, self.first, &mut scratch[..self.width * S::LANES]);
         }
-        self.tail_layers(s, scratch, None)
-    }
-
-    /// [`Net::eval`] of a first layer written by ReLU (`activated`), given `live`: bit `u`
-    /// set when unit `u` is above zero in some lane ([`Live`]).
-    #[inline(always)]
-    pub(super) fn eval_live<'a, S: Simd>(
-        &self,
-        s: S,
-        scratch: &'a mut [f32],
-        live: Live,
-    ) -> &'a [f32] {
-        self.tail_layers(s, scratch, live)
+        self.tail_layers(s, scratch, live.filter(|_| activated))
     }
 
     /// The layers after the first, on an activated first layer (whose live units are
