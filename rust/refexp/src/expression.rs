@@ -278,7 +278,20 @@ impl Expression {
         if !self.found {
             return String::new();
         }
-        let parts = Parts {
+        render::words(scene, &self.parts(), self.view)
+    }
+
+    /// How many words [`Expression::rendered`] gives it, counted without making them (0
+    /// when nothing is found).
+    pub fn word_count(&self, scene: &Scene) -> usize {
+        if !self.found {
+            return 0;
+        }
+        render::word_count(scene, &self.parts(), self.view)
+    }
+
+    fn parts(&self) -> Parts<'_> {
+        Parts {
             target: self.target,
             form: self.form,
             position: self.position,
@@ -287,8 +300,7 @@ impl Expression {
             references: &self.references,
             qualifiers: &self.qualifiers,
             nearest: self.nearest,
-        };
-        render::words(scene, &parts, self.view)
+        }
     }
 }
 

@@ -37,6 +37,43 @@ pub struct Parts<'a> {
     pub nearest: Option<bool>,
 }
 
+/// Where the words go: a `String`, or a [`WordCount`] that keeps only how many there are.
+pub trait Out {
+    fn push_str(&mut self, s: &str);
+    fn push(&mut self, c: char);
+}
+
+impl Out for String {
+    fn push_str(&mut self, s: &str) {
+        String::push_str(self, s)
+    }
+    fn push(&mut self, c: char) {
+        String::push(self, c)
+    }
+}
+
+/// The words' spaces counted, not kept: the words are one more (they are joined by single
+/// spaces).
+#[derive(Default)]
+pub struct WordCount {
+    spaces: usize,
+}
+
+impl WordCount {
+    pub fn words(&self) -> usize {
+        self.spaces + 1
+    }
+}
+
+impl Out for WordCount {
+    fn push_str(&mut self, s: &str) {
+        self.spaces += s.bytes().filter(|&b| b == b' ').count();
+    }
+    fn push(&mut self, c: char) {
+        self.spaces += usize::from(c == ' ');
+    }
+}
+
 /// The side word of a position: "left", "top", "back", ...
 pub fn side(p: Position, view: View) -> &'static str {
     match (p.axis, p.from_end, view.layout) {
@@ -52,14 +89,14 @@ pub fn side(p: Position, view: View) -> &'static str {
 }
 
 /// Appends each of `parts` to `out`.
-fn push(out: &mut String, parts: &[&str]) {
+fn push(out: &mut impl Out, parts: &[&str]) {
     for p in parts {
         out.push_str(p);
     }
 }
 
 /// "biggest", "smallest", "leftmost", "frontmost": the extreme one of more than two.
-fn push_superlative(out: &mut String, p: Position, view: View) {
+fn push_superlative(out: &mut impl Out, p: Position, view: View) {
     match (p.axis, p.from_end) {
         (Axis::Size, true) => out.push_str("biggest"),
         (Axis::Size, false) => out.push_str("smallest"),
@@ -75,7 +112,7 @@ fn superlative(p: Position, view: View) -> String {
 
 /// The words of a position after the label: "on the left", "on your left", "at the top",
 /// "from the back" (with the ordinal before the label).
-fn push_trailing(out: &mut String, p: Position, view: View) {
+fn push_trailing(out: &mut impl Out, p: Position, view: View) {
     let s = side(p, view);
     let whose = if view.personal && p.axis == Axis::X {
         "your"
@@ -90,7 +127,7 @@ fn push_trailing(out: &mut String, p: Position, view: View) {
 }
 
 /// The adjective of a position: "left", "leftmost", "middle".
-fn push_adjective(out: &mut String, p: Position, style: Style, view: View) {
+fn push_adjective(out: &mut impl Out, p: Position, style: Style, view: View) {
     match style {
         Style::Middle => out.push_str("middle"),
         Style::Adjective => out.push_str(side(p, view)),
@@ -101,7 +138,7 @@ fn push_adjective(out: &mut String, p: Position, style: Style, view: View) {
 /// A noun phrase for object `i` of `labels`, with a position: "the left cup", "the second cup
 /// from the left", "the cup on the left".
 fn push_placed(
-    out: &mut String,
+    out: &mut impl Out,
     labels: &impl Labels,
     i: usize,
     p: Position,
@@ -143,7 +180,7 @@ fn push_placed(
 /// book", "the middle book" (a reference's qualifier always goes before its label, so that it
 /// cannot be heard as the target's).
 fn push_reference(
-    out: &mut String,
+    out: &mut impl Out,
     labels: &impl Labels,
     v: usize,
     q: Option<(Position, Style)>,
@@ -159,12 +196,24 @@ fn push_reference(
 
 /// The words for `parts`, said from `view`.
 pub fn words(labels: &impl Labels, parts: &Parts<'_>, view: View) -> String {
+    let mut out = String::with_capacity(64);
+    write(&mut out, labels, parts, view);
+    out
+}
+
+/// How many words [`words`] gives, counted as they would be written (no text made).
+pub fn word_count(labels: &impl Labels, parts: &Parts<'_>, view: View) -> usize {
+    let mut out = WordCount::default();
+    write(&mut out, labels, parts, view);
+    out.words()
+}
+
+/// The words for `parts`, said from `view`, into `o`.
+fn write<O: Out>(o: &mut O, labels: &impl Labels, parts: &Parts<'_>, view: View) {
     let label = labels.label(parts.target);
     let refs = parts.references;
     let q = |k: usize| parts.qualifiers.get(k).copied().flatten();
-    let r = |out: &mut String, k: usize| push_reference(out, labels, refs[k], q(k), view);
-    let mut out = String::with_capacity(64);
-    let o = &mut out;
+    let r = |out: &mut O, k: usize| push_reference(out, labels, refs[k], q(k), view);
     match (parts.form, parts.position, refs) {
         (Form::Position, Some(p), _) => push_placed(o, labels, parts.target, p, parts.style, view),
         (Form::ToYou, ..) => match parts.nearest {
@@ -199,7 +248,6 @@ pub fn words(labels: &impl Labels, parts: &Parts<'_>, view: View) -> String {
             }
         }
     }
-    out
 }
 
 /// The words of a heard phrase, as said back ("the cup behind the left book"): `label` gives
@@ -308,6 +356,78 @@ mod tests {
             qualifiers: &[],
             nearest: None,
         }
+    }
+
+    #[test]
+    fn words_counted_are_the_words_made() {
+        // Labels of one and of two words.
+        struct Two;
+        impl Labels for Two {
+            fn label(&self, i: usize) -> &str {
+                ["traffic light", "book", "wine glass", "cup"][i]
+            }
+        }
+        let views = [
+            View::default(),
+            View {
+                layout: Layout::Table,
+                ..View::default()
+            },
+            View {
+                personal: true,
+                ..View::default()
+            },
+        ];
+        let mut checked = 0;
+        for v in views {
+            for axis in [Axis::X, Axis::Y, Axis::Depth, Axis::Size] {
+                for (from_end, rank) in [(false, 0), (true, 0), (false, 1), (true, 2)] {
+                    let at = Position {
+                        axis,
+                        from_end,
+                        rank,
+                    };
+                    let q = [Some((at, Style::Adjective)), None];
+                    for style in [
+                        Style::Adjective,
+                        Style::Middle,
+                        Style::Trailing,
+                        Style::Superlative,
+                    ] {
+                        let rels = [Relation::LeftOf, Relation::Behind];
+                        let all = [
+                            Parts {
+                                position: Some(at),
+                                style,
+                                ..parts(Form::Position, &[], &[])
+                            },
+                            Parts {
+                                qualifiers: &q,
+                                ..parts(Form::Relation, &[2], &rels[..1])
+                            },
+                            parts(Form::Relations, &[2], &rels),
+                            Parts {
+                                qualifiers: &q,
+                                ..parts(Form::Relations, &[2, 3], &rels)
+                            },
+                            parts(Form::NextTo, &[1], &[]),
+                            Parts {
+                                qualifiers: &q,
+                                ..parts(Form::Between, &[2, 3], &[])
+                            },
+                            parts(Form::ToYou, &[], &[]),
+                            parts(Form::Type, &[], &[]),
+                        ];
+                        for p in &all {
+                            let made = words(&Two, p, v);
+                            assert_eq!(word_count(&Two, p, v), made.split(' ').count(), "{made}");
+                            checked += 1;
+                        }
+                    }
+                }
+            }
+        }
+        assert_eq!(checked, 3 * 4 * 4 * 4 * 8);
     }
 
     #[test]

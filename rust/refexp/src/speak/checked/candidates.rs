@@ -189,7 +189,7 @@ impl<N: Networks> Speech<'_, N> {
                 e
             }
         };
-        Some(e.rendered(self.scene))
+        Some(e)
     }
 
     /// One-relation candidates, and for each its slot and the target's soft fit (for
@@ -308,7 +308,7 @@ impl<N: Networks> Speech<'_, N> {
         for nearest in [true, false] {
             let mut e = self.base(t, Form::ToYou);
             e.nearest = Some(nearest);
-            out.push(Slot::Made(Some(e.rendered(self.scene))));
+            out.push(Slot::Made(Some(e)));
         }
     }
 
@@ -347,7 +347,7 @@ impl<N: Networks> Speech<'_, N> {
                 e.reference = Some(x.references[0]);
                 e.qualifiers = vec![x.qualifiers[0], y.qualifiers[0]];
                 e.presence = Some(x.presence.unwrap_or(0.0).min(y.presence.unwrap_or(0.0)));
-                out.push(self.hear(t, e.rendered(self.scene)));
+                out.push(self.hear(t, e));
             }
         }
     }

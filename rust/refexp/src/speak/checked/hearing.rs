@@ -67,7 +67,7 @@ impl<N: Networks> Speech<'_, N> {
         Words { said, qualifiers }
     }
 
-    /// The rendered candidate `e`, heard. Words with a relation (whose soft hearing needs
+    /// The candidate `e`, heard. Words with a relation (whose soft hearing needs
     /// presences) are heard by the strict listener first, and by the soft one too only when
     /// the strict one picks the target alone (else the words cannot pass); other words by
     /// both at once.
@@ -96,7 +96,7 @@ impl<N: Networks> Speech<'_, N> {
             .iter()
             .any(|&v| self.scene.class(v) == self.scene.class(t));
         Said {
-            words: word_count(&e.text),
+            words: e.word_count(self.scene),
             rank: e.position.map_or(0, |p| p.rank),
             e,
             same_class,
@@ -104,6 +104,11 @@ impl<N: Networks> Speech<'_, N> {
             fits,
             lead,
         }
+    }
+
+    /// `e`'s words, for a failed check's message.
+    pub(super) fn text(&self, e: &Expression) -> String {
+        e.clone().rendered(self.scene).text
     }
 
     /// The soft lead of a candidate heard (the soft listener asked now if it was not yet).
@@ -132,9 +137,9 @@ impl<N: Networks> Speech<'_, N> {
         if cfg!(debug_assertions) {
             let heard = self.ear.hear(&e.phrase(self.scene));
             if soft_too {
-                assert_eq!(scores, heard, "hearing {:?}", e.text);
+                assert_eq!(scores, heard, "hearing {:?}", self.text(e));
             } else {
-                assert_eq!(scores.strict, heard.strict, "hearing {:?}", e.text);
+                assert_eq!(scores.strict, heard.strict, "hearing {:?}", self.text(e));
             }
         }
         scores

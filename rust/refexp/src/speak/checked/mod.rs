@@ -81,7 +81,7 @@ struct Said {
 
 /// A candidate of the checked speaker, in the order they are made (the order decides ties).
 enum Slot {
-    /// Made and rendered; None when its references cannot be said clearly.
+    /// Made (its words not yet made); None when its references cannot be said clearly.
     Made(Option<Expression>),
     /// Waiting to be made: how its references are said clearly (the costly part: each is
     /// heard) is found only once a length it could have is reached: `least` words, with
@@ -155,14 +155,15 @@ impl<'a, N: Networks> Speech<'a, N> {
         heard_presence(p, self.opts.view.layout, self.scene.depth().is_some())
     }
 
-    /// The candidate `e` (parts set), with its words: heard only when its length could win
+    /// The candidate `e` (parts set): heard only when its length could win
     /// ([`Speech::speak`]).
     fn push(&self, e: Expression, out: &mut Vec<Expression>) {
-        out.push(e.rendered(self.scene));
+        out.push(e);
     }
 
-    /// A candidate of `form` for `t`, its words not yet rendered (every caller sets its
-    /// parts, then renders).
+    /// A candidate of `form` for `t` (every caller sets its parts). A candidate's words are
+    /// counted from its parts ([`Expression::word_count`]) and made for the one said alone
+    /// ([`Speech::speak`]).
     fn base(&self, t: usize, form: Form) -> Expression {
         Expression {
             form,
@@ -170,10 +171,15 @@ impl<'a, N: Networks> Speech<'a, N> {
             ..Expression::none(t, Method::Checked)
         }
     }
-    /// The words for `t` (see the module docs). The candidates are heard shortest first, a
-    /// length at a time: once one passes, no longer one can be chosen, so the rest are not
-    /// heard (the choice is the one hearing them all would make).
+    /// The words for `t` (see the module docs), made for the candidate chosen alone.
     fn speak(&self, t: usize) -> Expression {
+        self.choice(t).rendered(self.scene)
+    }
+
+    /// The candidate said for `t`, its words not made. The candidates are heard shortest
+    /// first, a length at a time: once one passes, no longer one can be chosen, so the rest
+    /// are not heard (the choice is the one hearing them all would make).
+    fn choice(&self, t: usize) -> Expression {
         // Two ends of each axis; each slot may be heard.
         let mut cands: Vec<Expression> = Vec::with_capacity(2 * self.axes().len());
         self.positions(t, &mut cands);
@@ -251,7 +257,7 @@ impl<'a, N: Networks> Speech<'a, N> {
         heard: &mut Vec<Option<Said>>,
         below: usize,
     ) -> bool {
-        let words_of = |e: &Option<Expression>| e.as_ref().map(|e| word_count(&e.text));
+        let words_of = |e: &Option<Expression>| e.as_ref().map(|e| e.word_count(self.scene));
         words.reserve(slots.len() - words.len());
         for slot in &slots[words.len()..] {
             words.push(match slot {
@@ -379,7 +385,7 @@ impl<'a, N: Networks> Speech<'a, N> {
                 if rank > MAX_RANK {
                     e = self.base(t, Form::Type);
                 }
-                let s = self.hear(t, e.rendered(self.scene));
+                let s = self.hear(t, e);
                 let lead = self.lead(t, &s);
                 let mut e = s.e;
                 e.lead = Some(lead);

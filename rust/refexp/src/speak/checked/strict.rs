@@ -70,7 +70,7 @@ impl<N: Networks> Speech<'_, N> {
         };
         if let Some(alone) = alone {
             let heard = referent(strict, 0.0) == Some(t);
-            assert_eq!(alone, heard, "the strict verdict on {:?}", e.text);
+            assert_eq!(alone, heard, "the strict verdict on {:?}", self.text(e));
         }
     }
 }
