@@ -67,19 +67,26 @@ impl<N: Networks> Speech<'_, N> {
         Words { said, qualifiers }
     }
 
-    /// The candidate `e`, heard. Words with a relation (whose soft hearing needs
-    /// presences) are heard by the strict listener first, and by the soft one too only when
-    /// the strict one picks the target alone (else the words cannot pass); other words by
-    /// both at once.
+    /// The candidate `e`, heard ([`Speech::hear_counted`]).
     pub(super) fn hear(&self, t: usize, e: Expression) -> Said {
-        let words = self.words(&e);
-        let (strict, verdict) = if words.relational() {
-            let strict = self.listen(&e, &words, false).strict;
+        let words = e.word_count(self.scene);
+        self.hear_counted(t, e, words)
+    }
+
+    /// The candidate `e` of `words` words, heard. Words with a relation (whose soft hearing
+    /// needs presences) are heard by the strict listener first, and by the soft one too only
+    /// when the strict one picks the target alone (else the words cannot pass); other words
+    /// by both at once.
+    pub(super) fn hear_counted(&self, t: usize, e: Expression, words: usize) -> Said {
+        debug_assert_eq!(words, e.word_count(self.scene), "{}", self.text(&e));
+        let said = self.words(&e);
+        let (strict, verdict) = if said.relational() {
+            let strict = self.listen(&e, &said, false).strict;
             let verdict = (referent(&strict, 0.0) == Some(t))
-                .then(|| self.listen(&e, &words, true).verdict(t, self.opts.min_lead));
+                .then(|| self.listen(&e, &said, true).verdict(t, self.opts.min_lead));
             (strict, verdict)
         } else {
-            let scores = self.listen(&e, &words, true);
+            let scores = self.listen(&e, &said, true);
             let verdict = scores.verdict(t, self.opts.min_lead);
             (scores.strict, Some(verdict))
         };
@@ -96,7 +103,7 @@ impl<N: Networks> Speech<'_, N> {
             .iter()
             .any(|&v| self.scene.class(v) == self.scene.class(t));
         Said {
-            words: e.word_count(self.scene),
+            words,
             rank: e.position.map_or(0, |p| p.rank),
             e,
             same_class,

@@ -299,7 +299,7 @@ impl<'a, N: Networks> Speech<'a, N> {
                 let ready = matches!(slot, Slot::Made(Some(_))) && words[k] == Some(n);
                 if ready && heard[k].is_none() {
                     if let Slot::Made(Some(e)) = std::mem::replace(slot, Slot::Heard) {
-                        let s = self.hear(t, e);
+                        let s = self.hear_counted(t, e, n);
                         passed |= s.passes;
                         heard[k] = Some(s);
                     }
