@@ -38,7 +38,7 @@ pub struct Parts<'a> {
 }
 
 /// Where the words go: a `String`, or a [`WordCount`] that keeps only how many there are.
-pub trait Out {
+trait Out {
     fn push_str(&mut self, s: &str);
     fn push(&mut self, c: char);
 }
@@ -55,12 +55,12 @@ impl Out for String {
 /// The words' spaces counted, not kept: the words are one more (they are joined by single
 /// spaces).
 #[derive(Default)]
-pub struct WordCount {
+struct WordCount {
     spaces: usize,
 }
 
 impl WordCount {
-    pub fn words(&self) -> usize {
+    fn words(&self) -> usize {
         self.spaces + 1
     }
 }
