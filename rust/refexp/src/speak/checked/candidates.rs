@@ -143,7 +143,7 @@ impl<N: Networks> Speech<'_, N> {
                     rank,
                 });
                 e.style = style;
-                self.push(e, out);
+                out.push(e);
             }
         }
     }

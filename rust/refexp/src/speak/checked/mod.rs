@@ -155,12 +155,6 @@ impl<'a, N: Networks> Speech<'a, N> {
         heard_presence(p, self.opts.view.layout, self.scene.depth().is_some())
     }
 
-    /// The candidate `e` (parts set): heard only when its length could win
-    /// ([`Speech::speak`]).
-    fn push(&self, e: Expression, out: &mut Vec<Expression>) {
-        out.push(e);
-    }
-
     /// A candidate of `form` for `t` (every caller sets its parts). A candidate's words are
     /// counted from its parts ([`Expression::word_count`]) and made for the one said alone
     /// ([`Speech::speak`]).
