@@ -158,6 +158,51 @@ impl<N: Networks> Speech<'_, N> {
         })[o]
     }
 
+    /// The fewest words reference `v` is said in after "the": its label's, and when its
+    /// class has other members at least one more (the qualifier that makes it clear, "the
+    /// left book").
+    fn reference_words(&self, v: usize) -> usize {
+        self.label_words(v) + usize::from(self.scene.members(self.scene.class(v)).len() > 1)
+    }
+
+    /// A lower bound on the words of every candidate of `t` but the positions, from the
+    /// labels alone (no presence is needed):
+    /// * one relation, "the <t> <relation> the <v>": the shortest relation phrase of the
+    ///   layout, and the shortest reference ([`Speech::reference_words`]);
+    /// * next to, "the <t> next to the <v>", with the shortest reference of another class;
+    ///   "between" has one word and one reference more, so never fewer;
+    /// * to you, where it is said: its words;
+    /// * two relations are longer than one.
+    pub(super) fn least_other(&self, t: usize) -> usize {
+        let scene = self.scene;
+        let own = scene.class(t);
+        let (mut any, mut other) = (usize::MAX, usize::MAX);
+        for v in (0..scene.len()).filter(|&v| v != t) {
+            let words = self.reference_words(v);
+            any = any.min(words);
+            if scene.class(v) != own {
+                other = other.min(words);
+            }
+        }
+        let phrase = Relation::ALL
+            .into_iter()
+            .filter(|&r| self.said_in_layout(r))
+            .map(|r| word_count(r.phrase()))
+            .min()
+            .unwrap_or(1);
+        let label = self.label_words(t);
+        let mut least = (2 + label + phrase).saturating_add(any);
+        least = least.min((4 + label).saturating_add(other));
+        let mut you = Vec::new();
+        self.to_you(t, &mut you);
+        for slot in &you {
+            if let Slot::Made(Some(e)) = slot {
+                least = least.min(e.word_count(scene));
+            }
+        }
+        least
+    }
+
     /// The pending candidate `spec` made: its references said clearly, or None when one
     /// cannot be.
     pub(super) fn make(&self, t: usize, spec: Spec) -> Option<Expression> {
@@ -192,6 +237,13 @@ impl<N: Networks> Speech<'_, N> {
         Some(e)
     }
 
+    /// Whether relation `r` is said in this layout: on a table top neither "on top of" nor
+    /// "at the bottom of" (the image's vertical is depth there).
+    fn said_in_layout(&self, r: Relation) -> bool {
+        self.opts.view.layout != Layout::Table
+            || !matches!(r, Relation::OnTopOf | Relation::AtBottomOf)
+    }
+
     /// One-relation candidates, and for each its slot and the target's soft fit (for
     /// pairing).
     pub(super) fn relations(
@@ -201,7 +253,6 @@ impl<N: Networks> Speech<'_, N> {
         out: &mut Vec<Slot>,
     ) -> Vec<(usize, f32)> {
         let (scene, opts) = (self.scene, self.opts);
-        let table = opts.view.layout == Layout::Table;
         let mut fits = Vec::new();
         // The target's row of presences and nearness, once (each is read per relation).
         let heard: Vec<[f32; COUNT]> = (0..scene.len()).map(|v| self.heard(t, v)).collect();
@@ -215,9 +266,7 @@ impl<N: Networks> Speech<'_, N> {
             let class = self.ear.class_members(c);
             let others = || class.iter().copied().filter(|&v| v != t);
             for r in Relation::ALL {
-                if some & (1 << r.index()) == 0
-                    || (table && matches!(r, Relation::OnTopOf | Relation::AtBottomOf))
-                {
+                if some & (1 << r.index()) == 0 || !self.said_in_layout(r) {
                     continue;
                 }
                 if !others().any(|v| heard[v][r.index()] > opts.threshold) {
@@ -232,7 +281,8 @@ impl<N: Networks> Speech<'_, N> {
                     continue;
                 };
                 // "the <t> <relation> the <v>"
-                let least = 2 + self.label_words(t) + phrase_words[r.index()] + self.label_words(v);
+                let least =
+                    2 + self.label_words(t) + phrase_words[r.index()] + self.reference_words(v);
                 fits.push((out.len(), fit));
                 let presence = heard[v][r.index()];
                 out.push(Slot::Pending {
@@ -261,7 +311,7 @@ impl<N: Networks> Speech<'_, N> {
                 continue;
             };
             // "the <t> next to the <v>"
-            let least = 4 + self.label_words(t) + self.label_words(v);
+            let least = 4 + self.label_words(t) + self.reference_words(v);
             out.push(Slot::Pending {
                 least,
                 spec: Spec::NextTo(v),
@@ -292,7 +342,8 @@ impl<N: Networks> Speech<'_, N> {
                     continue;
                 }
                 // "the <t> between the <a> and the <b>"
-                let least = 5 + self.label_words(t) + self.label_words(a) + self.label_words(b);
+                let least =
+                    5 + self.label_words(t) + self.reference_words(a) + self.reference_words(b);
                 out.push(Slot::Pending {
                     least,
                     spec: Spec::Between(a, b),

@@ -85,7 +85,7 @@ enum Slot {
     Made(Option<Expression>),
     /// Waiting to be made: how its references are said clearly (the costly part: each is
     /// heard) is found only once a length it could have is reached: `least` words, with
-    /// every reference said without a qualifier.
+    /// every reference said in its fewest ([`Speech::reference_words`]).
     Pending { least: usize, spec: Spec },
     /// A candidate the strict listener cannot take for the target alone
     /// ([`Speech::strict_alone`]): it cannot pass, so it is made and heard only if nothing
@@ -110,6 +110,15 @@ enum Spec {
 /// The words in `text` (one more than its spaces: the words are joined by one space).
 fn word_count(text: &str) -> usize {
     text.bytes().filter(|&b| b == b' ').count() + 1
+}
+
+/// Whether every candidate heard but the positions has at least `least` words
+/// ([`Speech::least_other`]).
+fn at_least(heard: &[Option<Said>], least: usize) -> bool {
+    heard
+        .iter()
+        .flatten()
+        .all(|s| s.e.form == Form::Position || s.words >= least)
 }
 
 /// The order of forms when all else ties: the lower, the more natural.
@@ -186,6 +195,12 @@ impl<'a, N: Networks> Speech<'a, N> {
         if self.hear_by_length(t, &mut slots, &mut words, &mut heard, short) {
             return self.choose(t, heard.into_iter().flatten().collect());
         }
+        // The longer positions ("the cup at the bottom") below the least the other forms can
+        // have in this scene, found from the labels alone, are heard next, before any is made.
+        let least = self.least_other(t);
+        if least > short && self.hear_by_length(t, &mut slots, &mut words, &mut heard, least) {
+            return self.choose(t, heard.into_iter().flatten().collect());
+        }
         // The longer forms, made as their length is reached.
         // Every object's distance to the target, once (each of these forms reads it).
         let dist: Vec<f32> = (0..self.scene.len())
@@ -200,6 +215,7 @@ impl<'a, N: Networks> Speech<'a, N> {
         self.betweens(t, &dist, &mut slots);
         self.to_you(t, &mut slots);
         if self.hear_by_length(t, &mut slots, &mut words, &mut heard, usize::MAX) {
+            debug_assert!(at_least(&heard, least), "a candidate under the least");
             return self.choose(t, heard.into_iter().flatten().collect());
         }
         // Nothing passes: every candidate counts, those deferred too.
@@ -231,6 +247,7 @@ impl<'a, N: Networks> Speech<'a, N> {
             .iter()
             .filter_map(|&(slot, fit)| at[slot].map(|i| (i, fit)))
             .collect();
+        debug_assert!(at_least(&heard, least), "a candidate under the least");
         let mut said: Vec<Said> = heard.into_iter().flatten().collect();
         let mut twos = Vec::new();
         self.pairs(t, &said, &fits, &mut twos);
@@ -284,6 +301,7 @@ impl<'a, N: Networks> Speech<'a, N> {
                     }
                     let e = self.make(t, spec);
                     *w = words_of(&e);
+                    debug_assert!(w.is_none_or(|w| w >= least), "made under its least");
                     *slot = Slot::Made(e);
                 }
             }

@@ -112,3 +112,75 @@ fn it_always_speaks_and_never_contradicts_itself() {
     assert!(e.found && !e.unique && !e.text.is_empty());
     assert_ne!(e.form, Form::Relations);
 }
+
+#[test]
+fn no_candidate_but_a_position_is_shorter_than_the_least_found_from_the_labels() {
+    // Random scenes with one- and two-word labels, classes of one to four, in both layouts
+    // and with measured depth: every candidate made (relations, next to, between, to you)
+    // has at least `least_other` words, and each pending one at least its own least.
+    let mut state = 5u32;
+    let mut rnd = || {
+        state = state.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+        (state >> 8) as f32 / (1u32 << 24) as f32
+    };
+    let names = ["cup", "sports_ball", "book", "wine_glass", "plate"];
+    let (mut made, mut tight) = (0, 0);
+    for round in 0..60 {
+        let n = 3 + round % 9;
+        let boxes: Vec<[f32; 4]> = (0..n)
+            .map(|_| {
+                let (x, y) = (rnd() * 0.8, rnd() * 0.8);
+                [
+                    x,
+                    y,
+                    0.02 + rnd() * (0.9 - x) * 0.5,
+                    0.02 + rnd() * (0.9 - y) * 0.5,
+                ]
+            })
+            .collect();
+        let labels: Vec<&str> = (0..n)
+            .map(|_| names[(rnd() * (2 + round % 4) as f32) as usize])
+            .collect();
+        let plain = scene(&boxes, &labels);
+        let depth: Vec<f32> = (0..n).map(|_| 0.5 + 3.0 * rnd()).collect();
+        for s in [plain.clone(), plain.with_depth(&depth).unwrap()] {
+            for layout in [Layout::Image, Layout::Table] {
+                let mut opts = Options::default();
+                opts.view.layout = layout;
+                for t in 0..n {
+                    let members = s.members(s.class(t));
+                    if members.len() == 1 {
+                        continue;
+                    }
+                    let c = cache(&RuleNet, &s, members);
+                    let sp = speech(&RuleNet, &s, &opts, members, &c);
+                    let least = sp.least_other(t);
+                    let dist: Vec<f32> = (0..n).map(|v| distance(&s, t, v)).collect();
+                    let mut slots = Vec::new();
+                    sp.relations(t, &dist, &mut slots);
+                    sp.next_to(t, &dist, &mut slots);
+                    sp.betweens(t, &dist, &mut slots);
+                    sp.to_you(t, &mut slots);
+                    for slot in slots {
+                        let (e, own) = match slot {
+                            Slot::Pending { least, spec } => (sp.make(t, spec), least),
+                            Slot::Made(e) => (e, 0),
+                            _ => unreachable!("candidates are made or pending"),
+                        };
+                        let Some(e) = e else { continue };
+                        let words = e.word_count(&s);
+                        assert!(words >= least, "{} under {least}", sp.text(&e));
+                        assert!(words >= own, "{} under its least {own}", sp.text(&e));
+                        made += 1;
+                        tight += usize::from(words == least);
+                    }
+                }
+            }
+        }
+    }
+    // The bound is met, not only kept below.
+    assert!(
+        made > 500 && tight > 20,
+        "{made} made, {tight} at the least"
+    );
+}
