@@ -190,7 +190,9 @@ impl<'a, N: Networks> Speech<'a, N> {
         let (mut words, mut heard) = (Vec::new(), Vec::new());
         // Every other form has at least "the <label> behind the X" or "the <label> nearest to
         // you": three words more than the label. Positions shorter than that are heard first;
-        // when one passes, nothing else can be chosen (nor need be made).
+        // when one passes, nothing else can be chosen (nor need be made). This bound counts
+        // the target's label alone (the common case stops here); `least_other` below is the
+        // tighter one.
         let short = 3 + word_count(self.scene.label(t));
         if self.hear_by_length(t, &mut slots, &mut words, &mut heard, short) {
             return self.choose(t, heard.into_iter().flatten().collect());
