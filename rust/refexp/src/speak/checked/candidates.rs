@@ -187,7 +187,7 @@ impl<N: Networks> Speech<'_, N> {
         let phrase = Relation::ALL
             .into_iter()
             .filter(|&r| self.said_in_layout(r))
-            .map(|r| word_count(r.phrase()))
+            .map(phrase_words)
             .min()
             .unwrap_or(1);
         let label = self.label_words(t);
@@ -257,7 +257,6 @@ impl<N: Networks> Speech<'_, N> {
         // The target's row of presences and nearness, once (each is read per relation).
         let heard: Vec<[f32; COUNT]> = (0..scene.len()).map(|v| self.heard(t, v)).collect();
         let near: Vec<f32> = dist.iter().map(|d| (-d / opts.sigma).exp()).collect();
-        let phrase_words = Relation::ALL.map(|r| word_count(r.phrase()));
         // The relations some reference has at all: the others are skipped class by class.
         let some = heard.iter().fold(0u8, |m, p| {
             (0..COUNT).fold(m, |m, r| m | (u8::from(p[r] > opts.threshold) << r))
@@ -281,8 +280,7 @@ impl<N: Networks> Speech<'_, N> {
                     continue;
                 };
                 // "the <t> <relation> the <v>"
-                let least =
-                    2 + self.label_words(t) + phrase_words[r.index()] + self.reference_words(v);
+                let least = 2 + self.label_words(t) + phrase_words(r) + self.reference_words(v);
                 fits.push((out.len(), fit));
                 let presence = heard[v][r.index()];
                 out.push(Slot::Pending {
@@ -402,6 +400,11 @@ impl<N: Networks> Speech<'_, N> {
             }
         }
     }
+}
+
+/// The words of relation `r`'s phrase ("behind": one; "to the left of": four).
+fn phrase_words(r: Relation) -> usize {
+    word_count(r.phrase())
 }
 
 /// Whether two relations pull opposite ways (left and right, on top and at the bottom, in
