@@ -173,19 +173,59 @@ fn madds(net: &Mlp) -> usize {
             .sum::<usize>()
 }
 
+/// The clock the core runs at while it is busy, in GHz, and how it was found.
+///
+/// On x86-64 it is measured: a chain of dependent integer adds retires one add per cycle,
+/// so adds per second is cycles per second. The median of 15 runs of about 10 ms each,
+/// taken after the kernels have kept the core busy (a loaded core runs above the nominal
+/// clock `/proc/cpuinfo` reports: 3.1-3.2 GHz against 2.45 on the machine
+/// docs/performance.md was measured on, so shares against the nominal clock overstate how
+/// near the kernels are). Elsewhere, `/proc/cpuinfo`'s figure.
+fn clock_ghz() -> Option<(f64, &'static str)> {
+    #[cfg(target_arch = "x86_64")]
+    {
+        let run = || {
+            let n: u64 = 4_000_000;
+            let start = std::time::Instant::now();
+            let mut x: u64 = 0;
+            // SAFETY: register arithmetic only; no memory is touched.
+            unsafe {
+                std::arch::asm!(
+                    "2:",
+                    "add {x}, 1", "add {x}, 1", "add {x}, 1", "add {x}, 1",
+                    "add {x}, 1", "add {x}, 1", "add {x}, 1", "add {x}, 1",
+                    "dec {n}",
+                    "jnz 2b",
+                    x = inout(reg) x,
+                    n = inout(reg) n => _,
+                    options(nomem, nostack),
+                );
+            }
+            black_box(x);
+            (n * 8) as f64 / start.elapsed().as_nanos() as f64
+        };
+        let mut v: Vec<f64> = (0..15).map(|_| run()).collect();
+        v.sort_by(f64::total_cmp);
+        Some((v[v.len() / 2], "measured"))
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        std::fs::read_to_string("/proc/cpuinfo")
+            .ok()
+            .and_then(|c| {
+                c.lines()
+                    .find(|l| l.starts_with("cpu MHz"))
+                    .and_then(|l| l.split(':').nth(1))
+                    .and_then(|v| v.trim().parse::<f64>().ok())
+            })
+            .map(|mhz| (mhz / 1000.0, "/proc/cpuinfo"))
+    }
+}
+
 /// The distance to the machine, printed beside the kernel cases: each kernel's multiply-adds
 /// per pair, its median time per pair here, and the share of the FMA limit that is (vector
-/// lanes x 2 FMA ports x the clock of /proc/cpuinfo; an upper bound no real kernel reaches).
+/// lanes x 2 FMA ports x the clock of [`clock_ghz`]; an upper bound no real kernel reaches).
 fn flop_limit(m: &Model, t: &[[f32; 4]], r: &[[f32; 4]], rels: &[Relation]) {
-    let ghz = std::fs::read_to_string("/proc/cpuinfo")
-        .ok()
-        .and_then(|c| {
-            c.lines()
-                .find(|l| l.starts_with("cpu MHz"))
-                .and_then(|l| l.split(':').nth(1))
-                .and_then(|v| v.trim().parse::<f64>().ok())
-        })
-        .map(|mhz| mhz / 1000.0);
     let mut p = vec![[0.0; 6]; t.len()];
     let mut c = vec![0.0; t.len()];
     let median_ns = |f: &mut dyn FnMut()| {
@@ -250,13 +290,15 @@ fn flop_limit(m: &Model, t: &[[f32; 4]], r: &[[f32; 4]], rels: &[Relation]) {
             kernels[1],
             ("rpn by rows (describe)", madds(m.rpn()), per_pair),
         ];
+        // The clock right after the kernels ran, as they ran.
+        let clock = clock_ghz();
         for (name, ops, ns) in kernels {
-            let limit = ghz.map_or_else(
+            let limit = clock.map_or_else(
                 || "clock unknown".to_string(),
-                |g| {
+                |(g, how)| {
                     let best = ops as f64 / (lanes * 2.0 * g);
                     format!(
-                        "FMA limit {best:.1} ns per pair at {g:.2} GHz: {:.0} % of it",
+                        "FMA limit {best:.1} ns per pair at {g:.2} GHz ({how}): {:.0} % of it",
                         100.0 * best / ns
                     )
                 },
