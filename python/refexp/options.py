@@ -109,7 +109,7 @@ def split(
 
 #: Options made from keyword settings, by their settings and the settings' types (`quick`:
 #: ``personal=1`` must not find ``personal=True``, which is equal), at most this many.
-_MADE: dict[tuple[tuple[str, type, Any], ...], Options] = {}
+_MADE: dict[tuple[Any, ...], Options] = {}
 _MADE_MAX = 256
 
 
@@ -126,14 +126,22 @@ def quick(options: Options | None, kwargs: Mapping[str, Any]) -> Options | None:
         if options is None:
             return DEFAULT
         return options if isinstance(options, Options) else None
-    if options is not None or not _OPTION_SET.issuperset(kwargs):
+    if options is not None:
         return None
     try:
-        if len(kwargs) == 1:  # one setting (``method="learned"``): no sort to make the key
-            ((k, v),) = kwargs.items()
-            key: tuple[tuple[str, type, Any], ...] = ((k, type(v), v),)
-        else:
+        if len(kwargs) == 1:
+            # One setting (``method="learned"``): its name checked and the key made without
+            # a set, a sort or a nested tuple (a plain triple, which no key of several
+            # settings, a tuple of triples, can equal).
+            for k in kwargs:
+                if k not in _OPTION_SET:
+                    return None
+                v = kwargs[k]
+                key: tuple[Any, ...] = (k, type(v), v)
+        elif _OPTION_SET.issuperset(kwargs):
             key = tuple(sorted((k, type(v), v) for k, v in kwargs.items()))
+        else:
+            return None
         made = _MADE.get(key)
     except TypeError:
         return None
