@@ -2,10 +2,11 @@
 and after a change) run in turn on one machine.
 
 Each row is the median and the mean of many calls from Python: ``describe`` (a new scene at
-every call), ``Scene.describe`` on scenes prepared once (a new scene at every call), the same
-with every target of a scene in turn before the next (the thread's memory then keeps the
-scene's work from call to call), for the checked and the learned method at N = 5, 20 and
-100 objects, and ``describe_batch`` throughput on one thread.
+every call; the ``lists`` rows with the boxes as Python lists of floats), ``Scene.describe``
+on scenes prepared once (a new scene at every call), the same with every target of a scene
+in turn before the next (the thread's memory then keeps the scene's work from call to call),
+for the checked and the learned method at N = 5, 20 and 100 objects, and ``describe_batch``
+throughput on one thread.
 
     python benches/calls.py --json new_1.json          # with the install to measure
     python benches/calls.py --compare base_*.json -- new_*.json
@@ -52,6 +53,8 @@ def timed(f: Callable[[int], Any], calls: int) -> tuple[float, float]:
 def size_rows(n: int, calls: int, refexp: ModuleType) -> dict[str, Callable[[], Any]]:
     """The rows of scenes of n objects, each a thunk giving its (median, mean)."""
     scenes = [scene(n, s) for s in range(20)]
+    # The same boxes as Python lists of floats (a ROS message's, or plain Python code's).
+    lists = [(b.tolist(), lab) for b, lab in scenes]
     prepared = [refexp.Scene(b, lab) for b, lab in scenes]
     out: dict[str, Callable[[], Any]] = {}
     for method in ("learned", "checked"):
@@ -61,13 +64,18 @@ def size_rows(n: int, calls: int, refexp: ModuleType) -> dict[str, Callable[[], 
             b, lab = scenes[k % 20]
             return refexp.describe(b, lab, k % n, **kw)
 
+        def from_lists(k: int, kw: dict[str, str] = kw) -> Any:
+            b, lab = lists[k % 20]
+            return refexp.describe(b, lab, k % n, **kw)
+
         def on_scene(k: int, kw: dict[str, str] = kw) -> Any:
             return prepared[k % 20].describe(k % n, **kw)
 
         def in_turn(k: int, kw: dict[str, str] = kw) -> Any:
             return prepared[(k // n) % 20].describe(k % n, **kw)
 
-        for name, f in ((method, fresh), ("Scene " + method, on_scene),
+        for name, f in ((method, fresh), (method + " lists", from_lists),
+                        ("Scene " + method, on_scene),
                         ("Scene in turn " + method, in_turn)):  # fmt: skip
             out[f"{name} N={n}"] = lambda f=f: list(timed(f, calls))
     return out

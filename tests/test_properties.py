@@ -8,6 +8,7 @@ invariant where they should be: reordering the other objects, and mirroring for 
 from __future__ import annotations
 
 import math
+import warnings
 from typing import Any
 
 import numpy as np
@@ -327,3 +328,62 @@ def test_valid_scenes_give_answers_with_their_invariants(
                 e, boxes, labels, frame=frame, box_format=fmt, image_size=size
             )
             assert heard.referent == t, e.text
+
+
+# Numbers as a detector's or a user's Python code gives them, and the ones numpy converts with
+# care: past float32's range (numpy warns of the overflow), ints float32 cannot hold exactly,
+# bools and numpy scalars (read by numpy), -0.0 and the smallest subnormal.
+plain_numbers = (
+    st.floats(0.0, 1.0)
+    | st.floats(allow_nan=True, allow_infinity=True)
+    | st.integers(-(2**26), 2**26)
+    | st.sampled_from([True, False, np.float64(0.25), np.float32(0.5), 2**24, 2**24 + 1])
+    | st.sampled_from([-(2**24) - 1, 2**70, 3.4028235e38, 3.4028236e38, 1e39, -1e39, 5e-324])
+    | st.sampled_from([-0.0, 0.1, 1 / 3])
+)
+box_rows = st.lists(plain_numbers, min_size=3, max_size=5).flatmap(
+    lambda r: st.sampled_from([r, tuple(r)])
+)
+plain_boxes = st.lists(
+    st.lists(st.floats(0.0, 0.45), min_size=2, max_size=2).map(
+        lambda xy: [xy[0], xy[1], xy[0] + 0.5, xy[1] + 0.25]
+    )
+    | box_rows,
+    min_size=1,
+    max_size=5,
+).flatmap(lambda b: st.sampled_from([b, tuple(b)]))
+
+
+def outcome(call: Any) -> tuple[Any, ...]:
+    """What a call gives: its result, or its error's type and message; and the messages of its
+    warnings."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            got: tuple[Any, ...] = ("ok", call())
+        except RefexpError as e:
+            got = ("error", type(e), str(e))
+    return (*got, frozenset(str(w.message) for w in caught))
+
+
+@SETTINGS
+@given(plain_boxes)
+def test_boxes_as_lists_are_read_as_numpy_reads_them(toy_model: refexp.Model, boxes: Any) -> None:
+    # Lists and tuples of plain numbers are read without numpy: every value must be the float32
+    # numpy makes of it, with the warning numpy gives (of an overflow), and what numpy refuses
+    # must be refused.
+    labels = ["cup"] * len(boxes)
+    for call in (
+        lambda b: toy_model.presence(b, b).tobytes(),
+        lambda b: refexp.describe(b, labels, 0, model=toy_model, method="learned"),
+    ):
+        got = outcome(lambda call=call: call(boxes))
+        try:
+            converted = outcome(lambda: np.asarray(boxes, dtype=np.float32))
+        except (ValueError, TypeError):
+            assert got[0] == "error", (boxes, got)
+            continue
+        # The warnings numpy gives converting the boxes (once per conversion: `presence`
+        # converts them twice), then the call's own.
+        want = outcome(lambda call=call, arr=converted[1]: call(arr))
+        assert got == (*want[:-1], converted[-1] | want[-1]), boxes

@@ -78,14 +78,18 @@ def describe(
     Raises:
         InputError: malformed input; the message names what was wrong.
     """
-    plain = type(boxes) is np.ndarray and type(labels) is list and target is not None
+    plain = (
+        (type(boxes) is np.ndarray or type(boxes) is list)
+        and type(labels) is list
+        and target is not None
+    )
     if plain and not kwargs and options is None and model is None:
         # The call of a robot loop on the defaults: the same answer as below, with nothing to
         # look at.
         return _refexp.describe(default_core(), boxes, labels, target, DEFAULT)
     if plain:
-        # The call of a robot loop (an array, a list of labels, settings alone): nothing to
-        # unpack or merge; the same answer as below.
+        # The call of a robot loop (an array or a list of boxes, a list of labels, settings
+        # alone): nothing to unpack or merge; the same answer as below.
         opts = quick(options, kwargs)
         if opts is not None:
             fixed = model is None and opts is DEFAULT

@@ -100,12 +100,16 @@ pub fn extract_boxes(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Vec<[f32; 4
 }
 
 /// `f` of the rows of an array-like of shape (N, 4) (none when it is empty): a C-ordered
-/// float32 array's own memory, without a copy; any other input converted first.
+/// float32 array's own memory, without a copy; a list or tuple of rows of plain numbers read
+/// straight ([`plain_rows`]); any other input converted by numpy first.
 pub fn with_boxes<R>(
     obj: &Bound<'_, PyAny>,
     what: &str,
     f: impl FnOnce(&[[f32; 4]]) -> PyResult<R>,
 ) -> PyResult<R> {
+    if let Some(rows) = plain_rows(obj) {
+        return f(&rows);
+    }
     let arr: PyArrayLikeDyn<'_, f32, AllowTypeChange> = obj.extract().map_err(|e: PyErr| {
         input(format!(
             "{what} must be an array-like of numbers with shape (N, 4): {}",
@@ -131,6 +135,58 @@ pub fn with_boxes<R>(
         .map(|i| [view[[i, 0]], view[[i, 1]], view[[i, 2]], view[[i, 3]]])
         .collect();
     f(&rows)
+}
+
+/// Calls `f` on each item of a list or a tuple, in order, until it gives None; the number of
+/// items, or None for anything else (or when `f` gave None). Reading them runs no Python code.
+fn for_items<'py>(
+    obj: &Bound<'py, PyAny>,
+    mut f: impl FnMut(&Bound<'py, PyAny>) -> Option<()>,
+) -> Option<usize> {
+    if let Ok(l) = obj.cast::<PyList>() {
+        l.iter().try_for_each(|x| f(&x))?;
+        Some(l.len())
+    } else if let Ok(t) = obj.cast::<PyTuple>() {
+        t.iter().try_for_each(|x| f(&x))?;
+        Some(t.len())
+    } else {
+        None
+    }
+}
+
+/// The rows of a non-empty list or tuple of lists or tuples of four numbers that are exactly
+/// Python `float`s or `int`s, each the float32 numpy's conversion gives (the nearest, as
+/// `np.asarray(obj, np.float32)` rounds it), read without numpy: a tenth of the time of the
+/// conversion for 20 boxes. None for anything else, which numpy converts (and whose errors it
+/// words) as before: another type of row or number (bool, numpy scalars, objects with
+/// `__float__`), a row of another length, an int beyond 2^24 (where float32 is not exact),
+/// or a finite float beyond float32's range (numpy warns of its overflow).
+fn plain_rows(obj: &Bound<'_, PyAny>) -> Option<Vec<[f32; 4]>> {
+    let mut rows = Vec::new();
+    let n = for_items(obj, |row| {
+        let (mut b, mut k) = ([0.0f32; 4], 0);
+        for_items(row, |v| {
+            *b.get_mut(k)? = plain_number(v)?;
+            k += 1;
+            Some(())
+        })?;
+        (k == 4).then(|| rows.push(b))
+    })?;
+    (n > 0).then_some(rows)
+}
+
+/// An exact Python `float`, or an exact `int` of at most 2^24 in size, as float32 ([`plain_rows`]).
+fn plain_number(v: &Bound<'_, PyAny>) -> Option<f32> {
+    if let Ok(f) = v.cast_exact::<PyFloat>() {
+        let x = f.value();
+        let y = x as f32;
+        return (y.is_finite() || !x.is_finite()).then_some(y);
+    }
+    if v.is_exact_instance_of::<PyInt>() {
+        let i: i64 = v.extract().ok()?;
+        return (i.unsigned_abs() <= 1 << 24).then_some(i as f32);
+    }
+    None
 }
 
 pub fn fmt_shape(shape: &[usize]) -> String {
