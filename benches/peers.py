@@ -6,7 +6,8 @@ model's weights):
 * ``torch naive``: one torch forward per pair and per candidate, as the authors' code does;
 * ``torch batched``: every needed pair in one RPN forward, every candidate in one RIN forward;
 * ``numpy batched``: the same with numpy;
-* ``refexp``: ``refexp.describe(method="learned")`` with numpy input, and with plain lists;
+* ``refexp``: ``refexp.describe(method="learned")`` with numpy input, and with the boxes as
+  Python lists (made once per scene, outside the timing);
 * ``refexp checked``: the default method (the checked speaker), held to 2x the learned one;
 * ``refexp Scene``: a scene prepared once (``refexp.Scene``), then ``scene.describe(t)``;
   ``in turn``: every target of one scene before the next (the thread's memory then keeps the
@@ -198,7 +199,17 @@ def main(argv: list[str] | None = None) -> int:
     )
     learned = {"model": model, "method": "learned"}
     peers["refexp (numpy)"] = lambda b, lab, t: refexp.describe(b, lab, t, **learned)
-    peers["refexp (lists)"] = lambda b, lab, t: refexp.describe(b.tolist(), lab, t, **learned)
+    # The boxes as Python lists of floats, made once per scene (not timed): the input of a
+    # caller whose boxes are lists already.
+    as_lists: dict[int, Any] = {}
+
+    def from_lists(b: np.ndarray, lab: list[str], t: int) -> Any:
+        key = id(b)
+        if key not in as_lists:
+            as_lists[key] = (b, b.tolist())  # keeps b alive: ids stay unique
+        return refexp.describe(as_lists[key][1], lab, t, **learned)
+
+    peers["refexp (lists)"] = from_lists
     # The default method, which checks its words with both listeners (its budget: 2x learned).
     peers["refexp checked"] = lambda b, lab, t: refexp.describe(b, lab, t, model=model)
     # A scene prepared once (refexp.Scene), then described target after target.
