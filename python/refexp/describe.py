@@ -90,7 +90,7 @@ def describe(
     if plain:
         # The call of a robot loop (an array or a list of boxes, a list of labels, settings
         # alone): nothing to unpack or merge; the same answer as below.
-        opts = quick(options, kwargs)
+        opts = DEFAULT if not kwargs and options is None else quick(options, kwargs)
         if opts is not None:
             fixed = model is None and opts is DEFAULT
             core = default_core() if fixed else compiled(model, opts)

@@ -16,6 +16,7 @@ import numpy as np
 from . import _refexp
 from ._convert import as_array
 from .errors import InputError, LearnedMethodWarning, ModelError, ModelNotFoundError
+from .options import DEFAULT
 
 __all__ = ["DEFAULT_MODEL_FILE", "Model", "compiled", "pairs", "rule_relations"]
 
@@ -244,7 +245,8 @@ def compiled(model: Model | None, options: Any = None) -> _refexp.Model:
     if model is None and _warned_learned:
         return default_core()  # the bundled model, whose warning was given
     m = model if model is not None else Model.default()
-    if options is not None and options.method == "learned":
+    # The default options' method is the checked one: no need to read it.
+    if options is not None and options is not DEFAULT and options.method == "learned":
         _warn_learned(m)
     return m._core
 
