@@ -387,3 +387,28 @@ def test_boxes_as_lists_are_read_as_numpy_reads_them(toy_model: refexp.Model, bo
         # converts them twice), then the call's own.
         want = outcome(lambda call=call, arr=converted[1]: call(arr))
         assert got == (*want[:-1], converted[-1] | want[-1]), boxes
+
+
+@SETTINGS
+@given(
+    st.lists(plain_numbers, min_size=1, max_size=4).flatmap(
+        lambda d: st.sampled_from([d, tuple(d)])
+    )
+)
+def test_depth_as_a_list_is_read_as_numpy_reads_it(toy_model: refexp.Model, depth: Any) -> None:
+    # As the boxes: each depth the float32 numpy makes of it, numpy's warnings and refusals
+    # kept. The boxes overlap left to right, so that depth orders them (in front of, behind).
+    boxes = [[0.3 + 0.01 * k, 0.1 + 0.2 * k, 0.2, 0.15] for k in range(len(depth))]
+    labels = ["cup"] * len(depth)
+
+    def call(d: Any) -> Any:
+        return refexp.describe_all(boxes, labels, box_format="xywh", depth=d, model=toy_model)
+
+    got = outcome(lambda: call(depth))
+    try:
+        converted = outcome(lambda: np.asarray(depth, dtype=np.float32))
+    except (ValueError, TypeError):
+        assert got[0] == "error", (depth, got)
+        return
+    want = outcome(lambda: call(converted[1]))
+    assert got == (*want[:-1], converted[-1] | want[-1]), depth

@@ -351,6 +351,16 @@ pub fn extract_track_ids(obj: &Bound<'_, PyAny>) -> PyResult<Vec<i64>> {
 
 /// Any array-like of shape (N,): the depth per object.
 pub fn extract_depth(obj: &Bound<'_, PyAny>) -> PyResult<Vec<f32>> {
+    // A list or tuple of plain numbers read straight, as boxes are ([`plain_number`]).
+    let mut plain = Vec::new();
+    if for_items(obj, |v| {
+        plain.push(plain_number(v)?);
+        Some(())
+    })
+    .is_some_and(|n| n > 0)
+    {
+        return Ok(plain);
+    }
     let arr: PyArrayLikeDyn<'_, f32, AllowTypeChange> = obj.extract().map_err(|e: PyErr| {
         input(format!(
             "depth must be an array-like of N numbers (metres): {}",
