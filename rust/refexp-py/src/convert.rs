@@ -156,8 +156,8 @@ fn for_items<'py>(
 
 /// The rows of a non-empty list or tuple of lists or tuples of four numbers that are exactly
 /// Python `float`s or `int`s, each the float32 numpy's conversion gives (the nearest, as
-/// `np.asarray(obj, np.float32)` rounds it), read without numpy: a tenth of the time of the
-/// conversion for 20 boxes. None for anything else, which numpy converts (and whose errors it
+/// `np.asarray(obj, np.float32)` rounds it), read without numpy (for 20 boxes about a fifth
+/// of the 5.3 µs numpy's conversion took). None for anything else, which numpy converts (and whose errors it
 /// words) as before: another type of row or number (bool, numpy scalars, objects with
 /// `__float__`), a row of another length, an int beyond 2^24 (where float32 is not exact),
 /// or a finite float beyond float32's range (numpy warns of its overflow).
