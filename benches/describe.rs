@@ -2,7 +2,9 @@
 //! networks.
 //!
 //! The model is `REFEXP_MODEL` when set, else the bundled `python/refexp/weights/default.safetensors`
-//! when present, else random weights of the paper's layer sizes (same cost per pair).
+//! when present, else random weights of the paper's layer sizes (it says which). The bundled
+//! model's hidden layers are mirror-tied, which the kernels compute with half the
+//! multiply-adds: random weights cost more per pair.
 
 use std::collections::BTreeMap;
 use std::hint::black_box;
@@ -44,12 +46,24 @@ fn random_net(rng: &mut Lcg, sizes: &[usize], last: Activation) -> Mlp {
 }
 
 fn model() -> Model {
-    let path = std::env::var("REFEXP_MODEL")
-        .unwrap_or_else(|_| "python/refexp/weights/default.safetensors".to_string());
+    // `cargo bench` runs in the crate's folder: the bundled model is found from it.
+    let path = std::env::var("REFEXP_MODEL").unwrap_or_else(|_| {
+        concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../python/refexp/weights/default.safetensors"
+        )
+        .to_string()
+    });
     if Path::new(&path).is_file() {
-        if let Ok(m) = Model::load(Path::new(&path)) {
-            return m;
+        match Model::load(Path::new(&path)) {
+            Ok(m) => {
+                eprintln!("model: {path}");
+                return m;
+            }
+            Err(e) => eprintln!("model: {path} not loaded ({e}); random weights"),
         }
+    } else {
+        eprintln!("model: {path} not found; random weights of the paper's sizes");
     }
     let mut rng = Lcg(1);
     let rpn = random_net(&mut rng, &[8, 32, 16, 6], Activation::Softmax);
@@ -162,8 +176,9 @@ fn benches(c: &mut Criterion) {
     flop_limit(&m, t, r, &rels);
 }
 
-/// Multiply-adds per pair the kernels do: the fused first layer is `width` additions (counted
-/// as multiply-adds), then every later layer in full.
+/// Multiply-adds per pair of the plain layers: the fused first layer is `width` additions
+/// (counted as multiply-adds), then every later layer in full. (The kernels do fewer where a
+/// model's layers are mirror-tied: `Engine::multiply_adds`.)
 fn madds(net: &Mlp) -> usize {
     let layers = net.layers();
     layers[0].outputs()
@@ -246,14 +261,17 @@ fn flop_limit(m: &Model, t: &[[f32; 4]], r: &[[f32; 4]], rels: &[Relation]) {
             Isa::Avx512 => 16.0,
             _ => 8.0,
         };
-        let kernels: [(&str, usize, f64); 2] = [
+        let [rpn_done, rin_done] = m.engine().multiply_adds();
+        let kernels: [(&str, usize, usize, f64); 2] = [
             (
                 "rpn",
+                rpn_done,
                 madds(m.rpn()),
                 median_ns(&mut || m.engine().presence_pairs(isa, black_box(t), r, &mut p)),
             ),
             (
                 "rin",
+                rin_done,
                 madds(m.rin()),
                 median_ns(&mut || {
                     m.engine()
@@ -288,11 +306,11 @@ fn flop_limit(m: &Model, t: &[[f32; 4]], r: &[[f32; 4]], rels: &[Relation]) {
         let kernels = [
             kernels[0],
             kernels[1],
-            ("rpn by rows (describe)", madds(m.rpn()), per_pair),
+            ("rpn by rows (describe)", rpn_done, madds(m.rpn()), per_pair),
         ];
         // The clock right after the kernels ran, as they ran.
         let clock = clock_ghz();
-        for (name, ops, ns) in kernels {
+        for (name, ops, plain, ns) in kernels {
             let limit = clock.map_or_else(
                 || "clock unknown".to_string(),
                 |(g, how)| {
@@ -303,8 +321,15 @@ fn flop_limit(m: &Model, t: &[[f32; 4]], r: &[[f32; 4]], rels: &[Relation]) {
                     )
                 },
             );
+            // The share is of the multiply-adds done; a mirror-tied model's are fewer than
+            // its plain layers'.
+            let plain = if plain == ops {
+                String::new()
+            } else {
+                format!(" ({plain} in the plain layers)")
+            };
             eprintln!(
-                "kernel {name}/{}: {ops} multiply-adds per pair, {ns:.1} ns per pair; {limit}",
+                "kernel {name}/{}: {ops} multiply-adds per pair{plain}, {ns:.1} ns per pair; {limit}",
                 isa.name()
             );
         }

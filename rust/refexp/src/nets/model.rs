@@ -322,6 +322,51 @@ pub(crate) mod tests {
         Model::new(rpn, rin, BTreeMap::new()).unwrap()
     }
 
+    /// [`toy_model`] with its hidden layers mirror-tied (weights `[[A, B], [B, A]]`, bias
+    /// `[c, c]`), as `refexp train --mirror` makes them: the kernels compute those layers on
+    /// sums and differences.
+    pub(crate) fn tied_toy_model() -> Model {
+        let m = toy_model_seeded(777);
+        let tie = |net: &Mlp| {
+            let last = net.layers().len() - 1;
+            let layers = net
+                .layers()
+                .iter()
+                .enumerate()
+                .map(|(k, l)| {
+                    let (o, i) = (l.outputs(), l.inputs());
+                    let w = |r: usize, c: usize| l.column(c)[r];
+                    let (m, h) = (o / 2, i / 2);
+                    let mut wv = Vec::with_capacity(o * i);
+                    for r in 0..o {
+                        for c in 0..i {
+                            wv.push(if k == 0 || k == last {
+                                w(r, c)
+                            } else {
+                                // Row r of [[A, B], [B, A]] from the first m rows.
+                                let (r0, swap) = if r < m { (r, false) } else { (r - m, true) };
+                                let c0 = if swap { (c + h) % i } else { c };
+                                w(r0, c0)
+                            });
+                        }
+                    }
+                    let bv: Vec<f32> = (0..o)
+                        .map(|r| {
+                            if k == 0 || k == last {
+                                l.bias()[r]
+                            } else {
+                                l.bias()[r % m]
+                            }
+                        })
+                        .collect();
+                    Dense::from_row_major(o, i, &wv, &bv, l.activation()).unwrap()
+                })
+                .collect();
+            Mlp::new(layers).unwrap()
+        };
+        Model::new(tie(m.rpn()), tie(m.rin()), BTreeMap::new()).unwrap()
+    }
+
     /// Seeded boxes in [0, 1] for the kernel tests.
     pub(crate) fn random_boxes(n: usize, seed: u32) -> Vec<BoxXywh> {
         let mut state = seed;

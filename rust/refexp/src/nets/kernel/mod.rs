@@ -244,6 +244,13 @@ impl Engine {
         })
     }
 
+    /// Multiply-adds per pair the kernels do for RPN and RIN: each fused first layer's
+    /// width, then every later layer's, those of mirror-tied layers halved (they are computed
+    /// on sums and differences).
+    pub fn multiply_adds(&self) -> [usize; 2] {
+        [self.rpn.multiply_adds(), self.rin.multiply_adds()]
+    }
+
     /// Working memory for scenes of `boxes`, on the current path.
     pub fn work(&self, boxes: &[BoxXywh]) -> Work {
         self.work_on(Isa::current(), boxes)

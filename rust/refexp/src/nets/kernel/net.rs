@@ -17,6 +17,77 @@ pub(super) struct Layer {
     pub(super) packed: Vec<f32>,
     pub(super) bias: Vec<f32>,
     pub(super) activation: Activation,
+    /// The layer as [`Tied`] when its weights are mirror-tied (computed that way).
+    pub(super) tied: Option<Tied>,
+}
+
+/// Output pairs of a [`Tied`] layer computed together: 4 sums and 4 differences, the eight
+/// accumulators of [`OUT_BLOCK`].
+const PAIRS: usize = OUT_BLOCK / 2;
+
+/// A mirror-tied dense layer: weights `[[A, B], [B, A]]` and bias `[c, c]` (each half of the
+/// inputs and of the outputs `h` and `m` units), as `refexp train --mirror` makes every hidden
+/// layer (the bundled model's; docs/training.md). With the inputs' halves `x1`, `x2` as
+/// their sums `s = x1 + x2` and differences `d = x1 - x2`, and `P = (A + B) / 2`,
+/// `M = (A - B) / 2`, the outputs are `P s + M d + c` and `P s - M d + c`: half the
+/// multiply-adds of the plain layer. Its numbers differ from the plain layer's by rounding
+/// only (within 1e-6 at the networks' outputs; tested), and a mirrored pair (`x1`, `x2`
+/// swapped) gives its outputs swapped, bit for bit.
+#[derive(Clone, Debug, PartialEq)]
+pub(super) struct Tied {
+    /// `h`: half of the inputs.
+    pub(super) half_in: usize,
+    /// `m`: half of the outputs.
+    pub(super) half_out: usize,
+    /// Per group of [`PAIRS`] output pairs (`m` padded with zeros), per input pair `k`:
+    /// the group's rows of `P`, then of `M`, at column `k`.
+    pub(super) packed: Vec<f32>,
+    /// `c` per group, padded with zeros.
+    pub(super) bias: Vec<f32>,
+}
+
+impl Tied {
+    /// The tied form of layer `l`, when its weights and bias are tied (bit for bit).
+    fn of(l: &crate::nets::mlp::Dense) -> Option<Tied> {
+        let (inputs, outputs) = (l.inputs(), l.outputs());
+        if inputs % 2 != 0 || outputs % 2 != 0 || inputs == 0 || outputs == 0 {
+            return None;
+        }
+        let (h, m) = (inputs / 2, outputs / 2);
+        let w = |o: usize, k: usize| l.column(k)[o];
+        let same = |a: f32, b: f32| a.to_bits() == b.to_bits();
+        let tied = (0..m).all(|o| {
+            same(l.bias()[o], l.bias()[o + m])
+                && (0..h).all(|k| same(w(o, k), w(o + m, k + h)) && same(w(o, k + h), w(o + m, k)))
+        });
+        if !tied {
+            return None;
+        }
+        let groups = m.div_ceil(PAIRS);
+        let mut packed = vec![0.0; groups * h * OUT_BLOCK];
+        let mut bias = vec![0.0; groups * PAIRS];
+        for g in 0..groups {
+            for q in 0..PAIRS {
+                let o = g * PAIRS + q;
+                if o >= m {
+                    continue;
+                }
+                bias[o] = l.bias()[o];
+                for k in 0..h {
+                    let at = (g * h + k) * OUT_BLOCK;
+                    let (a, b) = (w(o, k), w(o, k + h));
+                    packed[at + q] = (a + b) * 0.5;
+                    packed[at + PAIRS + q] = (a - b) * 0.5;
+                }
+            }
+        }
+        Some(Tied {
+            half_in: h,
+            half_out: m,
+            packed,
+            bias,
+        })
+    }
 }
 
 impl Layer {
@@ -99,6 +170,7 @@ impl Net {
                     packed,
                     bias,
                     activation: l.activation(),
+                    tied: Tied::of(l),
                 }
             })
             .collect();
@@ -174,6 +246,20 @@ impl Net {
         }
     }
 
+    /// Multiply-adds per pair: the fused first layer's `width` additions (counted as
+    /// multiply-adds), then each later layer's, a [`Tied`] one's half of the plain layer's.
+    pub(super) fn multiply_adds(&self) -> usize {
+        self.width
+            + self
+                .tail
+                .iter()
+                .map(|l| match &l.tied {
+                    Some(t) => 2 * t.half_in * t.half_out,
+                    None => l.inputs * l.outputs,
+                })
+                .sum::<usize>()
+    }
+
     /// Scratch floats [`Net::eval`] needs.
     pub(super) fn scratch_len(&self) -> usize {
         2 * self.widest * MAX_LANES
@@ -212,18 +298,28 @@ impl Net {
         let (mut cur, mut next) = scratch.split_at_mut(self.widest * MAX_LANES);
         for (k, layer) in self.tail.iter().enumerate() {
             let relu = layer.activation == Activation::Relu;
-            dense(
-                s,
-                layer,
-                &cur[..layer.inputs * l],
-                &mut next[..layer.padded() * l],
-                relu,
-                if k == 0 && self.first == Activation::Relu {
-                    live
-                } else {
-                    None
-                },
-            );
+            let live = if k == 0 && self.first == Activation::Relu {
+                live
+            } else {
+                None
+            };
+            let (x, y) = (&mut cur[..], &mut next[..]);
+            // The paper's layer sizes (tied, as the bundled model's, or plain, as the
+            // authors' networks) with their sizes and activation spelled out, so that each
+            // call is compiled for them (loops of known length, no checks of bounds, no
+            // division); any other layer with its sizes read at run time.
+            match (&layer.tied, layer.inputs, layer.outputs, relu) {
+                (Some(t), 32, 16, true) => tied(s, t, 16, 8, x, y, true, live),
+                (Some(t), 64, 16, true) => tied(s, t, 32, 8, x, y, true, live),
+                (Some(t), 16, 8, true) => tied(s, t, 8, 4, x, y, true, live),
+                (Some(t), _, _, _) => tied(s, t, t.half_in, t.half_out, x, y, relu, live),
+                (None, 32, 16, true) => dense(s, layer, 32, 16, x, y, true, live),
+                (None, 64, 16, true) => dense(s, layer, 64, 16, x, y, true, live),
+                (None, 16, 8, true) => dense(s, layer, 16, 8, x, y, true, live),
+                (None, 16, 6, false) => dense(s, layer, 16, 6, x, y, false, live),
+                (None, 8, 1, false) => dense(s, layer, 8, 1, x, y, false, live),
+                (None, i, o, _) => dense(s, layer, i, o, x, y, relu, live),
+            }
             if !relu {
                 activate(s, layer.activation, &mut next[..layer.outputs * l]);
             }
@@ -246,37 +342,47 @@ pub(super) type Live = Option<u64>;
 /// of a zero sum, and the output's ReLU makes that `+0` either way. So the outputs are the
 /// same bits. After RIN's first layer about half of a block's units are zero in every lane.
 #[inline(always)]
+#[allow(clippy::too_many_arguments)]
 pub(super) fn dense<S: Simd>(
     s: S,
     layer: &Layer,
+    inputs: usize,
+    outputs: usize,
     x: &[f32],
     y: &mut [f32],
     relu: bool,
     live: Live,
 ) {
     let l = S::LANES;
-    if let Some(live) = live.filter(|_| relu && layer.outputs > 1 && layer.inputs <= 64) {
+    // `inputs` and `outputs` are the layer's (given apart so that a caller can give them as
+    // constants, for which this is compiled).
+    debug_assert!(inputs == layer.inputs && outputs == layer.outputs);
+    let padded = outputs.div_ceil(OUT_BLOCK) * OUT_BLOCK;
+    let (x, y) = (&x[..inputs * l], &mut y[..padded * l]);
+    let packed = &layer.packed[..padded * inputs];
+    let bias = &layer.bias[..padded];
+    if let Some(live) = live.filter(|_| relu && outputs > 1 && inputs <= 64) {
         // Only where a quarter of the inputs or more are passed over: below that, the
         // list of live inputs and the loop over it, whose end the branch predictor misses,
         // cost about what they save (pairs that share no box, as the pair APIs are asked).
-        if live.count_ones() as usize * 4 <= layer.inputs * 3 {
-            sparse(s, layer, x, y, live);
+        if live.count_ones() as usize * 4 <= inputs * 3 {
+            sparse(s, packed, bias, inputs, x, y, live);
             return;
         }
     }
-    if layer.outputs == 1 {
+    if outputs == 1 {
         // One output (RIN's last layer): its accumulator alone, with the same multiply-adds
         // in the same order as the first of a block's (the padding rows of `y` are not read).
-        let mut acc = s.splat(layer.bias[0]);
-        for (wk, xk) in layer.packed.chunks_exact(OUT_BLOCK).zip(x.chunks_exact(l)) {
+        let mut acc = s.splat(bias[0]);
+        for (wk, xk) in packed.chunks_exact(OUT_BLOCK).zip(x.chunks_exact(l)) {
             acc = s.madd(s.splat(wk[0]), s.load(xk), acc);
         }
         s.store(if relu { s.max(acc, s.splat(0.0)) } else { acc }, y);
         return;
     }
-    let blocks = layer.packed.chunks_exact(layer.inputs * OUT_BLOCK);
+    let blocks = packed.chunks_exact(inputs * OUT_BLOCK);
     for ((wb, bb), yb) in blocks
-        .zip(layer.bias.chunks_exact(OUT_BLOCK))
+        .zip(bias.chunks_exact(OUT_BLOCK))
         .zip(y.chunks_exact_mut(OUT_BLOCK * l))
     {
         let mut acc = biases(s, bb);
@@ -289,6 +395,119 @@ pub(super) fn dense<S: Simd>(
         for (a, yo) in acc.iter().zip(yb.chunks_exact_mut(l)) {
             s.store(if relu { s.max(*a, s.splat(0.0)) } else { *a }, yo);
         }
+    }
+}
+
+/// A [`Tied`] layer on a block of lanes (`x`: `[input][lane]`, overwritten by its sums and
+/// differences; `y`: `[output][lane]`), with `relu` as in [`dense`]. Given `live` (as
+/// [`dense`] takes it), the input pairs zero in every lane (both halves) are passed over:
+/// their sum and difference are `+0`, which changes no output's bits (as in [`dense`]).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+pub(super) fn tied<S: Simd>(
+    s: S,
+    t: &Tied,
+    h: usize,
+    m: usize,
+    x: &mut [f32],
+    y: &mut [f32],
+    relu: bool,
+    live: Live,
+) {
+    let l = S::LANES;
+    // `h` and `m` are the layer's (given apart so that a caller can give them as constants,
+    // for which this is compiled).
+    debug_assert!(h == t.half_in && m == t.half_out && h > 0);
+    let groups = m.div_ceil(PAIRS);
+    let (packed, bias) = (
+        &t.packed[..groups * h * OUT_BLOCK],
+        &t.bias[..groups * PAIRS],
+    );
+    let y = &mut y[..2 * m * l];
+    let (x1, x2) = x[..2 * h * l].split_at_mut(h * l);
+    for (a, b) in x1.chunks_exact_mut(l).zip(x2.chunks_exact_mut(l)) {
+        let (va, vb) = (s.load(a), s.load(b));
+        s.store(s.add(va, vb), a);
+        s.store(s.sub(va, vb), b);
+    }
+    // The input pairs zero in every lane (both halves) are left out where that pays (as
+    // in `dense`: a quarter of them or more).
+    let all = u64::MAX >> (64 - h.min(64));
+    let pairs = live
+        .filter(|_| relu && h <= 32)
+        .map(|live| (live | live >> h) & all)
+        .filter(|p| p.count_ones() as usize * 4 <= h * 3);
+    let mut order = [0u8; 32];
+    let mut count = 0;
+    if let Some(mut rest) = pairs {
+        while rest != 0 {
+            order[count] = rest.trailing_zeros() as u8;
+            count += 1;
+            rest &= rest - 1;
+        }
+    }
+    let order = &order[..count];
+    let (x1, x2) = (&*x1, &*x2);
+    let zero = s.splat(0.0);
+    let out = |v: S::V| if relu { s.max(v, zero) } else { v };
+    for (g, (wg, bg)) in packed
+        .chunks_exact(h * OUT_BLOCK)
+        .zip(bias.chunks_exact(PAIRS))
+        .enumerate()
+    {
+        let mut u = [
+            s.splat(bg[0]),
+            s.splat(bg[1]),
+            s.splat(bg[2]),
+            s.splat(bg[3]),
+        ];
+        let mut v = [zero; PAIRS];
+        if pairs.is_some() {
+            for &k in order {
+                let k = usize::from(k);
+                // SAFETY: k < h (the bits were masked to h), `x1` and `x2` hold `h * l`
+                // values each and `wg` `h * OUT_BLOCK`. (Checked slicing here makes the
+                // compiler move the accumulators between registers at each input.)
+                let (sk, dk, wk) = unsafe {
+                    (
+                        x1.get_unchecked(k * l..(k + 1) * l),
+                        x2.get_unchecked(k * l..(k + 1) * l),
+                        wg.get_unchecked(k * OUT_BLOCK..(k + 1) * OUT_BLOCK),
+                    )
+                };
+                tied_step(s, wk, sk, dk, &mut u, &mut v);
+            }
+        } else {
+            let inputs = x1.chunks_exact(l).zip(x2.chunks_exact(l));
+            for (wk, (sk, dk)) in wg.chunks_exact(OUT_BLOCK).zip(inputs) {
+                tied_step(s, wk, sk, dk, &mut u, &mut v);
+            }
+        }
+        for q in 0..PAIRS {
+            let o = g * PAIRS + q;
+            if o < m {
+                s.store(out(s.add(u[q], v[q])), &mut y[o * l..]);
+                s.store(out(s.sub(u[q], v[q])), &mut y[(o + m) * l..]);
+            }
+        }
+    }
+}
+
+/// One input pair of a [`Tied`] group: its sum `sk` into the `P` accumulators `u`, its
+/// difference `dk` into the `M` ones `v`.
+#[inline(always)]
+fn tied_step<S: Simd>(
+    s: S,
+    wk: &[f32],
+    sk: &[f32],
+    dk: &[f32],
+    u: &mut [S::V; PAIRS],
+    v: &mut [S::V; PAIRS],
+) {
+    let (sv, dv) = (s.load(sk), s.load(dk));
+    for q in 0..PAIRS {
+        u[q] = s.madd(s.splat(wk[q]), sv, u[q]);
+        v[q] = s.madd(s.splat(wk[PAIRS + q]), dv, v[q]);
     }
 }
 
@@ -346,25 +565,34 @@ fn biases<S: Simd>(s: S, bb: &[f32]) -> [S::V; OUT_BLOCK] {
     ]
 }
 
-/// [`dense`] over the live inputs alone (bit `k` of `live` for input `k`), with ReLU.
+/// [`dense`] over the live inputs alone (bit `k` of `live` for input `k`), with ReLU, on the
+/// layer's `packed` weights and `bias` (`inputs` of them).
 #[inline(always)]
-fn sparse<S: Simd>(s: S, layer: &Layer, x: &[f32], y: &mut [f32], live: u64) {
+fn sparse<S: Simd>(
+    s: S,
+    packed: &[f32],
+    bias: &[f32],
+    inputs: usize,
+    x: &[f32],
+    y: &mut [f32],
+    live: u64,
+) {
     let l = S::LANES;
     // The live inputs in order (as the dense loop takes every input), below `inputs`.
     let mut order = [0u8; 64];
     let mut count = 0;
-    let mut m = live & u64::MAX.checked_shr(64 - layer.inputs as u32).unwrap_or(0);
+    let mut m = live & u64::MAX.checked_shr(64 - inputs as u32).unwrap_or(0);
     while m != 0 {
         order[count] = m.trailing_zeros() as u8;
         count += 1;
         m &= m - 1;
     }
     let order = &order[..count];
-    let x = &x[..layer.inputs * l];
+    let x = &x[..inputs * l];
     let zero = s.splat(0.0);
-    let blocks = layer.packed.chunks_exact(layer.inputs * OUT_BLOCK);
+    let blocks = packed.chunks_exact(inputs * OUT_BLOCK);
     for ((wb, bb), yb) in blocks
-        .zip(layer.bias.chunks_exact(OUT_BLOCK))
+        .zip(bias.chunks_exact(OUT_BLOCK))
         .zip(y.chunks_exact_mut(OUT_BLOCK * l))
     {
         let mut acc = biases(s, bb);

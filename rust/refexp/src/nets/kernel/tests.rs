@@ -311,7 +311,7 @@ fn check_sparse_layer<S: Simd>(s: S) {
         assert!(live.count_ones() as usize > inputs / 2, "most inputs live");
         let run = |live: Live| {
             let mut y = vec![f32::NAN; layer.padded() * l];
-            net::dense(s, layer, &x, &mut y, true, live);
+            net::dense(s, layer, inputs, layer.outputs, &x, &mut y, true, live);
             y.iter().map(|v| v.to_bits()).collect::<Vec<u32>>()
         };
         let every = run(None);
@@ -327,4 +327,157 @@ fn check_sparse_layer<S: Simd>(s: S) {
 #[test]
 fn layers_passing_over_zero_inputs_give_the_bits_of_every_input_on_every_path() {
     on_every_path!(check_sparse_layer);
+}
+
+#[test]
+fn mirror_tied_layers_are_found_bit_for_bit() {
+    let tied = crate::nets::model::tests::tied_toy_model();
+    let e = tied.engine();
+    // RPN 32 -> 16 and RIN 64 -> 16 -> 8 are tied; the output layers are not.
+    let found = |n: &Net| n.tail.iter().map(|l| l.tied.is_some()).collect::<Vec<_>>();
+    assert_eq!(found(&e.rpn), [true, false]);
+    assert_eq!(found(&e.rin), [true, true, false]);
+    let plain = crate::nets::model::tests::toy_model();
+    assert!(plain.engine().rin.tail.iter().all(|l| l.tied.is_none()));
+    // One weight off by one ulp: not tied.
+    let mlp = tied.rpn();
+    let l = &mlp.layers()[1];
+    let mut wv: Vec<f32> = (0..l.outputs())
+        .flat_map(|r| (0..l.inputs()).map(move |c| (r, c)))
+        .map(|(r, c)| l.column(c)[r])
+        .collect();
+    wv[3] = f32::from_bits(wv[3].to_bits() + 1);
+    let off = crate::nets::mlp::Dense::from_row_major(
+        l.outputs(),
+        l.inputs(),
+        &wv,
+        l.bias(),
+        l.activation(),
+    )
+    .unwrap();
+    assert!(Net::new(
+        &Mlp::new(vec![mlp.layers()[0].clone(), off, mlp.layers()[2].clone()]).unwrap(),
+        0
+    )
+    .unwrap()
+    .tail[0]
+        .tied
+        .is_none());
+}
+
+#[test]
+fn mirror_tied_networks_match_the_plain_forward_pass_on_every_path() {
+    let m = crate::nets::model::tests::tied_toy_model();
+    let (t, r) = (
+        crate::nets::model::tests::random_boxes(53, 11),
+        crate::nets::model::tests::random_boxes(53, 12),
+    );
+    let rels: Vec<Relation> = (0..t.len()).map(|k| Relation::ALL[k % COUNT]).collect();
+    let (mut s1, mut s2) = (m.rpn().scratch(), m.rin().scratch());
+    for isa in Isa::available() {
+        let mut p = vec![[0.0; COUNT]; t.len()];
+        let mut c = vec![0.0; t.len()];
+        m.engine().presence_pairs(isa, &t, &r, &mut p);
+        m.engine().informativeness_pairs(isa, &t, &r, &rels, &mut c);
+        for k in 0..t.len() {
+            let x: Vec<f32> = t[k].iter().chain(&r[k]).copied().collect();
+            let mut want = [0.0; COUNT];
+            m.rpn().forward(&x, &mut s1, &mut want);
+            for (a, b) in p[k].iter().zip(&want) {
+                assert!((a - b).abs() < 1e-6, "{isa:?} RPN pair {k}: {a} vs {b}");
+            }
+            let mut x14 = x.clone();
+            x14.extend((0..COUNT).map(|h| if h == rels[k].index() { 1.0 } else { 0.0 }));
+            let mut want_c = [0.0];
+            m.rin().forward(&x14, &mut s2, &mut want_c);
+            assert!((c[k] - want_c[0]).abs() < 1e-6, "{isa:?} RIN {k}");
+        }
+        // The describe path (rows by blocks, RIN's candidates with dead units passed over)
+        // gives the pair APIs' bits.
+        let mut w = m.engine().work_on(isa, &t);
+        let mut cands = Vec::new();
+        m.engine()
+            .candidates(&t, &mut w, Query::all(3, 0.0, true), &mut cands);
+        assert!(cands.len() > 20);
+        let refs: Vec<BoxXywh> = cands.iter().map(|c| t[c.reference]).collect();
+        let subj = vec![t[3]; cands.len()];
+        let crels: Vec<Relation> = cands.iter().map(|c| c.relation).collect();
+        let mut cp = vec![[0.0; COUNT]; cands.len()];
+        let mut cc = vec![0.0; cands.len()];
+        m.engine().presence_pairs(isa, &subj, &refs, &mut cp);
+        m.engine()
+            .informativeness_pairs(isa, &subj, &refs, &crels, &mut cc);
+        for (k, cand) in cands.iter().enumerate() {
+            assert_eq!(cand.presence, cp[k][cand.relation.index()], "{isa:?} {k}");
+            assert_eq!(cand.informativeness, cc[k], "{isa:?} {k}");
+        }
+    }
+}
+
+/// A tied layer on a block: its outputs' halves swap, bit for bit, when its inputs' halves
+/// do; and the input pairs zero in every lane passed over change no bit.
+fn check_tied_layer<S: Simd>(s: S) {
+    let m = crate::nets::model::tests::tied_toy_model();
+    let e = m.engine();
+    let l = S::LANES;
+    for layer in [&e.rin.tail[0], &e.rin.tail[1], &e.rpn.tail[0]] {
+        let t = layer.tied.as_ref().expect("tied");
+        let (inputs, h, o) = (layer.inputs, t.half_in, layer.outputs);
+        let mut state = 3u32;
+        let mut rnd = || {
+            state = state.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+            (state >> 8) as f32 / (1u32 << 24) as f32
+        };
+        // A ReLU's outputs: input pairs 0, 3, 6, ... zero in every lane (both halves).
+        let mut x = vec![0.0f32; inputs * l];
+        let mut live = 0u64;
+        for k in 0..inputs {
+            for lane in 0..l {
+                let v = rnd() - 0.4;
+                if (k % h) % 3 != 0 && v > 0.0 {
+                    x[k * l + lane] = v;
+                    live |= 1 << k;
+                }
+            }
+        }
+        let run = |x: &[f32], live: Live| {
+            let mut x = x.to_vec();
+            let mut y = vec![f32::NAN; o * l];
+            net::tied(s, t, h, o / 2, &mut x, &mut y, true, live);
+            y.iter().map(|v| v.to_bits()).collect::<Vec<u32>>()
+        };
+        let every = run(&x, None);
+        assert_eq!(run(&x, Some(live)), every, "{inputs} inputs");
+        let first = live.trailing_zeros();
+        assert_ne!(
+            run(
+                &x,
+                Some(live & !(1 << first) & !(1 << (first as usize + h)))
+            ),
+            every
+        );
+        // Within rounding of the plain layer.
+        let mut plain = vec![0.0f32; layer.padded() * l];
+        net::dense(s, layer, inputs, o, &x, &mut plain, true, None);
+        for (a, b) in every.iter().zip(&plain) {
+            assert!(
+                (f32::from_bits(*a) - b).abs() < 1e-5,
+                "{} vs {b}",
+                f32::from_bits(*a)
+            );
+        }
+        // Halves swapped.
+        let mut swapped = x.clone();
+        let (a, b) = swapped.split_at_mut(h * l);
+        a.swap_with_slice(&mut b[..h * l]);
+        let out = run(&swapped, None);
+        let mh = o / 2 * l;
+        assert_eq!(out[..mh], every[mh..]);
+        assert_eq!(out[mh..], every[..mh]);
+    }
+}
+
+#[test]
+fn tied_layers_swap_with_their_inputs_and_pass_over_dead_pairs_on_every_path() {
+    on_every_path!(check_tied_layer);
 }
