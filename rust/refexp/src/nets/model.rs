@@ -384,7 +384,13 @@ pub(crate) mod tests {
 
     #[test]
     fn every_path_matches_the_plain_forward_pass() {
-        let m = toy_model();
+        // A model of plain layers, and one whose layers the kernels compute tied.
+        for m in [toy_model(), tied_toy_model()] {
+            matches_the_plain_forward_pass(&m);
+        }
+    }
+
+    fn matches_the_plain_forward_pass(m: &Model) {
         let t = random_boxes(37, 3);
         let r = random_boxes(37, 4);
         let rels: Vec<Relation> = (0..37).map(|k| Relation::ALL[k % COUNT]).collect();

@@ -284,6 +284,28 @@ fn reference_sets_are_the_candidates_references_on_every_path() {
     }
 }
 
+/// A block of a ReLU's outputs (`[input][lane]`, seeded): the inputs `dead` says zero in
+/// every lane, the others above zero in some lanes; and the bits of the inputs above zero.
+fn relu_block(inputs: usize, l: usize, seed: u32, dead: impl Fn(usize) -> bool) -> (Vec<f32>, u64) {
+    let mut state = seed;
+    let mut rnd = || {
+        state = state.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+        (state >> 8) as f32 / (1u32 << 24) as f32
+    };
+    let mut x = vec![0.0f32; inputs * l];
+    let mut live = 0u64;
+    for k in 0..inputs {
+        for lane in 0..l {
+            let v = rnd() - 0.4;
+            if !dead(k) && v > 0.0 {
+                x[k * l + lane] = v;
+                live |= 1 << k;
+            }
+        }
+    }
+    (x, live)
+}
+
 /// A layer's outputs with the inputs zero in every lane passed over, and with every input.
 fn check_sparse_layer<S: Simd>(s: S) {
     let m = crate::nets::model::tests::toy_model();
@@ -291,23 +313,8 @@ fn check_sparse_layer<S: Simd>(s: S) {
     let l = S::LANES;
     for layer in [&e.rin.tail[0], &e.rpn.tail[0]] {
         let inputs = layer.inputs;
-        let mut state = 7u32;
-        let mut rnd = || {
-            state = state.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
-            (state >> 8) as f32 / (1u32 << 24) as f32
-        };
         // A ReLU's outputs: every third input zero in every lane, others in some lanes.
-        let mut x = vec![0.0f32; inputs * l];
-        let mut live = 0u64;
-        for k in 0..inputs {
-            for lane in 0..l {
-                let v = rnd() - 0.4;
-                if k % 3 != 0 && v > 0.0 {
-                    x[k * l + lane] = v;
-                    live |= 1 << k;
-                }
-            }
-        }
+        let (x, live) = relu_block(inputs, l, 7, |k| k % 3 == 0);
         assert!(live.count_ones() as usize > inputs / 2, "most inputs live");
         let run = |live: Live| {
             let mut y = vec![f32::NAN; layer.padded() * l];
@@ -366,32 +373,11 @@ fn mirror_tied_layers_are_found_bit_for_bit() {
 }
 
 #[test]
-fn mirror_tied_networks_match_the_plain_forward_pass_on_every_path() {
+fn mirror_tied_networks_give_the_pair_apis_bits_in_describes_blocks_on_every_path() {
+    // (Against the plain forward pass: `every_path_matches_the_plain_forward_pass`.)
     let m = crate::nets::model::tests::tied_toy_model();
-    let (t, r) = (
-        crate::nets::model::tests::random_boxes(53, 11),
-        crate::nets::model::tests::random_boxes(53, 12),
-    );
-    let rels: Vec<Relation> = (0..t.len()).map(|k| Relation::ALL[k % COUNT]).collect();
-    let (mut s1, mut s2) = (m.rpn().scratch(), m.rin().scratch());
+    let t = crate::nets::model::tests::random_boxes(53, 11);
     for isa in Isa::available() {
-        let mut p = vec![[0.0; COUNT]; t.len()];
-        let mut c = vec![0.0; t.len()];
-        m.engine().presence_pairs(isa, &t, &r, &mut p);
-        m.engine().informativeness_pairs(isa, &t, &r, &rels, &mut c);
-        for k in 0..t.len() {
-            let x: Vec<f32> = t[k].iter().chain(&r[k]).copied().collect();
-            let mut want = [0.0; COUNT];
-            m.rpn().forward(&x, &mut s1, &mut want);
-            for (a, b) in p[k].iter().zip(&want) {
-                assert!((a - b).abs() < 1e-6, "{isa:?} RPN pair {k}: {a} vs {b}");
-            }
-            let mut x14 = x.clone();
-            x14.extend((0..COUNT).map(|h| if h == rels[k].index() { 1.0 } else { 0.0 }));
-            let mut want_c = [0.0];
-            m.rin().forward(&x14, &mut s2, &mut want_c);
-            assert!((c[k] - want_c[0]).abs() < 1e-6, "{isa:?} RIN {k}");
-        }
         // The describe path (rows by blocks, RIN's candidates with dead units passed over)
         // gives the pair APIs' bits.
         let mut w = m.engine().work_on(isa, &t);
@@ -423,23 +409,8 @@ fn check_tied_layer<S: Simd>(s: S) {
     for layer in [&e.rin.tail[0], &e.rin.tail[1], &e.rpn.tail[0]] {
         let t = layer.tied.as_ref().expect("tied");
         let (inputs, h, o) = (layer.inputs, t.half_in, layer.outputs);
-        let mut state = 3u32;
-        let mut rnd = || {
-            state = state.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
-            (state >> 8) as f32 / (1u32 << 24) as f32
-        };
         // A ReLU's outputs: input pairs 0, 3, 6, ... zero in every lane (both halves).
-        let mut x = vec![0.0f32; inputs * l];
-        let mut live = 0u64;
-        for k in 0..inputs {
-            for lane in 0..l {
-                let v = rnd() - 0.4;
-                if (k % h) % 3 != 0 && v > 0.0 {
-                    x[k * l + lane] = v;
-                    live |= 1 << k;
-                }
-            }
-        }
+        let (x, live) = relu_block(inputs, l, 3, |k| (k % h) % 3 == 0);
         let run = |x: &[f32], live: Live| {
             let mut x = x.to_vec();
             let mut y = vec![f32::NAN; o * l];
