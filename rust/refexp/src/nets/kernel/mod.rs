@@ -10,7 +10,10 @@
 //!
 //! The pair's first layer is then `width` additions instead of `8 x width` multiply-adds. The
 //! remaining layers run on blocks of `L` pairs ("lanes"), stored as `[unit][lane]`. Every
-//! weight is broadcast against `L` pairs, and the compiler vectorises that.
+//! weight is broadcast against `L` pairs, and the compiler vectorises that. A mirror-tied
+//! layer (weights `[[A, B], [B, A]]`, as `refexp train --mirror` makes the hidden ones) runs
+//! on its inputs' sums and differences with half the multiply-adds (`net::Tied`); its
+//! numbers differ from the plain layer's by rounding only.
 //!
 //! Each lane does the same operations in the same order whatever the block width, the block it
 //! sits in or the other lanes, so a pair's result does not depend on how it was batched. The
