@@ -151,6 +151,7 @@ mod body;
 mod isa;
 mod net;
 mod simd;
+mod tied;
 
 use isa::portable::Portable;
 use net::Live;

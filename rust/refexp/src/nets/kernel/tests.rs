@@ -414,7 +414,7 @@ fn check_tied_layer<S: Simd>(s: S) {
         let run = |x: &[f32], live: Live| {
             let mut x = x.to_vec();
             let mut y = vec![f32::NAN; o * l];
-            net::tied(s, t, h, o / 2, &mut x, &mut y, true, live);
+            tied::tied(s, t, h, o / 2, &mut x, &mut y, true, live);
             y.iter().map(|v| v.to_bits()).collect::<Vec<u32>>()
         };
         let every = run(&x, None);
