@@ -373,6 +373,30 @@ fn mirror_tied_layers_are_found_bit_for_bit() {
 }
 
 #[test]
+fn a_tied_layer_whose_sums_overflow_runs_plain() {
+    // [[A, B], [B, A]] with A = B = float32's largest: (A + B) / 2 is infinite.
+    let big = f32::MAX;
+    let l = crate::nets::mlp::Dense::from_row_major(
+        2,
+        2,
+        &[big, big, big, big],
+        &[0.0, 0.0],
+        crate::nets::mlp::Activation::Relu,
+    )
+    .unwrap();
+    assert!(tied::Tied::of(&l).is_none());
+    let fine = crate::nets::mlp::Dense::from_row_major(
+        2,
+        2,
+        &[1.0, 2.0, 2.0, 1.0],
+        &[0.0, 0.0],
+        crate::nets::mlp::Activation::Relu,
+    )
+    .unwrap();
+    assert!(tied::Tied::of(&fine).is_some());
+}
+
+#[test]
 fn mirror_tied_networks_give_the_pair_apis_bits_in_describes_blocks_on_every_path() {
     // (Against the plain forward pass: `every_path_matches_the_plain_forward_pass`.)
     let m = crate::nets::model::tests::tied_toy_model();

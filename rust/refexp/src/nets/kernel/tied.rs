@@ -31,7 +31,9 @@ pub(super) struct Tied {
 }
 
 impl Tied {
-    /// The tied form of layer `l`, when its weights and bias are tied (bit for bit).
+    /// The tied form of layer `l`, when its weights and bias are tied (bit for bit) and every
+    /// `P` and `M` is finite (weights near float32's largest could overflow in them: such a
+    /// layer runs plain).
     pub(super) fn of(l: &crate::nets::mlp::Dense) -> Option<Tied> {
         let (inputs, outputs) = (l.inputs(), l.outputs());
         if inputs % 2 != 0 || outputs % 2 != 0 || inputs == 0 || outputs == 0 {
@@ -65,6 +67,9 @@ impl Tied {
                 }
             }
         }
+        if !packed.iter().all(|v: &f32| v.is_finite()) {
+            return None;
+        }
         Some(Tied {
             half_in: h,
             half_out: m,
@@ -75,9 +80,11 @@ impl Tied {
 }
 
 /// A [`Tied`] layer on a block of lanes (`x`: `[input][lane]`, overwritten by its sums and
-/// differences; `y`: `[output][lane]`), with `relu` as in [`dense`](super::net::dense). Given `live` (as
-/// [`dense`](super::net::dense) takes it), the input pairs zero in every lane (both halves) are passed over:
-/// their sum and difference are `+0`, which changes no output's bits (as in [`dense`](super::net::dense)).
+/// differences; `y`: `[output][lane]`), with `relu` as in [`dense`]. Given `live` (as
+/// [`dense`] takes it), the input pairs zero in every lane (both halves) are passed over:
+/// their sum and difference are `+0`, which changes no output's bits (as in [`dense`]).
+///
+/// [`dense`]: super::net::dense
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 pub(super) fn tied<S: Simd>(
