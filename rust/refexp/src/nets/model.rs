@@ -340,7 +340,16 @@ pub(crate) mod tests {
                     let mut wv = Vec::with_capacity(o * i);
                     for r in 0..o {
                         for c in 0..i {
-                            wv.push(if k == 0 || k == last {
+                            wv.push(if k == last && o == COUNT {
+                                // RPN's output layer as the mirror ties the relations: left
+                                // of is right of with the halves swapped; the others are
+                                // their own mirror images.
+                                match r {
+                                    0 => w(0, c),
+                                    1 => w(0, (c + h) % i),
+                                    _ => w(r, c % h),
+                                }
+                            } else if k == 0 || k == last {
                                 w(r, c)
                             } else {
                                 // Row r of [[A, B], [B, A]] from the first m rows.
@@ -352,7 +361,9 @@ pub(crate) mod tests {
                     }
                     let bv: Vec<f32> = (0..o)
                         .map(|r| {
-                            if k == 0 || k == last {
+                            if k == last && o == COUNT && r == 1 {
+                                l.bias()[0]
+                            } else if k == 0 || k == last {
                                 l.bias()[r]
                             } else {
                                 l.bias()[r % m]

@@ -51,7 +51,7 @@ pub fn rin_references<S: Simd>(s: S, e: &Engine, boxes: &[BoxXywh], w: &mut Work
 /// ([`Live`], for [`Net::eval`]).
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn fill_pairs<S: Simd>(
+pub(super) fn fill_pairs<S: Simd>(
     s: S,
     pre: &mut [f32],
     relu: bool,
@@ -332,19 +332,30 @@ fn rin_block<S: Simd>(s: S, e: &Engine, w: &mut Work, block: &[Candidate]) -> [f
         rel[l] = c.relation.index();
         refs[l] = c.reference;
     }
-    let pre = &mut w.scratch[..e.rin.width * lanes];
-    let relu = e.rin.first_is_relu();
-    let live = fill_pairs(
-        s,
-        pre,
-        relu,
-        e.rin.width,
-        &rel,
-        &w.rin_target,
-        &refs,
-        &w.rin_ref,
-    );
-    let c = e.rin.eval(s, &mut w.scratch, relu, live);
+    let c = if by_pair::applies(&e.rin, lanes) {
+        let (t, r, net) = (&w.rin_target, &w.rin_ref, &e.rin);
+        let h = net.width / 2;
+        let scratch = &mut w.scratch;
+        match h {
+            32 => by_pair::first_two(s, net, 32, scratch, &rel, t, &refs, r, used),
+            _ => by_pair::first_two(s, net, h, scratch, &rel, t, &refs, r, used),
+        }
+        net.eval_after(s, scratch, 1)
+    } else {
+        let pre = &mut w.scratch[..e.rin.width * lanes];
+        let relu = e.rin.first_is_relu();
+        let live = fill_pairs(
+            s,
+            pre,
+            relu,
+            e.rin.width,
+            &rel,
+            &w.rin_target,
+            &refs,
+            &w.rin_ref,
+        );
+        e.rin.eval(s, &mut w.scratch, relu, live)
+    };
     let mut v = [0.0; MAX_LANES];
     v[..used].copy_from_slice(&c[..used]);
     v
@@ -497,97 +508,4 @@ pub fn presence_of<S: Simd>(
             out[base + k] = lane_of(p, lanes, l);
         }
     }
-}
-
-/// Target parts (row per pair, bias `which(k)`) and reference parts for arbitrary pairs.
-#[inline(always)]
-fn pair_parts<S: Simd>(
-    s: S,
-    net: &Net,
-    targets: &[BoxXywh],
-    references: &[BoxXywh],
-    which: impl Fn(usize) -> usize,
-) -> (Vec<f32>, Vec<f32>) {
-    let wd = net.width;
-    let mut t = vec![0.0; targets.len() * wd];
-    let mut r = vec![0.0; references.len() * wd];
-    for (k, bx) in targets.iter().enumerate() {
-        net.target_with(s, bx, which(k), &mut t[k * wd..(k + 1) * wd]);
-    }
-    for (k, bx) in references.iter().enumerate() {
-        net.reference_with(s, bx, &mut r[k * wd..(k + 1) * wd]);
-    }
-    (t, r)
-}
-
-#[inline(always)]
-fn run_pairs<S: Simd>(
-    s: S,
-    net: &Net,
-    count: usize,
-    t: &[f32],
-    r: &[f32],
-    mut emit: impl FnMut(usize, &[f32], usize),
-) {
-    let lanes = S::LANES;
-    let mut scratch = vec![0.0; net.scratch_len()];
-    let mut k0 = 0;
-    while k0 < count {
-        let used = (count - k0).min(lanes);
-        let idx: [usize; MAX_LANES] = std::array::from_fn(|l| k0 + if l < used { l } else { 0 });
-        let relu = net.first_is_relu();
-        let live = fill_pairs(
-            s,
-            &mut scratch[..net.width * lanes],
-            relu,
-            net.width,
-            &idx,
-            t,
-            &idx,
-            r,
-        );
-        let y = net.eval(s, &mut scratch, relu, live);
-        for l in 0..used {
-            emit(k0 + l, y, l);
-        }
-        k0 += used;
-    }
-}
-
-#[inline(always)]
-pub fn presence_pairs<S: Simd>(
-    s: S,
-    e: &Engine,
-    targets: &[BoxXywh],
-    references: &[BoxXywh],
-    out: &mut [[f32; COUNT]],
-) {
-    let count = targets.len().min(references.len()).min(out.len());
-    let (t, r) = pair_parts(s, &e.rpn, &targets[..count], &references[..count], |_| 0);
-    let lanes = S::LANES;
-    run_pairs(s, &e.rpn, count, &t, &r, |k, y, l| {
-        for (o, v) in out[k].iter_mut().enumerate() {
-            *v = y[o * lanes + l];
-        }
-    });
-}
-
-#[inline(always)]
-pub fn informativeness_pairs<S: Simd>(
-    s: S,
-    e: &Engine,
-    targets: &[BoxXywh],
-    references: &[BoxXywh],
-    rels: &[Relation],
-    out: &mut [f32],
-) {
-    let count = targets
-        .len()
-        .min(references.len())
-        .min(rels.len())
-        .min(out.len());
-    let (t, r) = pair_parts(s, &e.rin, &targets[..count], &references[..count], |k| {
-        rels[k].index()
-    });
-    run_pairs(s, &e.rin, count, &t, &r, |k, y, l| out[k] = y[l]);
 }

@@ -148,8 +148,11 @@ impl Isa {
 }
 
 mod body;
+mod by_pair;
 mod isa;
+mod mirror_out;
 mod net;
+mod pairs;
 mod simd;
 mod tied;
 
@@ -512,7 +515,7 @@ macro_rules! path {
                 references: &[BoxXywh],
                 out: &mut [[f32; COUNT]],
             ) {
-                body::presence_pairs(s, e, targets, references, out)
+                pairs::presence_pairs(s, e, targets, references, out)
             }
 
             $(#[target_feature(enable = $feature)])?
@@ -524,7 +527,7 @@ macro_rules! path {
                 rels: &[Relation],
                 out: &mut [f32],
             ) {
-                body::informativeness_pairs(s, e, targets, references, rels, out)
+                pairs::informativeness_pairs(s, e, targets, references, rels, out)
             }
         }
     };

@@ -2,6 +2,7 @@
 //! first layer split into target and reference parts, the other layers packed for the
 //! vector lanes, and their evaluation on a block of pairs.
 
+use super::mirror_out::{mirror_out, MirrorOut};
 use super::simd::{exp, Simd};
 use super::tied::{tied, Tied};
 use super::{MAX_LANES, OUT_BLOCK};
@@ -20,6 +21,8 @@ pub(super) struct Layer {
     pub(super) activation: Activation,
     /// The layer as [`Tied`] when its weights are mirror-tied (computed that way).
     pub(super) tied: Option<Tied>,
+    /// The layer as [`MirrorOut`] when it is RPN's output layer tied by the mirror.
+    pub(super) mirror: Option<MirrorOut>,
 }
 
 impl Layer {
@@ -103,6 +106,7 @@ impl Net {
                     bias,
                     activation: l.activation(),
                     tied: Tied::of(l),
+                    mirror: MirrorOut::of(l),
                 }
             })
             .collect();
@@ -179,15 +183,18 @@ impl Net {
     }
 
     /// Multiply-adds per pair: the fused first layer's `width` additions (counted as
-    /// multiply-adds), then each later layer's, a [`Tied`] one's half of the plain layer's.
+    /// multiply-adds), then each later layer's, a [`Tied`] or [`MirrorOut`] one's half of the
+    /// plain layer's.
     pub(super) fn multiply_adds(&self) -> usize {
         self.width
             + self
                 .tail
                 .iter()
-                .map(|l| match &l.tied {
-                    Some(t) => 2 * t.half_in * t.half_out,
-                    None => l.inputs * l.outputs,
+                .map(|l| match (&l.tied, &l.mirror) {
+                    (Some(t), _) => 2 * t.half_in * t.half_out,
+                    // `P` and `M` for outputs 0 and 1, `c` for each other one.
+                    (None, Some(t)) => t.half_in * l.outputs,
+                    (None, None) => l.inputs * l.outputs,
                 })
                 .sum::<usize>()
     }
@@ -219,16 +226,35 @@ impl Net {
         if !activated {
             activate(s, self.first, &mut scratch[..self.width * S::LANES]);
         }
-        self.tail_layers(s, scratch, live.filter(|_| activated))
+        self.tail_layers(s, scratch, live.filter(|_| activated), 0)
     }
 
-    /// The layers after the first, on an activated first layer (whose live units are
-    /// `live`, where known).
+    /// Evaluates one block after its first `done` layers after the first, whose outputs
+    /// (activated) the caller wrote into `scratch` as `[unit][lane]`; returns the outputs as
+    /// [`Net::eval`] does.
     #[inline(always)]
-    fn tail_layers<'a, S: Simd>(&self, s: S, scratch: &'a mut [f32], live: Live) -> &'a [f32] {
+    pub(super) fn eval_after<'a, S: Simd>(
+        &self,
+        s: S,
+        scratch: &'a mut [f32],
+        done: usize,
+    ) -> &'a [f32] {
+        self.tail_layers(s, scratch, None, done)
+    }
+
+    /// The layers after the first from tail layer `start` on, on the activated outputs of
+    /// the layer before (the first layer's live units `live`, where known).
+    #[inline(always)]
+    fn tail_layers<'a, S: Simd>(
+        &self,
+        s: S,
+        scratch: &'a mut [f32],
+        live: Live,
+        start: usize,
+    ) -> &'a [f32] {
         let l = S::LANES;
         let (mut cur, mut next) = scratch.split_at_mut(self.widest * MAX_LANES);
-        for (k, layer) in self.tail.iter().enumerate() {
+        for (k, layer) in self.tail.iter().enumerate().skip(start) {
             let relu = layer.activation == Activation::Relu;
             let live = if k == 0 && self.first == Activation::Relu {
                 live
@@ -240,17 +266,23 @@ impl Net {
             // authors' networks) with their sizes and activation spelled out, so that each
             // call is compiled for them (loops of known length, no checks of bounds, no
             // division); any other layer with its sizes read at run time.
-            match (&layer.tied, layer.inputs, layer.outputs, relu) {
-                (Some(t), 32, 16, true) => tied(s, t, 16, 8, x, y, true, live),
-                (Some(t), 64, 16, true) => tied(s, t, 32, 8, x, y, true, live),
-                (Some(t), 16, 8, true) => tied(s, t, 8, 4, x, y, true, live),
-                (Some(t), _, _, _) => tied(s, t, t.half_in, t.half_out, x, y, relu, live),
-                (None, 32, 16, true) => dense(s, layer, 32, 16, x, y, true, live),
-                (None, 64, 16, true) => dense(s, layer, 64, 16, x, y, true, live),
-                (None, 16, 8, true) => dense(s, layer, 16, 8, x, y, true, live),
-                (None, 16, 6, false) => dense(s, layer, 16, 6, x, y, false, live),
-                (None, 8, 1, false) => dense(s, layer, 8, 1, x, y, false, live),
-                (None, i, o, _) => dense(s, layer, i, o, x, y, relu, live),
+            if let (Some(t), 16, false) = (&layer.mirror, layer.inputs, relu) {
+                mirror_out(s, t, 8, x, y);
+            } else if let (Some(t), false) = (&layer.mirror, relu) {
+                mirror_out(s, t, t.half_in, x, y);
+            } else {
+                match (&layer.tied, layer.inputs, layer.outputs, relu) {
+                    (Some(t), 32, 16, true) => tied(s, t, 16, 8, x, y, true, live),
+                    (Some(t), 64, 16, true) => tied(s, t, 32, 8, x, y, true, live),
+                    (Some(t), 16, 8, true) => tied(s, t, 8, 4, x, y, true, live),
+                    (Some(t), _, _, _) => tied(s, t, t.half_in, t.half_out, x, y, relu, live),
+                    (None, 32, 16, true) => dense(s, layer, 32, 16, x, y, true, live),
+                    (None, 64, 16, true) => dense(s, layer, 64, 16, x, y, true, live),
+                    (None, 16, 8, true) => dense(s, layer, 16, 8, x, y, true, live),
+                    (None, 16, 6, false) => dense(s, layer, 16, 6, x, y, false, live),
+                    (None, 8, 1, false) => dense(s, layer, 8, 1, x, y, false, live),
+                    (None, i, o, _) => dense(s, layer, i, o, x, y, relu, live),
+                }
             }
             if !relu {
                 activate(s, layer.activation, &mut next[..layer.outputs * l]);

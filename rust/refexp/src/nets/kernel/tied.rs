@@ -28,6 +28,9 @@ pub(super) struct Tied {
     pub(super) packed: Vec<f32>,
     /// `c` per group, padded with zeros.
     pub(super) bias: Vec<f32>,
+    /// Per input pair `k`: column `k` of `P` (`m` values), then of `M`; the layout of
+    /// [`super::by_pair`], which holds a pair's outputs in one vector.
+    pub(super) cols: Vec<f32>,
 }
 
 impl Tied {
@@ -52,6 +55,7 @@ impl Tied {
         let groups = m.div_ceil(PAIRS);
         let mut packed = vec![0.0; groups * h * OUT_BLOCK];
         let mut bias = vec![0.0; groups * PAIRS];
+        let mut cols = vec![0.0; 2 * h * m];
         for g in 0..groups {
             for q in 0..PAIRS {
                 let o = g * PAIRS + q;
@@ -64,6 +68,8 @@ impl Tied {
                     let (a, b) = (w(o, k), w(o, k + h));
                     packed[at + q] = (a + b) * 0.5;
                     packed[at + PAIRS + q] = (a - b) * 0.5;
+                    cols[2 * m * k + o] = (a + b) * 0.5;
+                    cols[2 * m * k + m + o] = (a - b) * 0.5;
                 }
             }
         }
@@ -75,6 +81,7 @@ impl Tied {
             half_out: m,
             packed,
             bias,
+            cols,
         })
     }
 }
