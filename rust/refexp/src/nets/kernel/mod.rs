@@ -12,8 +12,11 @@
 //! remaining layers run on blocks of `L` pairs ("lanes"), stored as `[unit][lane]`. Every
 //! weight is broadcast against `L` pairs, and the compiler vectorises that. A mirror-tied
 //! layer (weights `[[A, B], [B, A]]`, as `refexp train --mirror` makes the hidden ones) runs
-//! on its inputs' sums and differences with half the multiply-adds (`net::Tied`); its
-//! numbers differ from the plain layer's by rounding only.
+//! on its inputs' sums and differences with half the multiply-adds (`tied::Tied`), and so
+//! does RPN's output layer where the mirror ties it (`mirror_out::MirrorOut`); their numbers
+//! differ from the plain layers' by rounding only. On the 8-lane paths RIN's candidates keep
+//! their units across the vector through its tied second layer (`by_pair`), which gives the
+//! same bits as the transposed way with fewer instructions.
 //!
 //! Each lane does the same operations in the same order whatever the block width, the block it
 //! sits in or the other lanes, so a pair's result does not depend on how it was batched. The
