@@ -254,7 +254,7 @@ impl<N: Presences> Ear<'_, N> {
     }
 
     /// What [`Ear::hear`] (`soft_too`; else [`Ear::hear_strict`], the soft scores all 0)
-    /// gives for "the <class of `candidates`> r.. the <v> (and r.. the <w>)": each of `said`
+    /// gives for "the <class of `candidates`> r.. the \<v\> (and r.. the \<w\>)": each of `said`
     /// the relations (as said, in the hearing's frame) to one object, the reference phrase
     /// being one both listeners take to mean that object alone (a class of one, or words
     /// that single it out). Nothing is parsed or looked up: a speaker hearing its own words.
