@@ -336,6 +336,8 @@ fn rin_block<S: Simd>(s: S, e: &Engine, w: &mut Work, block: &[Candidate]) -> [f
         let (t, r, net) = (&w.rin_target, &w.rin_ref, &e.rin);
         let h = net.width / 2;
         let scratch = &mut w.scratch;
+        // The paper's size spelled out, so that its call is compiled for it (as
+        // `Net::tail_layers` does for each layer).
         match h {
             32 => by_pair::first_two(s, net, 32, scratch, &rel, t, &refs, r, used),
             _ => by_pair::first_two(s, net, h, scratch, &rel, t, &refs, r, used),
