@@ -10,8 +10,10 @@
 //!
 //! Each output gets the same operations in the same order as in [`super::tied`] (its bias,
 //! then `P[o][k] * s[k]` for `k` in order; `M[o][k] * d[k]` from zero; then their sum and
-//! difference through the ReLU), so the numbers are the same bits. Pairs past a block's last
-//! candidate are computed in groups of 4 at most, not to the block's width.
+//! difference through the ReLU), so the numbers are the same bits. A block's pairs are
+//! computed four at a time, only as far as the group of its last candidate; the input pairs
+//! zero in all four pairs of a group are passed over, as [`super::tied`] passes over those
+//! zero in a whole block.
 
 use super::net::Net;
 use super::simd::Simd;
