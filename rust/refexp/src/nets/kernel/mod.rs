@@ -333,18 +333,14 @@ impl Engine {
         }
     }
 
-    /// Whether `w` was prepared by this engine for `boxes` (the same bits: a comparison
-    /// without branches, which the compiler vectorises; it runs on every kernel call).
+    /// Whether `w` was prepared by this engine for `boxes` (the same bits: one comparison of
+    /// their bytes, which `memcmp` does a vector at a time; it runs on every kernel call, as
+    /// many as 45 times in a learned `describe` at N = 100).
     fn holds(&self, boxes: &[BoxXywh], w: &Work) -> bool {
         w.isa.is_some()
             && w.engine == self.id
-            && w.boxes.len() == boxes.len()
-            && w.boxes.iter().zip(boxes).fold(true, |same, (a, b)| {
-                same & (a[0].to_bits() == b[0].to_bits())
-                    & (a[1].to_bits() == b[1].to_bits())
-                    & (a[2].to_bits() == b[2].to_bits())
-                    & (a[3].to_bits() == b[3].to_bits())
-            })
+            && bytemuck::cast_slice::<BoxXywh, u8>(&w.boxes)
+                == bytemuck::cast_slice::<BoxXywh, u8>(boxes)
     }
 
     /// `w` ready for RIN on `boxes` (its reference parts computed once per scene).
