@@ -28,7 +28,7 @@
 //! `unique = true` although B is left of a book too. KRREG's `unique` checks every
 //! distractor against every relation said (`krreg.rs`).
 
-use std::cmp::Ordering;
+use std::cmp::Reverse;
 use std::collections::BinaryHeap;
 
 use rayon::prelude::*;
@@ -160,20 +160,15 @@ pub fn describe<N: Networks>(
         }
         // The objects of a candidate's reference class but the target, a bit per object.
         let mut fit: Vec<u64> = Vec::new();
-        // Best first, one at a time: usually the first survives, so a heap (built in linear
-        // time) rather than a sort.
-        let mut order: BinaryHeap<Rank> = cands
-            .iter()
-            .enumerate()
-            .map(|(k, c)| Rank(c.informativeness, k))
-            .collect();
-        let best = order.peek().map(|r| r.1);
+        let mut order = Order::new(&cands);
+        let best = order.pop();
+        let mut next = best;
         // Per distractor and relation, the reference it keeps (Eq. 2; None when it has no
         // candidate of the relation), once RIN has been asked for it.
         let mut kept_by: Vec<[Option<Option<usize>>; COUNT]> =
             vec![[None; COUNT]; distractors.len()];
         let (mut tmp, mut open) = (Vec::new(), Vec::new());
-        while let Some(Rank(_, k)) = order.pop() {
+        while let Some(k) = next {
             let c = cands[k];
             let (r, class) = (c.relation.index(), scene.class(c.reference));
             // c is ambiguous when a distractor keeps, for c's relation, a reference of c's
@@ -221,6 +216,7 @@ pub fn describe<N: Networks>(
             if !ambiguous {
                 return said(scene, t, c, true);
             }
+            next = order.pop();
         }
         match best {
             Some(k) => said(scene, t, cands[k], false),
@@ -232,30 +228,59 @@ pub fn describe<N: Networks>(
     }))
 }
 
-/// A target candidate's place in step 5's order (its informativeness, then its index `.1`):
-/// the greater is tried first, so a higher informativeness, and on a tie the lower index.
-#[derive(Clone, Copy)]
-struct Rank(f32, usize);
+/// A target candidate's place in step 5's order: its informativeness as a key that orders as
+/// `f32::total_cmp` does, then its index reversed; the greater is tried first, so a higher
+/// informativeness, and on a tie the lower index.
+type Rank = (i32, Reverse<usize>);
 
-impl Ord for Rank {
-    fn cmp(&self, other: &Rank) -> Ordering {
-        self.0.total_cmp(&other.0).then(other.1.cmp(&self.1))
-    }
+fn rank(informativeness: f32, k: usize) -> Rank {
+    let bits = informativeness.to_bits() as i32;
+    // `f32::total_cmp`'s key: negative values' other bits flipped.
+    (bits ^ (((bits >> 31) as u32) >> 1) as i32, Reverse(k))
 }
 
-impl PartialOrd for Rank {
-    fn partial_cmp(&self, other: &Rank) -> Option<Ordering> {
-        Some(self.cmp(other))
-    }
+/// The target's candidates in step 5's order, one at a time. Usually the first or second
+/// survives (2.4 tried per `describe` at N = 20 on the peers' scenes, 3.1 at N = 100), so
+/// the first [`Order::SCANS`] are found by a pass over the keys each, and only a target that
+/// needs more gets a heap (built in linear time) of the rest.
+struct Order {
+    keys: Vec<Rank>,
+    scans: usize,
+    heap: Option<BinaryHeap<Rank>>,
 }
 
-impl PartialEq for Rank {
-    fn eq(&self, other: &Rank) -> bool {
-        self.cmp(other) == Ordering::Equal
+impl Order {
+    const SCANS: usize = 4;
+
+    fn new(cands: &[Candidate]) -> Order {
+        let keys = cands
+            .iter()
+            .enumerate()
+            .map(|(k, c)| rank(c.informativeness, k))
+            .collect();
+        Order {
+            keys,
+            scans: 0,
+            heap: None,
+        }
+    }
+
+    /// The index of the next candidate, best first.
+    fn pop(&mut self) -> Option<usize> {
+        if self.scans == Order::SCANS {
+            let keys = std::mem::take(&mut self.keys);
+            self.scans += 1;
+            self.heap = Some(BinaryHeap::from(keys));
+        }
+        if let Some(heap) = &mut self.heap {
+            return heap.pop().map(|r| r.1 .0);
+        }
+        self.scans += 1;
+        // The keys are distinct (each holds its index), so the greatest is one.
+        let (at, _) = self.keys.iter().enumerate().max_by_key(|(_, r)| **r)?;
+        Some(self.keys.swap_remove(at).1 .0)
     }
 }
-
-impl Eq for Rank {}
 
 fn said(scene: &Scene, t: usize, c: Candidate, unique: bool) -> Expression {
     Expression::relational(
@@ -372,28 +397,38 @@ mod tests {
 
     #[test]
     fn ranks_pop_in_step_5s_order() {
-        // Ties (and a NaN) among few values: popped best first, the lower index on a tie, as
-        // a stable sort by informativeness (descending) gives them.
+        // Ties (and NaNs, zeros of both signs, negative values) among few values: popped best
+        // first, the lower index on a tie, as a stable sort by informativeness (descending,
+        // `total_cmp`) gives them; past `Order::SCANS` pops, from the heap.
         let mut state = 11u32;
         for round in 0..200 {
             let len = 1 + round % 30;
             let values: Vec<f32> = (0..len)
                 .map(|_| {
                     state = state.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
-                    match state >> 29 {
+                    match state >> 28 {
                         0 => f32::NAN,
-                        v => v as f32 / 8.0,
+                        1 => -f32::NAN,
+                        2 => -0.0,
+                        3 => 0.0,
+                        v if v % 2 == 1 => -(v as f32) / 8.0,
+                        v => (v % 6) as f32 / 8.0,
                     }
                 })
                 .collect();
             let mut sorted: Vec<usize> = (0..len).collect();
             sorted.sort_by(|&a, &b| values[b].total_cmp(&values[a]));
-            let mut heap: BinaryHeap<Rank> = values
+            let cands: Vec<Candidate> = values
                 .iter()
-                .enumerate()
-                .map(|(k, &v)| Rank(v, k))
+                .map(|&v| Candidate {
+                    relation: Relation::LeftOf,
+                    reference: 0,
+                    presence: 1.0,
+                    informativeness: v,
+                })
                 .collect();
-            let popped: Vec<usize> = std::iter::from_fn(|| heap.pop().map(|r| r.1)).collect();
+            let mut order = Order::new(&cands);
+            let popped: Vec<usize> = std::iter::from_fn(|| order.pop()).collect();
             assert_eq!(popped, sorted, "{values:?}");
         }
     }
