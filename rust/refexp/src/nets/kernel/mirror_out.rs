@@ -78,12 +78,10 @@ pub(super) fn mirror_out<S: Simd>(s: S, t: &MirrorOut, h: usize, x: &[f32], y: &
         *uo = s.splat(t.bias[o + 1]);
     }
     let mut v = s.splat(0.0);
-    for ((a, b), c) in x1
-        .chunks_exact(l)
-        .zip(x2.chunks_exact(l))
-        .zip(cols.chunks_exact(COUNT))
-    {
-        let (a, b) = (s.load(a), s.load(b));
+    // By index: a zip of `chunks_exact`s here was called out of line (see `tied`).
+    for k in 0..h {
+        let c = &cols[k * COUNT..(k + 1) * COUNT];
+        let (a, b) = (s.load(&x1[k * l..]), s.load(&x2[k * l..]));
         let (sk, dk) = (s.add(a, b), s.sub(a, b));
         u[0] = s.madd(s.splat(c[0]), sk, u[0]);
         v = s.madd(s.splat(c[1]), dk, v);

@@ -338,26 +338,30 @@ pub(super) fn dense<S: Simd>(
         // One output (RIN's last layer): its accumulator alone, with the same multiply-adds
         // in the same order as the first of a block's (the padding rows of `y` are not read).
         let mut acc = s.splat(bias[0]);
-        for (wk, xk) in packed.chunks_exact(OUT_BLOCK).zip(x.chunks_exact(l)) {
-            acc = s.madd(s.splat(wk[0]), s.load(xk), acc);
+        // By index, as the loops below (see `tied`).
+        for k in 0..inputs {
+            acc = s.madd(s.splat(packed[k * OUT_BLOCK]), s.load(&x[k * l..]), acc);
         }
         s.store(if relu { s.max(acc, s.splat(0.0)) } else { acc }, y);
         return;
     }
-    let blocks = packed.chunks_exact(inputs * OUT_BLOCK);
-    for ((wb, bb), yb) in blocks
-        .zip(bias.chunks_exact(OUT_BLOCK))
-        .zip(y.chunks_exact_mut(OUT_BLOCK * l))
-    {
+    for b in 0..padded / OUT_BLOCK {
+        let wb = &packed[b * inputs * OUT_BLOCK..(b + 1) * inputs * OUT_BLOCK];
+        let bb = &bias[b * OUT_BLOCK..(b + 1) * OUT_BLOCK];
+        let yb = &mut y[b * OUT_BLOCK * l..(b + 1) * OUT_BLOCK * l];
         let mut acc = biases(s, bb);
-        for (wk, xk) in wb.chunks_exact(OUT_BLOCK).zip(x.chunks_exact(l)) {
-            let xv = s.load(xk);
+        for k in 0..inputs {
+            let wk = &wb[k * OUT_BLOCK..(k + 1) * OUT_BLOCK];
+            let xv = s.load(&x[k * l..]);
             for (a, w) in acc.iter_mut().zip(wk) {
                 *a = s.madd(s.splat(*w), xv, *a);
             }
         }
-        for (a, yo) in acc.iter().zip(yb.chunks_exact_mut(l)) {
-            s.store(if relu { s.max(*a, s.splat(0.0)) } else { *a }, yo);
+        for (q, a) in acc.iter().enumerate() {
+            s.store(
+                if relu { s.max(*a, s.splat(0.0)) } else { *a },
+                &mut yb[q * l..],
+            );
         }
     }
 }
@@ -441,11 +445,10 @@ fn sparse<S: Simd>(
     let order = &order[..count];
     let x = &x[..inputs * l];
     let zero = s.splat(0.0);
-    let blocks = packed.chunks_exact(inputs * OUT_BLOCK);
-    for ((wb, bb), yb) in blocks
-        .zip(bias.chunks_exact(OUT_BLOCK))
-        .zip(y.chunks_exact_mut(OUT_BLOCK * l))
-    {
+    for b in 0..bias.len() / OUT_BLOCK {
+        let wb = &packed[b * inputs * OUT_BLOCK..(b + 1) * inputs * OUT_BLOCK];
+        let bb = &bias[b * OUT_BLOCK..(b + 1) * OUT_BLOCK];
+        let yb = &mut y[b * OUT_BLOCK * l..(b + 1) * OUT_BLOCK * l];
         let mut acc = biases(s, bb);
         for &k in order {
             let k = usize::from(k);
@@ -463,8 +466,8 @@ fn sparse<S: Simd>(
                 *a = s.madd(s.splat(*w), xv, *a);
             }
         }
-        for (a, yo) in acc.iter().zip(yb.chunks_exact_mut(l)) {
-            s.store(s.max(*a, zero), yo);
+        for (q, a) in acc.iter().enumerate() {
+            s.store(s.max(*a, zero), &mut yb[q * l..]);
         }
     }
 }

@@ -115,7 +115,10 @@ pub(super) fn tied<S: Simd>(
     );
     let y = &mut y[..2 * m * l];
     let (x1, x2) = x[..2 * h * l].split_at_mut(h * l);
-    for (a, b) in x1.chunks_exact_mut(l).zip(x2.chunks_exact_mut(l)) {
+    // Loops by index here and below: in the largest kernels the compiler called each zip of
+    // two `chunks_exact` out of line, with two integer divisions, once per loop.
+    for k in 0..h {
+        let (a, b) = (&mut x1[k * l..(k + 1) * l], &mut x2[k * l..(k + 1) * l]);
         let (va, vb) = (s.load(a), s.load(b));
         s.store(s.add(va, vb), a);
         s.store(s.sub(va, vb), b);
@@ -140,11 +143,9 @@ pub(super) fn tied<S: Simd>(
     let (x1, x2) = (&*x1, &*x2);
     let zero = s.splat(0.0);
     let out = |v: S::V| if relu { s.max(v, zero) } else { v };
-    for (g, (wg, bg)) in packed
-        .chunks_exact(h * OUT_BLOCK)
-        .zip(bias.chunks_exact(PAIRS))
-        .enumerate()
-    {
+    for g in 0..groups {
+        let wg = &packed[g * h * OUT_BLOCK..(g + 1) * h * OUT_BLOCK];
+        let bg = &bias[g * PAIRS..(g + 1) * PAIRS];
         let mut u = [
             s.splat(bg[0]),
             s.splat(bg[1]),
@@ -168,8 +169,9 @@ pub(super) fn tied<S: Simd>(
                 tied_step(s, wk, sk, dk, &mut u, &mut v);
             }
         } else {
-            let inputs = x1.chunks_exact(l).zip(x2.chunks_exact(l));
-            for (wk, (sk, dk)) in wg.chunks_exact(OUT_BLOCK).zip(inputs) {
+            for k in 0..h {
+                let wk = &wg[k * OUT_BLOCK..(k + 1) * OUT_BLOCK];
+                let (sk, dk) = (&x1[k * l..(k + 1) * l], &x2[k * l..(k + 1) * l]);
                 tied_step(s, wk, sk, dk, &mut u, &mut v);
             }
         }
