@@ -47,6 +47,55 @@ pub struct Net {
     pub(super) tail: Vec<Layer>,
     pub(super) widest: usize,
     pub(super) outputs: usize,
+    /// Which of the paper's tied shapes the layers after the first have, if any.
+    pub(super) shape: Shape,
+}
+
+/// The layers after the first, where they are one of the paper's networks mirror-tied (the
+/// bundled model's): [`Net::tail_layers`] then runs them straight, without going through
+/// the list of layers and their kinds for every block.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(super) enum Shape {
+    /// Any other layers.
+    Other,
+    /// RPN: tied 32 -> 16 with ReLU, then the mirror-tied output layer 16 -> 6 (sigmoid, as
+    /// the bundled model's, or another activation but ReLU).
+    Rpn,
+    /// RIN: tied 64 -> 16 and 16 -> 8 with ReLU, then a plain 8 -> 1, sigmoid.
+    Rin,
+}
+
+impl Shape {
+    fn of(first: Activation, tail: &[Layer]) -> Shape {
+        let is = |l: &Layer, i: usize, o: usize, a: Activation| {
+            (l.inputs, l.outputs, l.activation) == (i, o, a)
+        };
+        let tied = |l: &Layer, i: usize, o: usize| {
+            is(l, i, o, Activation::Relu) && l.tied.is_some() && l.mirror.is_none()
+        };
+        match tail {
+            [a, b]
+                if first == Activation::Relu
+                    && tied(a, 32, 16)
+                    && is(b, 16, 6, b.activation)
+                    && b.activation != Activation::Relu
+                    && b.mirror.is_some() =>
+            {
+                Shape::Rpn
+            }
+            [a, b, c]
+                if first == Activation::Relu
+                    && tied(a, 64, 16)
+                    && tied(b, 16, 8)
+                    && is(c, 8, 1, Activation::Sigmoid)
+                    && c.tied.is_none()
+                    && c.mirror.is_none() =>
+            {
+                Shape::Rin
+            }
+            _ => Shape::Other,
+        }
+    }
 }
 
 impl Net {
@@ -127,9 +176,10 @@ impl Net {
             reference_rows,
             biases,
             first: first.activation(),
-            tail,
             widest,
             outputs: mlp.outputs(),
+            shape: Shape::of(first.activation(), &tail),
+            tail,
         })
     }
 
@@ -245,7 +295,7 @@ impl Net {
     /// The layers after the first from tail layer `start` on, on the activated outputs of
     /// the layer before (the first layer's live units `live`, where known).
     #[inline(always)]
-    fn tail_layers<'a, S: Simd>(
+    pub(super) fn tail_layers<'a, S: Simd>(
         &self,
         s: S,
         scratch: &'a mut [f32],
@@ -254,6 +304,31 @@ impl Net {
     ) -> &'a [f32] {
         let l = S::LANES;
         let (mut cur, mut next) = scratch.split_at_mut(self.widest * MAX_LANES);
+        // The paper's tied networks straight, as the loop below runs them (the same calls in
+        // the same order, each layer's outputs where the loop would put them).
+        match (self.shape, &self.tail[..]) {
+            (Shape::Rpn, [a, b]) if start == 0 => {
+                if let (Some(ta), Some(tb)) = (&a.tied, &b.mirror) {
+                    tied(s, ta, 16, 8, cur, next, true, live);
+                    mirror_out(s, tb, 8, next, cur);
+                    activate(s, b.activation, &mut cur[..6 * l]);
+                    return &cur[..6 * l];
+                }
+            }
+            (Shape::Rin, [a, b, c]) if start <= 1 => {
+                if let (Some(ta), Some(tb)) = (&a.tied, &b.tied) {
+                    if start == 0 {
+                        tied(s, ta, 32, 8, cur, next, true, live);
+                        std::mem::swap(&mut cur, &mut next);
+                    }
+                    tied(s, tb, 8, 4, cur, next, true, None);
+                    dense(s, c, 8, 1, next, cur, false, None);
+                    activate(s, Activation::Sigmoid, &mut cur[..l]);
+                    return &cur[..l];
+                }
+            }
+            _ => {}
+        }
         for (k, layer) in self.tail.iter().enumerate().skip(start) {
             let relu = layer.activation == Activation::Relu;
             let live = if k == 0 && self.first == Activation::Relu {

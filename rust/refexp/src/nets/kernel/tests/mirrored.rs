@@ -100,3 +100,48 @@ fn check_by_pair<S: Simd>(s: S) {
 fn rins_first_two_layers_pair_by_pair_give_the_tied_layers_bits_on_every_path() {
     on_every_path!(check_by_pair);
 }
+
+/// The paper's tied networks run straight ([`net::Shape`]) give the bits of the loop over
+/// their layers, from the first tail layer (with the first layer's live units, and without)
+/// and, for RIN, from the second (as after RIN's first two layers pair by pair).
+fn check_shapes<S: Simd>(s: S) {
+    let l = S::LANES;
+    let m = crate::nets::model::tests::tied_toy_model();
+    let e = m.engine();
+    for (net, shape) in [(&e.rpn, net::Shape::Rpn), (&e.rin, net::Shape::Rin)] {
+        assert_eq!(net.shape, shape);
+        let mut other = net.clone();
+        other.shape = net::Shape::Other;
+        let starts: &[usize] = if shape == net::Shape::Rin {
+            &[0, 1]
+        } else {
+            &[0]
+        };
+        for &start in starts {
+            for seed in 0..4 {
+                let inputs = net.tail[start].inputs;
+                let (x, live) = relu_block(inputs, l, 40 + seed, |k| k % 3 == 2);
+                let live = (start == 0 && seed % 2 == 0).then_some(live);
+                let run = |n: &net::Net| {
+                    let mut scratch = vec![0.0f32; n.scratch_len()];
+                    scratch[..x.len()].copy_from_slice(&x);
+                    let out = n.tail_layers(s, &mut scratch, live, start);
+                    out.iter().map(|v| v.to_bits()).collect::<Vec<u32>>()
+                };
+                assert_eq!(
+                    run(net),
+                    run(&other),
+                    "{shape:?} from layer {start}, seed {seed}"
+                );
+            }
+        }
+    }
+    // Another shape runs through the loop.
+    let plain = crate::nets::model::tests::toy_model();
+    assert_eq!(plain.engine().rpn.shape, net::Shape::Other);
+}
+
+#[test]
+fn the_papers_tied_networks_run_straight_give_the_loops_bits_on_every_path() {
+    on_every_path!(check_shapes);
+}
