@@ -9,6 +9,7 @@ use super::{MAX_LANES, OUT_BLOCK};
 use crate::error::{model_err, Result};
 use crate::geom::BoxXywh;
 use crate::nets::mlp::{Activation, Mlp};
+use crate::relation::COUNT;
 
 /// A dense layer after the first, its `out` rows padded with zeros to a multiple of
 /// [`OUT_BLOCK`] and stored block by block as `[input][OUT_BLOCK]`.
@@ -77,7 +78,7 @@ impl Shape {
             [a, b]
                 if first == Activation::Relu
                     && tied(a, 32, 16)
-                    && is(b, 16, 6, b.activation)
+                    && (b.inputs, b.outputs) == (16, COUNT)
                     && b.activation != Activation::Relu
                     && b.mirror.is_some() =>
             {
@@ -311,8 +312,8 @@ impl Net {
                 if let (Some(ta), Some(tb)) = (&a.tied, &b.mirror) {
                     tied(s, ta, 16, 8, cur, next, true, live);
                     mirror_out(s, tb, 8, next, cur);
-                    activate(s, b.activation, &mut cur[..6 * l]);
-                    return &cur[..6 * l];
+                    activate(s, b.activation, &mut cur[..COUNT * l]);
+                    return &cur[..COUNT * l];
                 }
             }
             (Shape::Rin, [a, b, c]) if start <= 1 => {
