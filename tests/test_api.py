@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 import sys
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -331,3 +332,72 @@ def test_label_objects_kept_between_calls_say_what_labels_read_afresh_say() -> N
             assert e == refexp.describe(boxes, ids, t, names=vocab)
             assert e.target_label == " ".join(texts[t].replace("_", " ").split())
     assert sys.getrefcount(probe) == base
+
+
+SETTINGS = [
+    {},
+    {"method": "learned"},
+    {"method": "krreg"},
+    {"method": "learned", "threshold": 0.3},
+    {"frame": "facing", "personal": True},
+    {"view": "table", "min_lead": None},
+    {"min_lead": 0.4, "sigma": 0.2},
+]
+
+
+@pytest.mark.filterwarnings("ignore::refexp.LearnedMethodWarning")
+@pytest.mark.parametrize("settings", SETTINGS, ids=lambda s: ",".join(s) or "defaults")
+def test_the_loops_call_read_by_the_compiled_module_says_what_the_full_path_says(
+    toy_model: refexp.Model, settings: dict[str, Any]
+) -> None:
+    from refexp import _refexp
+
+    rng = np.random.default_rng(11)
+    given = _refexp.learned_warned()
+    try:
+        for k in range(12):
+            n = int(rng.integers(2, 9))
+            xy = rng.random((n, 2)) * 0.8
+            b = np.hstack([xy, xy + 0.05 + rng.random((n, 2)) * 0.15]).astype(np.float32)
+            labels = [("cup", "bowl", "book")[int(rng.integers(0, 3))] for _ in range(n)]
+            scene = refexp.Scene(b, labels)
+            for model in (None, toy_model):
+                # The bundled model's learned calls are read by the compiled module only
+                # once the warning was given: both ways are taken.
+                _refexp.set_learned_warned(k % 2 == 1)
+                for t in range(n):
+                    # A scene keyword makes the Python function look at the call in full.
+                    full = refexp.describe(b, labels, t, model=model, box_format="xyxy", **settings)
+                    opts = refexp.Options(**settings)
+                    assert refexp.describe(b, labels, t, model=model, **settings) == full
+                    assert refexp.describe(b.tolist(), labels, t, model=model, **settings) == full
+                    assert refexp.describe(b, labels, t, model=model, options=opts) == full
+                    assert scene.describe(t, model=model, **settings) == full
+                    assert scene.describe(t, model=model, options=opts) == full
+        # It reads these calls, and leaves to Python what Python must look at.
+        _refexp.set_learned_warned(True)
+        m = refexp.Model.default()
+        opts = refexp.Options(**settings)
+        assert _refexp.describe_plain(m, None, b, labels, 0, settings) is not None
+        assert _refexp.describe_plain(m, opts, b, labels, 0, {}) is not None
+        assert scene._core.describe_plain(m, None, 0, settings) is not None
+        for model, options, boxes, labs, target, kw in (
+            (None, None, b, labels, 0, settings),  # the bundled model, not yet loaded
+            ("toy", None, b, labels, 0, settings),  # not a refexp.Model
+            (m, None, b, tuple(labels), 0, settings),  # labels not a list
+            (m, None, b.astype(np.float64).view(np.matrix), labels, 0, settings),  # a subclass
+            (m, None, b, labels, None, settings),  # the target as t=
+            (m, None, b, labels, 0, {**settings, "image_size": (1, 1)}),  # a scene keyword
+            (m, None, b, labels, 0, {**settings, "margin": 0.3}),  # an old name
+            (m, opts, b, labels, 0, {"sigma": 0.2}),  # settings beside options
+            (m, "checked", b, labels, 0, {}),  # options not an Options
+        ):
+            assert _refexp.describe_plain(model, options, boxes, labs, target, kw) is None
+        _refexp.set_learned_warned(False)
+        said = _refexp.describe_plain(m, None, b, labels, 0, {"method": "learned"})
+        assert said is None  # the warning is Python's to give
+        # Other networks never warn: once Python has found that, their calls are read too.
+        refexp.describe(b, labels, 0, model=toy_model, method="learned", box_format="xyxy")
+        assert _refexp.describe_plain(toy_model, None, b, labels, 0, {"method": "learned"})
+    finally:
+        _refexp.set_learned_warned(given)

@@ -327,22 +327,34 @@ def test_default_model_is_bundled_and_trained_on_vrd_and_25vrd() -> None:
     assert m.to_bytes() == path.read_bytes()
 
 
-def test_the_learned_method_on_the_bundled_model_warns_once(
-    monkeypatch: pytest.MonkeyPatch, toy_model: refexp.Model
-) -> None:
+def test_the_learned_method_on_the_bundled_model_warns_once(toy_model: refexp.Model) -> None:
     import warnings
 
-    import refexp.model
+    from refexp import _refexp
 
-    monkeypatch.setattr(refexp.model, "_warned_learned", False)
-    scene = [[0.05, 0.4, 0.1, 0.1], [0.5, 0.4, 0.1, 0.1], [0.8, 0.4, 0.1, 0.1]]
+    # Whether the warning was given is the compiled module's: put back as it was after.
+    given = _refexp.learned_warned()
+    scene = [[0.05, 0.4, 0.15, 0.5], [0.5, 0.4, 0.6, 0.5], [0.8, 0.4, 0.9, 0.5]]
     labels = ["cup", "book", "cup"]
-    with pytest.warns(refexp.LearnedMethodWarning, match="method='checked'"):
-        refexp.describe(scene, labels, 0, box_format="xywh", method="learned")
-    with warnings.catch_warnings():
-        warnings.simplefilter("error")
-        # Once per process; never for the checked speaker or for other networks.
-        refexp.describe(scene, labels, 0, box_format="xywh", method="learned")
-        monkeypatch.setattr(refexp.model, "_warned_learned", False)
-        refexp.describe(scene, labels, 0, box_format="xywh")
-        refexp.describe(scene, labels, 0, box_format="xywh", method="learned", model=toy_model)
+    try:
+        for kw in ({"box_format": "xyxy"}, {}):
+            # Through the Python path (a scene keyword) and the compiled module's (none).
+            _refexp.set_learned_warned(False)
+            with pytest.warns(refexp.LearnedMethodWarning, match="method='checked'"):
+                refexp.describe(scene, labels, 0, method="learned", **kw)
+            with warnings.catch_warnings():
+                warnings.simplefilter("error")
+                # Once per process, by either path; never for the checked speaker or for
+                # other networks.
+                refexp.describe(scene, labels, 0, method="learned")
+                refexp.describe(scene, labels, 0, method="learned", box_format="xyxy")
+                refexp.Scene(scene, labels).describe(0, method="learned")
+                _refexp.set_learned_warned(False)
+                refexp.describe(scene, labels, 0)
+                refexp.describe(scene, labels, 0, method="learned", model=toy_model, **kw)
+                refexp.describe(scene, labels, 0, method="learned", model=toy_model)
+        _refexp.set_learned_warned(False)
+        with pytest.warns(refexp.LearnedMethodWarning, match="method='checked'"):
+            refexp.Scene(scene, labels).describe(0, options=refexp.Options(method="learned"))
+    finally:
+        _refexp.set_learned_warned(given)

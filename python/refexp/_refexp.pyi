@@ -1,5 +1,6 @@
 """Type stub of the compiled core (``refexp._refexp``), checked by mypy.stubtest."""
 
+from collections.abc import Mapping
 from typing import Any, final
 
 import numpy as np
@@ -36,7 +37,9 @@ __all__ = [
     "decide",
     "describe",
     "describe_batch",
+    "describe_plain",
     "label_key",
+    "learned_warned",
     "lexicon",
     "normalise_text",
     "num_threads",
@@ -44,6 +47,7 @@ __all__ = [
     "parse_scene",
     "parse_words",
     "read_scene",
+    "set_learned_warned",
     "set_parallel",
     "simd_path",
 ]
@@ -181,6 +185,7 @@ class Model:
     @staticmethod
     def from_bytes(data: Any) -> Model: ...
     def to_bytes(self, metadata: dict[str, str] | None = None) -> bytes: ...
+    def mark_not_bundled(self) -> None: ...
     @property
     def multi_label(self) -> bool: ...
     @property
@@ -218,6 +223,16 @@ def describe(
     names: Any = None,
     depth: Any = None,
 ) -> Expression: ...
+def describe_plain(
+    model: Any,
+    options: Any,
+    boxes: Any,
+    labels: Any,
+    target: Any,
+    settings: Mapping[str, object],
+) -> Expression | None: ...
+def learned_warned() -> bool: ...
+def set_learned_warned(given: bool) -> None: ...
 def describe_batch(
     model: Model,
     scenes: Any,
@@ -261,6 +276,9 @@ class Scene:
     @property
     def keys(self) -> list[str]: ...
     def describe(self, model: Model, target: Any, options: Options) -> Expression: ...
+    def describe_plain(
+        self, model: Any, options: Any, target: Any, settings: Mapping[str, object]
+    ) -> Expression | None: ...
     def describe_all(self, model: Model, options: Options) -> list[Expression]: ...
     def resolve(
         self,

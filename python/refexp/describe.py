@@ -24,14 +24,13 @@ from __future__ import annotations
 from collections.abc import Iterable
 from typing import TYPE_CHECKING, Any
 
-import numpy as np
-
 from . import _refexp
+from . import model as _model
 from ._convert import as_array, scene_args, unpack
 from ._refexp import Expression
 from .errors import InputError
-from .model import Model, compiled, default_core
-from .options import DEFAULT, Options, quick, split
+from .model import Model, compiled
+from .options import Options, split
 
 if TYPE_CHECKING:
     from typing_extensions import Unpack
@@ -78,23 +77,14 @@ def describe(
     Raises:
         InputError: malformed input; the message names what was wrong.
     """
-    plain = (
-        (type(boxes) is np.ndarray or type(boxes) is list)
-        and type(labels) is list
-        and target is not None
+    # The call of a robot loop (boxes a list or an array, labels a list, the settings as
+    # keywords alone or one `Options`) is read by the compiled module; it says None for any
+    # other call, which is looked at in full below. Both ways give the same answer.
+    e = _refexp.describe_plain(
+        _model._default if model is None else model, options, boxes, labels, target, kwargs
     )
-    if plain and not kwargs and options is None and model is None:
-        # The call of a robot loop on the defaults: the same answer as below, with nothing to
-        # look at.
-        return _refexp.describe(default_core(), boxes, labels, target, DEFAULT)
-    if plain:
-        # The call of a robot loop (an array or a list of boxes, a list of labels, settings
-        # alone): nothing to unpack or merge; the same answer as below.
-        opts = DEFAULT if not kwargs and options is None else quick(options, kwargs)
-        if opts is not None:
-            fixed = model is None and opts is DEFAULT
-            core = default_core() if fixed else compiled(model, opts)
-            return _refexp.describe(core, boxes, labels, target, opts)
+    if e is not None:
+        return e
     target = _target(target, kwargs)  # type: ignore[arg-type]
     opts, scene = split(kwargs, options, "describe")
     boxes, labels, target = unpack(boxes, labels, target, scene)

@@ -228,9 +228,6 @@ def _relation_index(r: Any) -> int:
         raise InputError(f"relations must be indices or relation keys, got {r!r}") from None
 
 
-_warned_learned = False
-
-
 def default_core() -> _refexp.Model:
     """The bundled model's compiled networks (loaded on first use), for the default options
     (whose method never warns)."""
@@ -240,9 +237,9 @@ def default_core() -> _refexp.Model:
 
 def compiled(model: Model | None, options: Any = None) -> _refexp.Model:
     """The compiled networks of ``model`` (default: the bundled model). Speaking with
-    ``options`` whose method is ``"learned"`` on the bundled model warns once
-    (`refexp.LearnedMethodWarning`)."""
-    if model is None and _warned_learned:
+    ``options`` whose method is ``"learned"`` on the bundled model warns once per process
+    (`refexp.LearnedMethodWarning`; the compiled module keeps whether it was given)."""
+    if model is None and _refexp.learned_warned():
         return default_core()  # the bundled model, whose warning was given
     m = model if model is not None else Model.default()
     # The default options' method is the checked one: no need to read it.
@@ -252,10 +249,13 @@ def compiled(model: Model | None, options: Any = None) -> _refexp.Model:
 
 
 def _warn_learned(m: Model) -> None:
-    global _warned_learned
-    if _warned_learned or m.content_hash != Model.default().content_hash:
+    if _refexp.learned_warned():
         return
-    _warned_learned = True
+    if m.content_hash != Model.default().content_hash:
+        # Never for these networks: the compiled module reads their learned calls from now.
+        m._core.mark_not_bundled()
+        return
+    _refexp.set_learned_warned(True)
     warnings.warn(
         "method='learned' with the bundled model: the paper's method needs single-label "
         "relation networks like the paper's, and with the bundled multi-label ones an outside "

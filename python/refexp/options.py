@@ -40,7 +40,6 @@ __all__ = [
     "Names",
     "Options",
     "Settings",
-    "quick",
     "split",
 ]
 
@@ -105,49 +104,3 @@ def split(
             known = (SCENE_KEYS if scene else ()) + OPTION_NAMES
             raise InputError(f"{where}() got an unknown argument {k!r}; known: {', '.join(known)}")
     return (base.replace(**changes) if changes else base), found
-
-
-#: Options made from keyword settings, by their settings and the settings' types (`quick`:
-#: ``personal=1`` must not find ``personal=True``, which is equal), at most this many.
-_MADE: dict[tuple[Any, ...], Options] = {}
-_MADE_MAX = 256
-
-
-_OPTION_SET = frozenset(OPTION_NAMES)
-
-
-def quick(options: Options | None, kwargs: Mapping[str, Any]) -> Options | None:
-    """The options of a call whose keywords are settings alone (the call of a loop, made
-    again and again): ``options`` or the default, or the ``Options`` those settings made
-    before. None when ``split`` must look at the keywords (scene keys, an old or unknown
-    name, settings beside ``options``, values that cannot be remembered); a bad setting raises
-    as ``split`` would."""
-    if not kwargs:
-        if options is None:
-            return DEFAULT
-        return options if isinstance(options, Options) else None
-    if options is not None:
-        return None
-    try:
-        if len(kwargs) == 1:
-            # One setting (``method="learned"``): its name checked and the key made without
-            # a set, a sort or a nested tuple (a plain triple, which no key of several
-            # settings, a tuple of triples, can equal).
-            for k in kwargs:
-                if k not in _OPTION_SET:
-                    return None
-                v = kwargs[k]
-                key: tuple[Any, ...] = (k, type(v), v)
-        elif _OPTION_SET.issuperset(kwargs):
-            key = tuple(sorted((k, type(v), v) for k, v in kwargs.items()))
-        else:
-            return None
-        made = _MADE.get(key)
-    except TypeError:
-        return None
-    if made is None:
-        made = DEFAULT.replace(**kwargs)
-        if len(_MADE) >= _MADE_MAX:
-            _MADE.clear()
-        _MADE[key] = made
-    return made

@@ -12,11 +12,12 @@ from __future__ import annotations
 from typing import TYPE_CHECKING, Any
 
 from . import _refexp
+from . import model as _model
 from ._convert import scene_args, unpack
 from ._refexp import Expression
 from .listen import Resolution, hear
-from .model import Model, compiled, default_core
-from .options import DEFAULT, Names, Options, quick, split
+from .model import Model, compiled
+from .options import Names, Options, split
 
 if TYPE_CHECKING:
     from typing_extensions import Unpack
@@ -68,13 +69,14 @@ class Scene:
         **settings: Unpack[Settings],
     ) -> Expression:
         """`refexp.describe` of object ``target``."""
-        if not settings and options is None and model is None:
-            return self._core.describe(default_core(), target, DEFAULT)
-        opts = quick(options, settings)
-        if opts is DEFAULT and model is None:
-            return self._core.describe(default_core(), target, opts)
-        if opts is None:
-            opts, _ = split(settings, options, "Scene.describe", scene=False)
+        # The settings as keywords alone or one `Options` are read by the compiled module
+        # (`refexp.describe`'s way); any other call is looked at below.
+        e = self._core.describe_plain(
+            _model._default if model is None else model, options, target, settings
+        )
+        if e is not None:
+            return e
+        opts, _ = split(settings, options, "Scene.describe", scene=False)
         return self._core.describe(compiled(model, opts), target, opts)
 
     def describe_all(

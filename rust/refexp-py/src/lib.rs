@@ -12,6 +12,7 @@ mod labels;
 mod model;
 mod options;
 mod pairs;
+mod plain;
 mod scene;
 mod speaker;
 
@@ -62,7 +63,10 @@ fn refexp_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<scene::PyScene>()?;
     m.add_class::<pairs::PyPairs>()?;
     m.add_function(wrap_pyfunction!(scene::describe, m)?)?;
+    m.add_function(wrap_pyfunction!(scene::describe_plain, m)?)?;
     m.add_function(wrap_pyfunction!(scene::describe_batch, m)?)?;
+    m.add_function(wrap_pyfunction!(plain::learned_warned, m)?)?;
+    m.add_function(wrap_pyfunction!(plain::set_learned_warned, m)?)?;
     m.add_function(wrap_pyfunction!(scene::decide, m)?)?;
     m.add_function(wrap_pyfunction!(scene::label_key, m)?)?;
     m.add_function(wrap_pyfunction!(scene::normalise_text, m)?)?;

@@ -2,6 +2,7 @@
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::prelude::*;
@@ -27,15 +28,38 @@ type LayerOut<'py> = (Bound<'py, PyAny>, Bound<'py, PyArray1<f32>>, &'static str
 #[pyclass(frozen, name = "Model", module = "refexp._refexp")]
 pub struct PyModel {
     pub inner: Model,
+    /// Marked by `python/refexp/model.py` once it found these networks to be other than the
+    /// bundled ones: the learned method speaks with them without a warning ([`crate::plain`]).
+    not_bundled: AtomicBool,
+}
+
+impl PyModel {
+    fn new(inner: Model) -> PyModel {
+        PyModel {
+            inner,
+            not_bundled: AtomicBool::new(false),
+        }
+    }
+
+    /// Whether these networks were marked as other than the bundled ones.
+    pub fn not_bundled(&self) -> bool {
+        self.not_bundled.load(Ordering::Relaxed)
+    }
 }
 
 #[pymethods]
 impl PyModel {
+    /// Marks these networks as other than the bundled ones (their content hash differs): the
+    /// learned method's warning is not for them.
+    fn mark_not_bundled(&self) {
+        self.not_bundled.store(true, Ordering::Relaxed);
+    }
+
     /// Loads a weights file.
     #[staticmethod]
     fn load(py: Python<'_>, path: PathBuf) -> PyResult<PyModel> {
         let inner = py.detach(|| Model::load(&path)).map_err(to_py)?;
-        Ok(PyModel { inner })
+        Ok(PyModel::new(inner))
     }
 
     /// Builds a model from layers `(weight (out, in) float32, bias (out,) float32, activation)`
@@ -71,7 +95,7 @@ impl PyModel {
             metadata.unwrap_or_default(),
         )
         .map_err(to_py)?;
-        Ok(PyModel { inner })
+        Ok(PyModel::new(inner))
     }
 
     /// Parses the bytes of a weights file (bytes, bytearray or memoryview).
@@ -94,7 +118,7 @@ impl PyModel {
             )));
         };
         let inner = py.detach(|| Model::from_bytes(&bytes)).map_err(to_py)?;
-        Ok(PyModel { inner })
+        Ok(PyModel::new(inner))
     }
 
     /// The weights file's bytes; `metadata` entries are added to the model's own.

@@ -52,7 +52,7 @@ impl Default for PyOptions {
 
 impl PyOptions {
     /// These options with `name` set to `v` (checked, by name).
-    fn set(mut self, name: &str, v: &Bound<'_, PyAny>) -> PyResult<PyOptions> {
+    pub fn set(mut self, name: &str, v: &Bound<'_, PyAny>) -> PyResult<PyOptions> {
         if v.is_none() && name != "min_lead" {
             return Ok(self);
         }
@@ -97,7 +97,7 @@ impl PyOptions {
     }
 
     /// Checks the ranges by asking the core (both roles' leads).
-    fn checked(self) -> PyResult<PyOptions> {
+    pub fn checked(self) -> PyResult<PyOptions> {
         self.speaking()?;
         self.listening()?;
         Ok(self)
@@ -117,6 +117,11 @@ impl PyOptions {
         }
         .checked()
         .map_err(to_py)
+    }
+
+    /// The method these options speak with.
+    pub fn method_of(self) -> Method {
+        self.method
     }
 
     /// The core options a speaker uses.

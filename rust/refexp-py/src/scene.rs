@@ -15,6 +15,7 @@ use crate::errors::{input, to_py};
 use crate::expression::PyExpression;
 use crate::model::PyModel;
 use crate::options::PyOptions;
+use crate::plain;
 
 /// Describes many scenes in one call, in parallel; see `refexp.describe_batch`. Each item is
 /// a tuple or list (boxes, labels, target) or (boxes, labels, target, depth). A value that is
@@ -173,6 +174,32 @@ pub fn describe(
     Ok(PyExpression::new(e, &scene))
 }
 
+/// `refexp.describe` for the call of a robot loop (boxes a list or an array, labels a list,
+/// the settings as keywords alone or one `Options`; [`crate::plain`]): None where the Python
+/// function must look at the call.
+#[pyfunction]
+pub fn describe_plain(
+    py: Python<'_>,
+    model: &Bound<'_, PyAny>,
+    options: Option<&Bound<'_, PyAny>>,
+    boxes: &Bound<'_, PyAny>,
+    labels: &Bound<'_, PyAny>,
+    target: &Bound<'_, PyAny>,
+    settings: &Bound<'_, PyDict>,
+) -> PyResult<Option<PyExpression>> {
+    if target.is_none() || !labels.is_exact_instance_of::<PyList>() || !plain::boxes(boxes) {
+        return Ok(None);
+    }
+    let Some((core, opts)) = plain::settings(model, options, settings)? else {
+        return Ok(None);
+    };
+    let m = core.get();
+    describe(
+        py, m, boxes, labels, target, &opts, None, "xyxy", None, None,
+    )
+    .map(Some)
+}
+
 /// What `decide` returns to Python: (referent, best score, lead, scores per candidate,
 /// whether anything fits).
 type ListenResult = (Option<usize>, f32, f32, Vec<(usize, f32)>, bool);
@@ -241,6 +268,22 @@ impl PyScene {
             .detach(|| refexp::describe(m, scene, t, &opts))
             .map_err(to_py)?;
         Ok(PyExpression::new(e, scene))
+    }
+
+    /// `Scene.describe` for the call of a robot loop ([`crate::plain`]): None where the
+    /// Python method must look at the call.
+    fn describe_plain(
+        &self,
+        py: Python<'_>,
+        model: &Bound<'_, PyAny>,
+        options: Option<&Bound<'_, PyAny>>,
+        target: &Bound<'_, PyAny>,
+        settings: &Bound<'_, PyDict>,
+    ) -> PyResult<Option<PyExpression>> {
+        let Some((core, opts)) = plain::settings(model, options, settings)? else {
+            return Ok(None);
+        };
+        self.describe(py, core.get(), target, &opts).map(Some)
     }
 
     /// Describes every object; see `refexp.describe_all`.
