@@ -208,13 +208,34 @@ impl Net {
         start: Option<&[f32]>,
         out: &mut [f32],
     ) {
-        let (l, wd) = (S::LANES, self.width);
+        // The paper's widths spelled out, so that each is compiled for its size (the loop
+        // unrolled, the slices' checks known to pass).
+        match self.width {
+            32 => Self::box_part_sized(s, 32, cols, b, start, out),
+            64 => Self::box_part_sized(s, 64, cols, b, start, out),
+            wd => Self::box_part_sized(s, wd, cols, b, start, out),
+        }
+    }
+
+    /// [`Net::box_part`] for a width `wd` (given apart so that a caller can give it as a
+    /// constant).
+    #[inline(always)]
+    fn box_part_sized<S: Simd>(
+        s: S,
+        wd: usize,
+        cols: &[f32],
+        b: &BoxXywh,
+        start: Option<&[f32]>,
+        out: &mut [f32],
+    ) {
+        let l = S::LANES;
         let out = &mut out[..wd];
         let whole = wd / l * l;
         let (c01, c23) = cols[..4 * wd].split_at(2 * wd);
         let col = [&c01[..wd], &c01[wd..], &c23[..wd], &c23[wd..]];
         let bv = [s.splat(b[0]), s.splat(b[1]), s.splat(b[2]), s.splat(b[3])];
-        for u in (0..whole).step_by(l) {
+        for v in 0..whole / l {
+            let u = v * l;
             let mut acc = match start {
                 Some(st) => s.load(&st[u..]),
                 None => s.splat(0.0),
