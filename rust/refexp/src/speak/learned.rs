@@ -28,6 +28,7 @@
 //! `unique = true` although B is left of a book too. KRREG's `unique` checks every
 //! distractor against every relation said (`krreg.rs`).
 
+use std::cell::RefCell;
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
 
@@ -137,94 +138,106 @@ pub fn describe<N: Networks>(
 ) -> Result<Expression> {
     scene.check_target(t)?;
     let th = opts.threshold;
-    Ok(net.with_work(scene, |w| {
-        let mut cands = Vec::new();
-        net.candidates(w, scene, Query::all(t, th, true), &mut cands);
-        let mask = cands.iter().fold(0u8, |m, c| m | (1 << c.relation.index()));
-        let ct = scene.class(t);
-        let distractors: Vec<usize> = (0..scene.len())
-            .filter(|&u| u != t && scene.class(u) == ct)
-            .collect();
-        // Each distractor's references for the target's relations, as sets by relation.
-        let mut theirs: Vec<RefSets> = Vec::with_capacity(distractors.len());
-        if mask != 0 {
-            for &u in &distractors {
+    Ok(Scratch::with(scene.len(), |sc| {
+        net.with_work(scene, |w| {
+            let Scratch {
+                cands,
+                distractors,
+                theirs,
+                fit,
+                kept_by,
+                tmp,
+                open,
+                keys,
+            } = sc;
+            cands.clear();
+            // Room for every candidate a row can give: no list grown while it is read.
+            cands.reserve(scene.len() * COUNT);
+            net.candidates(w, scene, Query::all(t, th, true), cands);
+            let cands = &*cands;
+            let mask = cands.iter().fold(0u8, |m, c| m | (1 << c.relation.index()));
+            let ct = scene.class(t);
+            distractors.clear();
+            distractors.extend((0..scene.len()).filter(|&u| u != t && scene.class(u) == ct));
+            // Each distractor's references for the target's relations, as sets by relation
+            // (none without a relation: then the target has no candidate to try).
+            let used = if mask != 0 { distractors.len() } else { 0 };
+            if theirs.len() < used {
+                theirs.resize_with(used, RefSets::default);
+            }
+            for (sets, &u) in theirs[..used].iter_mut().zip(distractors.iter()) {
                 let q = Query {
                     mask,
                     ..Query::all(u, th, false)
                 };
-                let mut sets = RefSets::default();
-                net.reference_sets(w, scene, q, &mut sets);
-                theirs.push(sets);
+                net.reference_sets(w, scene, q, sets);
             }
-        }
-        // The objects of a candidate's reference class but the target, a bit per object.
-        let mut fit: Vec<u64> = Vec::new();
-        let mut order = Order::new(&cands);
-        let best = order.pop();
-        let mut next = best;
-        // Per distractor and relation, the reference it keeps (Eq. 2; None when it has no
-        // candidate of the relation), once RIN has been asked for it.
-        let mut kept_by: Vec<[Option<Option<usize>>; COUNT]> =
-            vec![[None; COUNT]; distractors.len()];
-        let (mut tmp, mut open) = (Vec::new(), Vec::new());
-        while let Some(k) = next {
-            let c = cands[k];
-            let (r, class) = (c.relation.index(), scene.class(c.reference));
-            // c is ambiguous when a distractor keeps, for c's relation, a reference of c's
-            // reference class other than the target. A distractor none of whose references
-            // for the relation is such cannot keep one, and one all of whose references are
-            // such keeps one: RIN is asked only for the others, and only while no distractor
-            // is known to make c ambiguous.
-            let fits = |v: usize| v != t && scene.class(v) == class;
-            fit.clear();
-            fit.resize(scene.len().div_ceil(64), 0);
-            for &v in scene.members(class).iter().filter(|&&v| v != t) {
-                fit[v / 64] |= 1 << (v % 64);
-            }
-            open.clear();
-            let mut ambiguous = false;
-            for (d, sets) in theirs.iter().enumerate() {
-                let (mut any, mut all) = (false, true);
-                for (x, f) in sets.of(r).iter().zip(&fit) {
-                    (any, all) = (any || x & f != 0, all && x & !f == 0);
+            let theirs = &theirs[..used];
+            let mut order = Order::new(cands, keys);
+            let best = order.pop();
+            let mut next = best;
+            // Per distractor and relation, the reference it keeps (Eq. 2; None when it has no
+            // candidate of the relation), once RIN has been asked for it.
+            kept_by.clear();
+            kept_by.resize(distractors.len(), [None; COUNT]);
+            while let Some(k) = next {
+                let c = cands[k];
+                let (r, class) = (c.relation.index(), scene.class(c.reference));
+                // c is ambiguous when a distractor keeps, for c's relation, a reference of c's
+                // reference class other than the target. A distractor none of whose references
+                // for the relation is such cannot keep one, and one all of whose references are
+                // such keeps one: RIN is asked only for the others, and only while no distractor
+                // is known to make c ambiguous.
+                let fits = |v: usize| v != t && scene.class(v) == class;
+                fit.clear();
+                fit.resize(scene.len().div_ceil(64), 0);
+                for &v in scene.members(class).iter().filter(|&&v| v != t) {
+                    fit[v / 64] |= 1 << (v % 64);
                 }
-                if all && any {
-                    ambiguous = true;
-                    break;
+                open.clear();
+                let mut ambiguous = false;
+                for (d, sets) in theirs.iter().enumerate() {
+                    let (mut any, mut all) = (false, true);
+                    for (x, f) in sets.of(r).iter().zip(fit.iter()) {
+                        (any, all) = (any || x & f != 0, all && x & !f == 0);
+                    }
+                    if all && any {
+                        ambiguous = true;
+                        break;
+                    }
+                    if any {
+                        open.push(d);
+                    }
                 }
-                if any {
-                    open.push(d);
-                }
-            }
-            if !ambiguous {
-                ambiguous = open.iter().any(|&d| {
-                    let keeps = *kept_by[d][r].get_or_insert_with(|| {
-                        tmp.clear();
-                        tmp.extend(theirs[d].iter(r).map(|v| Candidate {
-                            relation: Relation::ALL[r],
-                            reference: v,
-                            presence: f32::NAN,
-                            informativeness: f32::NAN,
-                        }));
-                        net.score(w, scene, distractors[d], &mut tmp);
-                        kept(&tmp)[r].map(|b| b.reference)
+                if !ambiguous {
+                    ambiguous = open.iter().any(|&d| {
+                        let keeps = *kept_by[d][r].get_or_insert_with(|| {
+                            tmp.clear();
+                            tmp.extend(theirs[d].iter(r).map(|v| Candidate {
+                                relation: Relation::ALL[r],
+                                reference: v,
+                                presence: f32::NAN,
+                                informativeness: f32::NAN,
+                            }));
+                            net.score(w, scene, distractors[d], tmp);
+                            kept(tmp)[r].map(|b| b.reference)
+                        });
+                        keeps.is_some_and(fits)
                     });
-                    keeps.is_some_and(fits)
-                });
+                }
+                if !ambiguous {
+                    return said(scene, t, c, true);
+                }
+                next = order.pop();
             }
-            if !ambiguous {
-                return said(scene, t, c, true);
+            match best {
+                Some(k) => said(scene, t, cands[k], false),
+                None => {
+                    let unique = (0..scene.len()).all(|u| u == t || scene.class(u) != ct);
+                    Expression::bare(scene, t, unique, Method::Learned)
+                }
             }
-            next = order.pop();
-        }
-        match best {
-            Some(k) => said(scene, t, cands[k], false),
-            None => {
-                let unique = (0..scene.len()).all(|u| u == t || scene.class(u) != ct);
-                Expression::bare(scene, t, unique, Method::Learned)
-            }
-        }
+        })
     }))
 }
 
@@ -243,21 +256,24 @@ fn rank(informativeness: f32, k: usize) -> Rank {
 /// survives (2.4 tried per `describe` at N = 20 on the peers' scenes, 3.1 at N = 100), so
 /// the first [`Order::SCANS`] are found by a pass over the keys each, and only a target that
 /// needs more gets a heap (built in linear time) of the rest.
-struct Order {
-    keys: Vec<Rank>,
+struct Order<'a> {
+    keys: &'a mut Vec<Rank>,
     scans: usize,
     heap: Option<BinaryHeap<Rank>>,
 }
 
-impl Order {
+impl<'a> Order<'a> {
     const SCANS: usize = 4;
 
-    fn new(cands: &[Candidate]) -> Order {
-        let keys = cands
-            .iter()
-            .enumerate()
-            .map(|(k, c)| rank(c.informativeness, k))
-            .collect();
+    /// The order of `cands`, its keys written into `keys` (a buffer kept by the caller).
+    fn new(cands: &[Candidate], keys: &'a mut Vec<Rank>) -> Order<'a> {
+        keys.clear();
+        keys.extend(
+            cands
+                .iter()
+                .enumerate()
+                .map(|(k, c)| rank(c.informativeness, k)),
+        );
         Order {
             keys,
             scans: 0,
@@ -268,7 +284,7 @@ impl Order {
     /// The index of the next candidate, best first.
     fn pop(&mut self) -> Option<usize> {
         if self.scans == Order::SCANS {
-            let keys = std::mem::take(&mut self.keys);
+            let keys = std::mem::take(self.keys);
             self.scans += 1;
             self.heap = Some(BinaryHeap::from(keys));
         }
@@ -279,6 +295,45 @@ impl Order {
         // The keys are distinct (each holds its index), so the greatest is one.
         let (at, _) = self.keys.iter().enumerate().max_by_key(|(_, r)| **r)?;
         Some(self.keys.swap_remove(at).1 .0)
+    }
+}
+
+/// The buffers of [`describe`], kept per thread from call to call, so that a robot loop's
+/// calls grow no list once warm. A scene of more than [`Scratch::KEEP`] objects leaves none
+/// behind (memory stays bounded by the scenes of a loop).
+#[derive(Default)]
+struct Scratch {
+    cands: Vec<Candidate>,
+    distractors: Vec<usize>,
+    theirs: Vec<RefSets>,
+    fit: Vec<u64>,
+    kept_by: Vec<[Option<Option<usize>>; COUNT]>,
+    tmp: Vec<Candidate>,
+    open: Vec<usize>,
+    keys: Vec<Rank>,
+}
+
+thread_local! {
+    static SCRATCH: RefCell<Scratch> = RefCell::new(Scratch::default());
+}
+
+impl Scratch {
+    /// The largest scene whose buffers are kept (as the kernels keep their rows).
+    const KEEP: usize = crate::nets::kernel::ROW_OBJECTS;
+
+    /// Runs `f` with this thread's buffers (fresh ones if they are in use), for a scene of
+    /// `n` objects.
+    fn with<R>(n: usize, f: impl FnOnce(&mut Scratch) -> R) -> R {
+        SCRATCH.with(|cell| match cell.try_borrow_mut() {
+            Ok(mut sc) => {
+                let r = f(&mut sc);
+                if n > Scratch::KEEP {
+                    *sc = Scratch::default();
+                }
+                r
+            }
+            Err(_) => f(&mut Scratch::default()),
+        })
     }
 }
 
@@ -427,7 +482,8 @@ mod tests {
                     informativeness: v,
                 })
                 .collect();
-            let mut order = Order::new(&cands);
+            let mut keys = Vec::new();
+            let mut order = Order::new(&cands, &mut keys);
             let popped: Vec<usize> = std::iter::from_fn(|| order.pop()).collect();
             assert_eq!(popped, sorted, "{values:?}");
         }
