@@ -490,6 +490,21 @@ mod tests {
     }
 
     #[test]
+    fn the_buffers_are_kept_for_a_loops_scenes_only() {
+        let m = toy_model();
+        let kept = || SCRATCH.with(|c| c.borrow().cands.capacity());
+        for (n, keeps) in [(12usize, true), (Scratch::KEEP + 1, false), (5, true)] {
+            let boxes: Vec<[f32; 4]> = (0..n)
+                .map(|i| [(i % 10) as f32 * 0.09, (i / 10) as f32 * 0.06, 0.05, 0.04])
+                .collect();
+            let labels: Vec<&str> = (0..n).map(|i| ["cup", "book"][i % 2]).collect();
+            let s = scene(&boxes, &labels);
+            describe(&m, &s, 0, &Options::default()).unwrap();
+            assert_eq!(kept() > 0, keeps, "{n} objects");
+        }
+    }
+
+    #[test]
     fn describe_all_equals_describe_for_every_target() {
         let m = toy_model();
         let mut state = 7u32;
