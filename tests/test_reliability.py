@@ -364,6 +364,30 @@ def test_a_huge_one_class_scene_is_refused_at_once_in_bounded_memory() -> None:
     assert refexp.describe(b, ["cup"] * 500, 0).found
 
 
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads the module's ELF headers")
+def test_the_compiled_modules_static_tls_leaves_room_for_the_libraries_after_it() -> None:
+    # Every thread-local of the compiled module is static TLS (its allocator's model), whose
+    # room (about 1.6 KB in glibc) is shared with every library a process loads after it:
+    # libgomp (torch), or a second copy of the module. 656 bytes of it failed the second copy
+    # beside numpy; the engine's per-thread memory is boxed, so only pointers are there.
+    import struct
+
+    from refexp import _refexp
+
+    data = Path(_refexp.__file__).read_bytes()
+    assert data[:5] == b"\x7fELF\x02", "a 64-bit ELF module"
+    phoff, phentsize, phnum = (
+        struct.unpack_from("<Q", data, 0x20)[0],
+        *struct.unpack_from("<HH", data, 0x36),
+    )
+    tls = [
+        struct.unpack_from("<Q", data, phoff + k * phentsize + 0x28)[0]
+        for k in range(phnum)
+        if struct.unpack_from("<I", data, phoff + k * phentsize)[0] == 7  # PT_TLS
+    ]
+    assert len(tls) == 1 and tls[0] <= 256, tls
+
+
 def test_reads_are_bounded_and_name_the_file_and_the_line(tmp_path: Path) -> None:
     fifo = tmp_path / "scene.json"
     os.mkfifo(fifo)  # opening it for reading would block forever

@@ -189,12 +189,15 @@ impl Networks for Model {
     /// objects, its RPN rows and RIN scores) are computed once however many calls ask.
     fn with_work<R>(&self, scene: &Scene, f: impl FnOnce(&mut Work) -> R) -> R {
         thread_local! {
-            static WORK: RefCell<Work> = RefCell::new(Work::default());
+            // Boxed: the compiled module's thread-locals are static TLS, whose room is shared
+            // with every library a process loads after it.
+            static WORK: RefCell<Option<Box<Work>>> = const { RefCell::new(None) };
         }
         WORK.with(|cell| match cell.try_borrow_mut() {
-            Ok(mut w) => {
-                self.engine.ensure(Isa::current(), scene.boxes(), &mut w);
-                f(&mut w)
+            Ok(mut slot) => {
+                let w = slot.get_or_insert_with(Box::default);
+                self.engine.ensure(Isa::current(), scene.boxes(), w);
+                f(w)
             }
             // Re-entered on this thread: use memory of its own.
             Err(_) => f(&mut self.work(scene)),

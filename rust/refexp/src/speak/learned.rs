@@ -314,7 +314,9 @@ struct Scratch {
 }
 
 thread_local! {
-    static SCRATCH: RefCell<Scratch> = RefCell::new(Scratch::default());
+    // Boxed: the compiled module's thread-locals are static TLS, whose room is shared with
+    // every library a process loads after it.
+    static SCRATCH: RefCell<Option<Box<Scratch>>> = const { RefCell::new(None) };
 }
 
 impl Scratch {
@@ -325,10 +327,10 @@ impl Scratch {
     /// `n` objects.
     fn with<R>(n: usize, f: impl FnOnce(&mut Scratch) -> R) -> R {
         SCRATCH.with(|cell| match cell.try_borrow_mut() {
-            Ok(mut sc) => {
-                let r = f(&mut sc);
+            Ok(mut slot) => {
+                let r = f(slot.get_or_insert_with(Box::default));
                 if n > Scratch::KEEP {
-                    *sc = Scratch::default();
+                    *slot = None;
                 }
                 r
             }
@@ -492,7 +494,7 @@ mod tests {
     #[test]
     fn the_buffers_are_kept_for_a_loops_scenes_only() {
         let m = toy_model();
-        let kept = || SCRATCH.with(|c| c.borrow().cands.capacity());
+        let kept = || SCRATCH.with(|c| c.borrow().as_ref().map_or(0, |s| s.cands.capacity()));
         for (n, keeps) in [(12usize, true), (Scratch::KEEP + 1, false), (5, true)] {
             let boxes: Vec<[f32; 4]> = (0..n)
                 .map(|i| [(i % 10) as f32 * 0.09, (i / 10) as f32 * 0.06, 0.05, 0.04])
