@@ -72,17 +72,35 @@ impl RefSets {
     }
 
     /// Relation r's objects in increasing order.
-    pub fn iter(&self, r: usize) -> impl Iterator<Item = usize> + '_ {
-        self.of(r).iter().enumerate().flat_map(|(k, &w)| {
-            let mut w = w;
-            std::iter::from_fn(move || {
-                (w != 0).then(|| {
-                    let b = w.trailing_zeros() as usize;
-                    w &= w - 1;
-                    k * 64 + b
-                })
-            })
-        })
+    pub fn iter(&self, r: usize) -> SetBits<'_> {
+        let words = self.of(r);
+        SetBits {
+            word: words.first().copied().unwrap_or(0),
+            words,
+            k: 0,
+        }
+    }
+}
+
+/// The objects of one of [`RefSets`]' sets, in increasing order.
+pub struct SetBits<'a> {
+    words: &'a [u64],
+    /// The word being read, and what is left of it.
+    k: usize,
+    word: u64,
+}
+
+impl Iterator for SetBits<'_> {
+    type Item = usize;
+
+    fn next(&mut self) -> Option<usize> {
+        while self.word == 0 {
+            self.k += 1;
+            self.word = *self.words.get(self.k)?;
+        }
+        let b = self.word.trailing_zeros() as usize;
+        self.word &= self.word - 1;
+        Some(self.k * 64 + b)
     }
 }
 
@@ -218,5 +236,26 @@ pub(crate) mod testnet {
                 c.informativeness = informativeness_of(&b[i], &b[c.reference]);
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod set_tests {
+    use super::*;
+
+    #[test]
+    fn a_sets_objects_come_in_order_across_its_words() {
+        let mut sets = RefSets::default();
+        sets.clear(200);
+        let objects = [0usize, 5, 63, 64, 130, 191, 199];
+        for &j in &objects {
+            sets.insert(2, j);
+        }
+        sets.add(4, 128, 0b101);
+        assert_eq!(sets.iter(2).collect::<Vec<_>>(), objects);
+        assert_eq!(sets.iter(4).collect::<Vec<_>>(), [128, 130]);
+        assert_eq!(sets.iter(0).count(), 0);
+        sets.clear(0);
+        assert_eq!(sets.iter(2).count(), 0);
     }
 }

@@ -29,7 +29,6 @@
 //! distractor against every relation said (`krreg.rs`).
 
 use std::cell::RefCell;
-use std::cmp::Reverse;
 use std::collections::BinaryHeap;
 
 use rayon::prelude::*;
@@ -158,7 +157,7 @@ pub fn describe<N: Networks>(
             let mask = cands.iter().fold(0u8, |m, c| m | (1 << c.relation.index()));
             let ct = scene.class(t);
             distractors.clear();
-            distractors.extend((0..scene.len()).filter(|&u| u != t && scene.class(u) == ct));
+            distractors.extend(scene.members(ct).iter().filter(|&&u| u != t));
             // Each distractor's references for the target's relations, as sets by relation
             // (none without a relation: then the target has no candidate to try).
             let used = if mask != 0 { distractors.len() } else { 0 };
@@ -241,15 +240,23 @@ pub fn describe<N: Networks>(
     }))
 }
 
-/// A target candidate's place in step 5's order: its informativeness as a key that orders as
-/// `f32::total_cmp` does, then its index reversed; the greater is tried first, so a higher
-/// informativeness, and on a tie the lower index.
-type Rank = (i32, Reverse<usize>);
+/// A target candidate's place in step 5's order, one number: its informativeness as a key
+/// that orders as `f32::total_cmp` does (the high half), then its index reversed (the low
+/// half); the greater is tried first, so a higher informativeness, and on a tie the lower
+/// index. A scene's candidates are fewer than 2^32 ([`crate::scene::MAX_OBJECTS`] objects,
+/// [`COUNT`] relations each), so the index fits.
+type Rank = u64;
 
 fn rank(informativeness: f32, k: usize) -> Rank {
-    let bits = informativeness.to_bits() as i32;
-    // `f32::total_cmp`'s key: negative values' other bits flipped.
-    (bits ^ (((bits >> 31) as u32) >> 1) as i32, Reverse(k))
+    let bits = informativeness.to_bits();
+    // `f32::total_cmp`'s key (negative values' other bits flipped), made unsigned.
+    let key = (bits ^ ((((bits as i32) >> 31) as u32) >> 1)) ^ (1 << 31);
+    (u64::from(key) << 32) | u64::from(!(k as u32))
+}
+
+/// The candidate index of a rank.
+fn index(r: Rank) -> usize {
+    !(r as u32) as usize
 }
 
 /// The target's candidates in step 5's order, one at a time. Usually the first or second
@@ -289,12 +296,13 @@ impl<'a> Order<'a> {
             self.heap = Some(BinaryHeap::from(keys));
         }
         if let Some(heap) = &mut self.heap {
-            return heap.pop().map(|r| r.1 .0);
+            return heap.pop().map(index);
         }
         self.scans += 1;
         // The keys are distinct (each holds its index), so the greatest is one.
-        let (at, _) = self.keys.iter().enumerate().max_by_key(|(_, r)| **r)?;
-        Some(self.keys.swap_remove(at).1 .0)
+        let best = *self.keys.iter().max()?;
+        let at = self.keys.iter().position(|&r| r == best)?;
+        Some(index(self.keys.swap_remove(at)))
     }
 }
 
