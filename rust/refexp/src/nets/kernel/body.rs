@@ -8,7 +8,15 @@ use super::*;
 #[inline(always)]
 pub fn references<S: Simd>(s: S, e: &Engine, boxes: &[BoxXywh], w: &mut Work) {
     let (lanes, padded) = (S::LANES, w.padded);
-    for k0 in (0..padded).step_by(lanes) {
+    // The blocks past the objects' last one (the padding to [`MAX_LANES`] on a narrower
+    // path) are read by no block of pairs: zeros.
+    let used = boxes.len().div_ceil(lanes) * lanes;
+    if used < padded {
+        for row in w.rpn_ref_t.chunks_exact_mut(padded) {
+            row[used..].fill(0.0);
+        }
+    }
+    for k0 in (0..used).step_by(lanes) {
         // The block's coordinates, one vector per coordinate (zeros past the last object).
         let mut xs = [[0.0f32; MAX_LANES]; 4];
         for (l, bx) in boxes.iter().skip(k0).take(lanes).enumerate() {
