@@ -1,7 +1,8 @@
 //! `refexp.Options`: every setting of a call in one frozen, validated value.
 
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyTuple};
+use pyo3::sync::PyOnceLock;
+use pyo3::types::{PyDict, PyString, PyTuple};
 use refexp::grammar::Layout;
 use refexp::options::{
     Method, Options, View, DEFAULT_LISTEN_LEAD, DEFAULT_MIN_LEAD, DEFAULT_SIGMA, DEFAULT_THRESHOLD,
@@ -21,6 +22,23 @@ pub const NAMES: [&str; 7] = [
     "personal",
     "view",
 ];
+
+/// The method `v` names when it is the interned `str` of a method's name, as a string literal
+/// in Python code is (then no text is made of it); None otherwise.
+fn interned_method(v: &Bound<'_, PyAny>) -> Option<Method> {
+    static INTERNED: PyOnceLock<Vec<(Py<PyString>, Method)>> = PyOnceLock::new();
+    let py = v.py();
+    let methods = INTERNED.get_or_init(py, || {
+        [Method::Checked, Method::Learned, Method::Krreg]
+            .into_iter()
+            .map(|m| (PyString::intern(py, m.name()).unbind(), m))
+            .collect()
+    });
+    methods
+        .iter()
+        .find(|(s, _)| s.as_ptr() == v.as_ptr())
+        .map(|(_, m)| *m)
+}
 
 /// The settings of a call (see `refexp.Options`). `min_lead` None means the role's default:
 /// the speaker's `DEFAULT_MIN_LEAD`, the listener's `DEFAULT_LISTEN_LEAD`.
@@ -58,12 +76,17 @@ impl PyOptions {
         }
         match name {
             "method" => {
-                let s = arg_str(v, "method")?;
-                self.method = Method::parse(&s).ok_or_else(|| {
-                    input(format!(
-                        "method must be 'checked', 'learned' or 'krreg', got {s:?}"
-                    ))
-                })?;
+                self.method = match interned_method(v) {
+                    Some(m) => m,
+                    None => {
+                        let s = arg_str(v, "method")?;
+                        Method::parse(&s).ok_or_else(|| {
+                            input(format!(
+                                "method must be 'checked', 'learned' or 'krreg', got {s:?}"
+                            ))
+                        })?
+                    }
+                };
             }
             "threshold" => self.threshold = arg_f32(v, "threshold")?,
             "sigma" => self.sigma = arg_f32(v, "sigma")?,

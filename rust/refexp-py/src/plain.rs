@@ -15,6 +15,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use numpy::PyUntypedArray;
 use pyo3::intern;
 use pyo3::prelude::*;
+use pyo3::sync::PyOnceLock;
 use pyo3::types::{PyDict, PyList, PyString};
 use refexp::options::Method;
 
@@ -67,11 +68,10 @@ pub fn settings<'py>(
                 let Ok(k) = k.cast::<PyString>() else {
                     return Ok(None);
                 };
-                let k = k.to_cow()?;
-                if !NAMES.contains(&k.as_ref()) {
+                let Some(k) = name_of(k)? else {
                     return Ok(None);
-                }
-                o = o.set(&k, &v)?;
+                };
+                o = o.set(k, &v)?;
             }
             o.checked()?
         }
@@ -80,6 +80,24 @@ pub fn settings<'py>(
         return Ok(None);
     }
     Ok(Some((core, opts)))
+}
+
+/// A setting's name (None: not one), found by its `str` object where that is the interned
+/// one, as a keyword's name in Python code is, so that no text is made of it; else by its text.
+fn name_of(k: &Bound<'_, PyString>) -> PyResult<Option<&'static str>> {
+    static INTERNED: PyOnceLock<Vec<Py<PyString>>> = PyOnceLock::new();
+    let py = k.py();
+    let names = INTERNED.get_or_init(py, || {
+        NAMES
+            .iter()
+            .map(|n| PyString::intern(py, n).unbind())
+            .collect()
+    });
+    if let Some(at) = names.iter().position(|n| n.as_ptr() == k.as_ptr()) {
+        return Ok(NAMES.get(at).copied());
+    }
+    let k = k.to_cow()?;
+    Ok(NAMES.iter().find(|n| **n == k.as_ref()).copied())
 }
 
 /// Whether `boxes` is read here: a list or a numpy array, exactly (the Python function takes
