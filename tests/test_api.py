@@ -401,3 +401,31 @@ def test_the_loops_call_read_by_the_compiled_module_says_what_the_full_path_says
         assert _refexp.describe_plain(toy_model, None, b, labels, 0, {"method": "learned"})
     finally:
         _refexp.set_learned_warned(given)
+
+
+@pytest.mark.filterwarnings("ignore::refexp.LearnedMethodWarning")
+def test_settings_named_by_strings_made_at_run_time_are_read_as_literals_are(
+    toy_model: refexp.Model,
+) -> None:
+    # A keyword's name in code is an interned str, which the compiled module matches by
+    # identity; names and values read from a file or a ROS parameter are not interned, and
+    # must be read the same by their text.
+    from refexp import _refexp
+
+    made = {"".join(["met", "hod"]): "".join(["lear", "ned"]), "".join(["thres", "hold"]): 0.3}
+    assert all(k is not sys.intern(k) for k in made)
+    assert made["method"] is not sys.intern(made["method"])
+    rng = np.random.default_rng(5)
+    xy = rng.random((9, 2)) * 0.8
+    b = np.hstack([xy, xy + 0.05 + rng.random((9, 2)) * 0.15]).astype(np.float32)
+    labels = ["cup", "bowl", "cup", "book", "cup", "bowl", "book", "cup", "bowl"]
+    for t in range(len(labels)):
+        want = refexp.describe(b, labels, t, model=toy_model, method="learned", threshold=0.3)
+        assert refexp.describe(b, labels, t, model=toy_model, **made) == want
+    # Read by the compiled module (the toy networks are known not to be the bundled ones
+    # once Python has looked at them, above).
+    said = _refexp.describe_plain(toy_model, None, b, labels, 0, made)
+    assert said == refexp.describe(b, labels, 0, model=toy_model, method="learned", threshold=0.3)
+    wrong = {"".join(["met", "hod"]): "".join(["lea", "rnt"])}
+    with pytest.raises(refexp.InputError, match="method must be"):
+        refexp.describe(b, labels, 0, model=toy_model, **wrong)
