@@ -85,8 +85,9 @@ impl RefSets {
 /// The objects of one of [`RefSets`]' sets, in increasing order.
 pub struct SetBits<'a> {
     words: &'a [u64],
-    /// The word being read, and what is left of it.
+    /// The index of the word being read.
     k: usize,
+    /// What is left of that word.
     word: u64,
 }
 
