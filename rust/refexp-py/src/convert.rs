@@ -4,6 +4,7 @@ use std::collections::HashMap;
 
 use numpy::{AllowTypeChange, PyArrayLikeDyn, PyUntypedArrayMethods};
 use pyo3::prelude::*;
+use pyo3::sync::PyOnceLock;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
 use refexp::geom::BoxFormat;
 use refexp::grammar::label::Label;
@@ -52,6 +53,25 @@ pub fn arg_bool(v: &Bound<'_, PyAny>, name: &str) -> PyResult<bool> {
         type_name(v),
         repr(v)
     )))
+}
+
+/// Which of `words` the object `v` is when it is that word's interned `str` (as a keyword's
+/// name and a string literal in Python code are), found by identity, so that no text is made
+/// of it (under the stable ABI reading a `str`'s text makes a bytes object); None otherwise.
+/// `table` holds the interned words, made on first use.
+pub fn interned_index(
+    v: &Bound<'_, PyAny>,
+    table: &'static PyOnceLock<Vec<Py<PyString>>>,
+    words: &[&str],
+) -> Option<usize> {
+    let py = v.py();
+    let interned = table.get_or_init(py, || {
+        words
+            .iter()
+            .map(|w| PyString::intern(py, w).unbind())
+            .collect()
+    });
+    interned.iter().position(|w| w.as_ptr() == v.as_ptr())
 }
 
 /// A str.

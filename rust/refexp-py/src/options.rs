@@ -9,7 +9,7 @@ use refexp::options::{
 };
 use refexp::relation::Frame;
 
-use crate::convert::{arg_bool, arg_f32, arg_str, decimal};
+use crate::convert::{arg_bool, arg_f32, arg_str, decimal, interned_index};
 use crate::errors::{input, to_py};
 
 /// The names of the settings, in order.
@@ -23,21 +23,13 @@ pub const NAMES: [&str; 7] = [
     "view",
 ];
 
-/// The method `v` names when it is the interned `str` of a method's name, as a string literal
-/// in Python code is (then no text is made of it); None otherwise.
+/// The method `v` names when it is the interned `str` of a method's name
+/// ([`interned_index`]); None otherwise.
 fn interned_method(v: &Bound<'_, PyAny>) -> Option<Method> {
-    static INTERNED: PyOnceLock<Vec<(Py<PyString>, Method)>> = PyOnceLock::new();
-    let py = v.py();
-    let methods = INTERNED.get_or_init(py, || {
-        [Method::Checked, Method::Learned, Method::Krreg]
-            .into_iter()
-            .map(|m| (PyString::intern(py, m.name()).unbind(), m))
-            .collect()
-    });
-    methods
-        .iter()
-        .find(|(s, _)| s.as_ptr() == v.as_ptr())
-        .map(|(_, m)| *m)
+    const METHODS: [Method; 3] = [Method::Checked, Method::Learned, Method::Krreg];
+    static INTERNED: PyOnceLock<Vec<Py<PyString>>> = PyOnceLock::new();
+    let names = METHODS.map(Method::name);
+    interned_index(v, &INTERNED, &names).and_then(|at| METHODS.get(at).copied())
 }
 
 /// The settings of a call (see `refexp.Options`). `min_lead` None means the role's default:

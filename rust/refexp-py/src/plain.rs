@@ -19,6 +19,7 @@ use pyo3::sync::PyOnceLock;
 use pyo3::types::{PyDict, PyList, PyString};
 use refexp::options::Method;
 
+use crate::convert::interned_index;
 use crate::model::PyModel;
 use crate::options::{PyOptions, NAMES};
 
@@ -82,18 +83,11 @@ pub fn settings<'py>(
     Ok(Some((core, opts)))
 }
 
-/// A setting's name (None: not one), found by its `str` object where that is the interned
-/// one, as a keyword's name in Python code is, so that no text is made of it; else by its text.
+/// A setting's name (None: not one): by its interned `str` object
+/// ([`crate::convert::interned_index`]), else by its text.
 fn name_of(k: &Bound<'_, PyString>) -> PyResult<Option<&'static str>> {
     static INTERNED: PyOnceLock<Vec<Py<PyString>>> = PyOnceLock::new();
-    let py = k.py();
-    let names = INTERNED.get_or_init(py, || {
-        NAMES
-            .iter()
-            .map(|n| PyString::intern(py, n).unbind())
-            .collect()
-    });
-    if let Some(at) = names.iter().position(|n| n.as_ptr() == k.as_ptr()) {
+    if let Some(at) = interned_index(k.as_any(), &INTERNED, &NAMES) {
         return Ok(NAMES.get(at).copied());
     }
     let k = k.to_cow()?;
